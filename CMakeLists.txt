@@ -1,0 +1,40 @@
+# probeforge: one build for the chunk format, the bake library, the runtime library,
+# the command line tool, the tests and the benchmarks.
+#
+# Layer graph (checked below, and by the test `layering`):
+#   tools -> libbake, libruntime -> formats -> C++ standard library
+# libruntime and formats must never include a third-party header.
+cmake_minimum_required(VERSION 3.25)
+project(probeforge VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(PROBEFORGE_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(PROBEFORGE_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+
+include(GNUInstallDirs)
+include(cmake/Dependencies.cmake)
+include(cmake/Layering.cmake)
+probeforge_check_layering()
+
+# Warnings for our own code only.
+add_library(probeforge_warnings INTERFACE)
+target_compile_options(probeforge_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow=local)
+
+add_subdirectory(formats)
+add_subdirectory(libruntime)
+add_subdirectory(libbake)
+add_subdirectory(tools)
+add_subdirectory(examples)
+
+if(PROBEFORGE_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+
+include(cmake/Install.cmake)

@@ -1,0 +1,27 @@
+# cmake -DPROBEFORGE_ROOT=<source dir> -P check_layering.cmake
+# Fails if formats/ or libruntime/ include a header they must not, or if formats/
+# includes libruntime/. The forbidden list names every third-party library we use.
+if(NOT PROBEFORGE_ROOT)
+  message(FATAL_ERROR "set PROBEFORGE_ROOT")
+endif()
+set(forbidden_third_party "embree[0-9]*/|OpenMesh/|OpenEXR/|Imath/|Imf|tiny_gltf|CLI/|nlohmann/|tbb/|oneapi/|gtest/|benchmark/|stb_")
+set(violations "")
+foreach(layer formats libruntime)
+  file(GLOB_RECURSE files "${PROBEFORGE_ROOT}/${layer}/*.h" "${PROBEFORGE_ROOT}/${layer}/*.hpp"
+       "${PROBEFORGE_ROOT}/${layer}/*.cpp" "${PROBEFORGE_ROOT}/${layer}/*.c")
+  set(pattern "#[ \t]*include[ \t]*[<\"](${forbidden_third_party}|probeforge/bake/)")
+  if(layer STREQUAL "formats")
+    set(pattern "#[ \t]*include[ \t]*[<\"](${forbidden_third_party}|probeforge/bake/|probeforge/runtime/)")
+  endif()
+  foreach(f IN LISTS files)
+    file(STRINGS "${f}" hits REGEX "${pattern}")
+    foreach(h IN LISTS hits)
+      file(RELATIVE_PATH rel "${PROBEFORGE_ROOT}" "${f}")
+      string(APPEND violations "  ${rel}: ${h}\n")
+    endforeach()
+  endforeach()
+endforeach()
+if(violations)
+  message(FATAL_ERROR "formats/ and libruntime/ may include only the C++ standard library, the OS and formats/:\n${violations}")
+endif()
+message(STATUS "layering ok")

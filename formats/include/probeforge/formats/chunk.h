@@ -1,0 +1,126 @@
+// A chunk file: everything an engine needs for one 64 m cube of the world. Layouts here are
+// the on-disk layouts (little-endian, used in place); FORMAT.md, "Chunk file", is the spec.
+//
+// Coordinates: a chunk's world-space origin is chunk_coord * 64 m exactly. Inside a chunk,
+// cells live on an integer lattice of 2^lattice_depth steps per axis (the finest cell edge
+// is 64 m / 2^lattice_depth); probe positions are float metres relative to the chunk
+// origin, so precision does not degrade 10 km from the world origin.
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "probeforge/formats/container.h"
+
+namespace probeforge::formats {
+
+inline constexpr float kChunkSizeM = 64.0f;
+inline constexpr std::uint32_t kMaxLatticeDepth = 16;  // finest cell: 64 m / 65536 ~ 1 mm
+inline constexpr std::uint32_t kMaxCellLutDepth = 8;   // 256^3 entries, 64 MiB
+inline constexpr std::uint32_t kInvalidIndex = 0xFFFFFFFFu;
+
+// Section ids of a chunk file. Readers skip ids they do not know.
+enum ChunkSectionId : std::uint32_t {
+  kSectionChunkInfo = 1,
+  kSectionCells = 2,
+  kSectionCellProbes = 3,
+  kSectionCellLut = 4,
+  kSectionProbes = 5,
+};
+
+// The name FORMAT.md uses for a section id ("CHUNK_INFO"), or nullptr when unknown.
+const char* chunk_section_name(std::uint32_t id);
+
+// Channel mask bits: which effects' data the file holds (header and manifest).
+enum ChannelBit : std::uint32_t {
+  kChannelSky = 1u << 0,
+  kChannelSun = 1u << 1,
+  kChannelWater = 1u << 2,
+  kChannelLocalLights = 1u << 3,
+  kChannelBounces = 1u << 4,
+  kChannelSound = 1u << 5,
+  kChannelDisplacement = 1u << 6,
+  kChannelIrradianceMap = 1u << 7,
+  kChannelDominantLight = 1u << 8,
+};
+inline constexpr std::uint32_t kKnownChannels = (1u << 9) - 1;
+
+// Name of one channel bit ("sky"), or nullptr.
+const char* channel_name(std::uint32_t bit);
+
+// CHUNK_INFO: exactly one element.
+struct ChunkInfo {
+  std::int32_t coord[3];          // chunk coordinate = floor(world / 64 m)
+  std::uint32_t lattice_depth;    // finest cell edge = 64 m / 2^lattice_depth
+  float chunk_size_m;             // always 64
+  std::uint32_t cell_lut_depth;   // the cell LUT has 2^cell_lut_depth entries per axis
+  float bounds_min_m[3];          // baked region inside the chunk, chunk-local metres
+  float bounds_max_m[3];
+  std::uint32_t reserved[4];      // zero
+};
+static_assert(sizeof(ChunkInfo) == 64);
+
+// CELLS: one element per leaf cell.
+struct Cell {
+  std::uint16_t lattice_min[3];  // chunk-local lattice coordinate of the min corner
+  std::uint8_t level;            // 0 = the whole chunk; edge = 2^(lattice_depth - level) steps
+  std::uint8_t flags;            // zero in version 1
+};
+static_assert(sizeof(Cell) == 8);
+
+// CELL_PROBES (the probe LUT): per cell, its 8 corner probes, corner index x + 2y + 4z;
+// kInvalidIndex where the corner's probe was pruned.
+struct CellProbes {
+  std::uint32_t probe[8];
+};
+static_assert(sizeof(CellProbes) == 32);
+
+// PROBES: one element per probe.
+struct Probe {
+  float position_m[3];       // chunk-local; differs from the lattice corner if relocated
+  std::int32_t lattice[3];   // world lattice coordinate of its corner (the dedupe key)
+  std::uint32_t flags;       // kProbeRelocated, ...
+  std::uint32_t reserved;    // zero
+};
+static_assert(sizeof(Probe) == 32);
+inline constexpr std::uint32_t kProbeRelocated = 1u << 0;
+
+// A parsed chunk; the spans point into the buffer given to read_chunk.
+struct ChunkView {
+  Header header;
+  ChunkInfo info{};
+  std::span<const Cell> cells;
+  std::span<const CellProbes> cell_probes;
+  std::span<const std::uint32_t> cell_lut;  // x fastest, then y, then z
+  std::span<const Probe> probes;
+  std::vector<SectionView> unknown_sections;  // ids this reader does not know
+};
+
+struct ChunkReadOptions {
+  bool verify_checksums = true;
+};
+
+// Parses and checks a chunk: the container, every required section's element size and
+// count, and every index (cell levels and extents, LUT entries, corner probes) so nothing
+// read through the view can go out of range. Values (NaN, geometry) are checked by
+// validate_chunk() in validate.h.
+Status read_chunk(std::span<const std::byte> file, const ChunkReadOptions& options,
+                  ChunkView& out);
+
+// What a writer fills in.
+struct ChunkData {
+  ChunkInfo info{};
+  std::uint32_t channel_mask = 0;
+  std::vector<Cell> cells;
+  std::vector<CellProbes> cell_probes;
+  std::vector<std::uint32_t> cell_lut;
+  std::vector<Probe> probes;
+};
+
+// A chunk with no cells and no probes: a valid file for a region nothing was baked in.
+ChunkData make_empty_chunk(const std::int32_t coord[3], std::uint32_t lattice_depth);
+
+std::vector<std::byte> encode_chunk(const ChunkData& chunk);
+
+}  // namespace probeforge::formats

@@ -1,0 +1,144 @@
+#include <cstring>
+#include <string>
+
+#include "probeforge/formats/chunk.h"
+
+namespace probeforge::formats {
+namespace {
+
+std::string label(std::uint32_t id) {
+  return std::string("section ") + chunk_section_name(id) + " (id " + std::to_string(id) + ")";
+}
+
+template <class T>
+Status typed_section(const ContainerView& c, std::uint32_t id, std::span<const T>& out) {
+  const SectionView* s = c.find(id);
+  if (!s) return Status::fail(ErrorCode::missing_section, label(id) + ": missing");
+  if (s->entry.element_size != sizeof(T))
+    return Status::fail(ErrorCode::bad_section_size,
+                        label(id) + ": element_size " + std::to_string(s->entry.element_size) +
+                            ", the spec says " + std::to_string(sizeof(T)));
+  out = std::span<const T>(reinterpret_cast<const T*>(s->bytes.data()),
+                           std::size_t(s->entry.element_count));
+  return Status::success();
+}
+
+}  // namespace
+
+const char* chunk_section_name(std::uint32_t id) {
+  switch (id) {
+    case kSectionChunkInfo: return "CHUNK_INFO";
+    case kSectionCells: return "CELLS";
+    case kSectionCellProbes: return "CELL_PROBES";
+    case kSectionCellLut: return "CELL_LUT";
+    case kSectionProbes: return "PROBES";
+  }
+  return nullptr;
+}
+
+const char* channel_name(std::uint32_t bit) {
+  switch (bit) {
+    case kChannelSky: return "sky";
+    case kChannelSun: return "sun";
+    case kChannelWater: return "water";
+    case kChannelLocalLights: return "local_lights";
+    case kChannelBounces: return "bounces";
+    case kChannelSound: return "sound";
+    case kChannelDisplacement: return "displacement";
+    case kChannelIrradianceMap: return "irradiance_map";
+    case kChannelDominantLight: return "dominant_light";
+  }
+  return nullptr;
+}
+
+Status read_chunk(std::span<const std::byte> file, const ChunkReadOptions& options,
+                  ChunkView& out) {
+  out = ChunkView{};
+  ContainerView c;
+  if (Status s = parse_container(file, FileKind::chunk, ParseOptions{options.verify_checksums}, c); !s)
+    return s;
+  out.header = c.header;
+  if (c.header.channel_mask & ~kKnownChannels)
+    return Status::fail(ErrorCode::bad_header, "header: channel_mask has unknown bits");
+
+  std::span<const ChunkInfo> info;
+  if (Status s = typed_section(c, kSectionChunkInfo, info); !s) return s;
+  if (info.size() != 1)
+    return Status::fail(ErrorCode::bad_section_size,
+                        label(kSectionChunkInfo) + ": " + std::to_string(info.size()) +
+                            " elements, the spec says 1");
+  std::memcpy(&out.info, info.data(), sizeof(ChunkInfo));
+  const ChunkInfo& ci = out.info;
+  for (int a = 0; a < 3; ++a)
+    if (ci.coord[a] != c.header.chunk_coord[a])
+      return Status::fail(ErrorCode::bad_value,
+                          label(kSectionChunkInfo) + ": coord disagrees with the header");
+  if (ci.lattice_depth > kMaxLatticeDepth)
+    return Status::fail(ErrorCode::bad_value, label(kSectionChunkInfo) + ": lattice_depth " +
+                                                  std::to_string(ci.lattice_depth) +
+                                                  " exceeds 16");
+  if (ci.cell_lut_depth > ci.lattice_depth || ci.cell_lut_depth > kMaxCellLutDepth)
+    return Status::fail(ErrorCode::bad_value, label(kSectionChunkInfo) + ": cell_lut_depth " +
+                                                  std::to_string(ci.cell_lut_depth) +
+                                                  " exceeds lattice_depth or 8");
+  if (ci.chunk_size_m != kChunkSizeM)
+    return Status::fail(ErrorCode::bad_value, label(kSectionChunkInfo) + ": chunk_size_m is not 64");
+
+  if (Status s = typed_section(c, kSectionCells, out.cells); !s) return s;
+  if (Status s = typed_section(c, kSectionCellProbes, out.cell_probes); !s) return s;
+  if (Status s = typed_section(c, kSectionCellLut, out.cell_lut); !s) return s;
+  if (Status s = typed_section(c, kSectionProbes, out.probes); !s) return s;
+
+  const std::uint64_t cell_count = out.cells.size();
+  const std::uint64_t probe_count = out.probes.size();
+  if (cell_count >= kInvalidIndex || probe_count >= kInvalidIndex)
+    return Status::fail(ErrorCode::bad_section_size, "cell or probe count exceeds 2^32 - 2");
+  const std::uint32_t lattice_extent = 1u << ci.lattice_depth;
+  for (std::size_t i = 0; i < out.cells.size(); ++i) {
+    const Cell& cell = out.cells[i];
+    if (cell.level > ci.lattice_depth)
+      return Status::fail(ErrorCode::bad_value, label(kSectionCells) + ": cell " + std::to_string(i) +
+                                                    " has level " + std::to_string(cell.level) +
+                                                    " beyond lattice_depth");
+    const std::uint32_t edge = 1u << (ci.lattice_depth - cell.level);
+    for (int a = 0; a < 3; ++a)
+      if (cell.lattice_min[a] % edge != 0 || std::uint32_t(cell.lattice_min[a]) + edge > lattice_extent)
+        return Status::fail(ErrorCode::bad_value, label(kSectionCells) + ": cell " +
+                                                      std::to_string(i) +
+                                                      " is not on its level's grid inside the chunk");
+    if (cell.flags != 0)
+      return Status::fail(ErrorCode::bad_value, label(kSectionCells) + ": cell " + std::to_string(i) +
+                                                    " has unknown flags");
+  }
+  if (out.cell_probes.size() != cell_count)
+    return Status::fail(ErrorCode::bad_section_size,
+                        label(kSectionCellProbes) + ": " + std::to_string(out.cell_probes.size()) +
+                            " elements for " + std::to_string(cell_count) + " cells");
+  for (std::size_t i = 0; i < out.cell_probes.size(); ++i)
+    for (int k = 0; k < 8; ++k) {
+      const std::uint32_t p = out.cell_probes[i].probe[k];
+      if (p != kInvalidIndex && p >= probe_count)
+        return Status::fail(ErrorCode::bad_value,
+                            label(kSectionCellProbes) + ": cell " + std::to_string(i) + " corner " +
+                                std::to_string(k) + " names probe " + std::to_string(p) +
+                                " (probe count " + std::to_string(probe_count) + ")");
+    }
+  const std::uint64_t lut_side = std::uint64_t(1) << ci.cell_lut_depth;
+  if (out.cell_lut.size() != lut_side * lut_side * lut_side)
+    return Status::fail(ErrorCode::bad_section_size,
+                        label(kSectionCellLut) + ": " + std::to_string(out.cell_lut.size()) +
+                            " entries, cell_lut_depth " + std::to_string(ci.cell_lut_depth) +
+                            " needs " + std::to_string(lut_side * lut_side * lut_side));
+  for (std::size_t i = 0; i < out.cell_lut.size(); ++i) {
+    const std::uint32_t cell = out.cell_lut[i];
+    if (cell != kInvalidIndex && cell >= cell_count)
+      return Status::fail(ErrorCode::bad_value,
+                          label(kSectionCellLut) + ": entry " + std::to_string(i) + " names cell " +
+                              std::to_string(cell) + " (cell count " + std::to_string(cell_count) + ")");
+  }
+  for (const SectionView& s : c.sections)
+    if (!chunk_section_name(s.entry.id)) out.unknown_sections.push_back(s);
+  return Status::success();
+}
+
+}  // namespace probeforge::formats

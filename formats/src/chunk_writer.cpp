@@ -1,0 +1,28 @@
+#include <array>
+
+#include "probeforge/formats/chunk.h"
+
+namespace probeforge::formats {
+
+ChunkData make_empty_chunk(const std::int32_t coord[3], std::uint32_t lattice_depth) {
+  ChunkData chunk;
+  for (int a = 0; a < 3; ++a) chunk.info.coord[a] = coord[a];
+  chunk.info.lattice_depth = lattice_depth;
+  chunk.info.chunk_size_m = kChunkSizeM;
+  chunk.info.cell_lut_depth = 0;
+  chunk.cell_lut.assign(1, kInvalidIndex);
+  return chunk;
+}
+
+std::vector<std::byte> encode_chunk(const ChunkData& chunk) {
+  const std::array<SectionData, 5> sections = {
+      section_of(kSectionChunkInfo, std::span<const ChunkInfo>(&chunk.info, 1)),
+      section_of(kSectionCells, std::span<const Cell>(chunk.cells)),
+      section_of(kSectionCellProbes, std::span<const CellProbes>(chunk.cell_probes)),
+      section_of(kSectionCellLut, std::span<const std::uint32_t>(chunk.cell_lut)),
+      section_of(kSectionProbes, std::span<const Probe>(chunk.probes)),
+  };
+  return encode_container(FileKind::chunk, chunk.info.coord, chunk.channel_mask, sections);
+}
+
+}  // namespace probeforge::formats

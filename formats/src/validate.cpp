@@ -1,0 +1,197 @@
+#include "probeforge/formats/validate.h"
+
+#include <cmath>
+#include <set>
+#include <string>
+
+#include "probeforge/formats/crc32.h"
+#include "probeforge/formats/file_io.h"
+#include "probeforge/formats/manifest.h"
+
+namespace probeforge::formats {
+namespace {
+
+// After this many problems in one section, report a count instead of every element.
+constexpr std::size_t kMaxProblemsPerSection = 20;
+
+struct SectionProblems {
+  ValidationReport& report;
+  const std::string& file;
+  const char* section;
+  std::size_t count = 0;
+
+  void add(const std::string& element, const std::string& message) {
+    if (++count <= kMaxProblemsPerSection)
+      report.problems.push_back({file, section, element, ErrorCode::bad_value, message});
+  }
+  ~SectionProblems() {
+    if (count > kMaxProblemsPerSection)
+      report.problems.push_back({file, section, "", ErrorCode::bad_value,
+                                 std::to_string(count - kMaxProblemsPerSection) + " more problems"});
+  }
+};
+
+bool finite3(const float v[3]) {
+  return std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]);
+}
+
+}  // namespace
+
+void validate_chunk(const ChunkView& chunk, const std::string& file, ValidationReport& report) {
+  const ChunkInfo& info = chunk.info;
+  const std::int64_t extent = std::int64_t(1) << info.lattice_depth;
+  report.chunks_checked += 1;
+  report.cells_checked += chunk.cells.size();
+  report.probes_checked += chunk.probes.size();
+  {
+    SectionProblems p{report, file, "CHUNK_INFO"};
+    if (!finite3(info.bounds_min_m) || !finite3(info.bounds_max_m))
+      p.add("", "bounds are not finite");
+    for (std::uint32_t r : info.reserved)
+      if (r != 0) p.add("", "reserved field is not zero");
+  }
+  {
+    SectionProblems p{report, file, "PROBES"};
+    const float cell_m = kChunkSizeM / float(extent);
+    for (std::size_t i = 0; i < chunk.probes.size(); ++i) {
+      const Probe& probe = chunk.probes[i];
+      const std::string element = "probe " + std::to_string(i);
+      if (!finite3(probe.position_m)) {
+        p.add(element, "position is NaN or Inf");
+        continue;
+      }
+      for (int a = 0; a < 3; ++a) {
+        const std::int64_t local = std::int64_t(probe.lattice[a]) - std::int64_t(info.coord[a]) * extent;
+        if (local < 0 || local > extent)
+          p.add(element, "lattice key lies outside the chunk");
+        // A probe may be relocated by less than one finest cell... or half its own cell; the
+        // chunk edge is a bound no valid probe can leave.
+        const float lattice_pos = float(local) * cell_m;
+        if (std::fabs(probe.position_m[a] - lattice_pos) > kChunkSizeM * 0.5f)
+          p.add(element, "position is far from its lattice corner");
+      }
+      if (probe.flags & ~kProbeRelocated) p.add(element, "unknown flags");
+      if (probe.reserved != 0) p.add(element, "reserved field is not zero");
+    }
+  }
+  {
+    SectionProblems p{report, file, "CELL_PROBES"};
+    for (std::size_t i = 0; i < chunk.cells.size(); ++i) {
+      const Cell& cell = chunk.cells[i];
+      const std::int64_t edge = std::int64_t(1) << (info.lattice_depth - cell.level);
+      bool any = false;
+      for (int k = 0; k < 8; ++k) {
+        const std::uint32_t index = chunk.cell_probes[i].probe[k];
+        if (index == kInvalidIndex) continue;
+        any = true;
+        const Probe& probe = chunk.probes[index];
+        for (int a = 0; a < 3; ++a) {
+          const std::int64_t corner = std::int64_t(info.coord[a]) * extent + cell.lattice_min[a] +
+                                      (((k >> a) & 1) ? edge : 0);
+          if (probe.lattice[a] != corner) {
+            p.add("cell " + std::to_string(i), "corner " + std::to_string(k) + " names probe " +
+                                                   std::to_string(index) +
+                                                   ", whose lattice key is not that corner");
+            break;
+          }
+        }
+      }
+      if (!any) p.add("cell " + std::to_string(i), "no valid corner probe (such cells are pruned)");
+    }
+  }
+  {
+    SectionProblems p{report, file, "CELL_LUT"};
+    const std::int64_t side = std::int64_t(1) << info.cell_lut_depth;
+    const std::int64_t step = extent / side;  // lattice steps per LUT entry
+    for (std::int64_t z = 0; z < side; ++z)
+      for (std::int64_t y = 0; y < side; ++y)
+        for (std::int64_t x = 0; x < side; ++x) {
+          const std::uint32_t index = chunk.cell_lut[std::size_t((z * side + y) * side + x)];
+          if (index == kInvalidIndex) continue;
+          const Cell& cell = chunk.cells[index];
+          const std::int64_t edge = std::int64_t(1) << (info.lattice_depth - cell.level);
+          const std::int64_t lut_min[3] = {x * step, y * step, z * step};
+          for (int a = 0; a < 3; ++a)
+            if (lut_min[a] < cell.lattice_min[a] || lut_min[a] + step > cell.lattice_min[a] + edge) {
+              p.add("entry " + std::to_string((z * side + y) * side + x),
+                    "names cell " + std::to_string(index) + ", which does not contain it");
+              break;
+            }
+        }
+  }
+}
+
+void validate_chunk_file(const std::filesystem::path& path, ValidationReport& report) {
+  std::vector<std::byte> bytes;
+  if (Status s = read_file(path, bytes); !s) {
+    report.problems.push_back({path.string(), "", "", s.code, s.message});
+    return;
+  }
+  ChunkView view;
+  if (Status s = read_chunk(bytes, ChunkReadOptions{true}, view); !s) {
+    report.problems.push_back({path.string(), "", "", s.code, s.message});
+    return;
+  }
+  validate_chunk(view, path.string(), report);
+}
+
+void validate_folder(const std::filesystem::path& folder, ValidationReport& report) {
+  const std::filesystem::path manifest_path = folder / kManifestFileName;
+  std::vector<std::byte> bytes;
+  if (Status s = read_file(manifest_path, bytes); !s) {
+    report.problems.push_back({manifest_path.string(), "", "", s.code, s.message});
+    return;
+  }
+  Manifest manifest;
+  if (Status s = read_manifest(bytes, manifest); !s) {
+    report.problems.push_back({manifest_path.string(), "", "", s.code, s.message});
+    return;
+  }
+  std::set<std::string> named;
+  for (std::size_t i = 0; i < manifest.chunks.size(); ++i) {
+    const ManifestEntry& entry = manifest.chunks[i];
+    const std::filesystem::path path = folder / entry.file_name;
+    const std::string element = "entry " + std::to_string(i) + " (" + entry.file_name + ")";
+    named.insert(entry.file_name);
+    std::vector<std::byte> chunk_bytes;
+    if (Status s = read_file(path, chunk_bytes); !s) {
+      report.problems.push_back({manifest_path.string(), "MANIFEST_CHUNKS", element, s.code,
+                                 "names a chunk that cannot be read: " + s.message});
+      continue;
+    }
+    if (chunk_bytes.size() != entry.file_size || crc32(chunk_bytes) != entry.file_crc32) {
+      report.problems.push_back({manifest_path.string(), "MANIFEST_CHUNKS", element,
+                                 ErrorCode::checksum_mismatch,
+                                 "chunk file size or CRC differs from the manifest (stale or "
+                                 "modified chunk)"});
+      continue;
+    }
+    ChunkView view;
+    if (Status s = read_chunk(chunk_bytes, ChunkReadOptions{true}, view); !s) {
+      report.problems.push_back({path.string(), "", "", s.code, s.message});
+      continue;
+    }
+    for (int a = 0; a < 3; ++a)
+      if (view.info.coord[a] != entry.coord[a]) {
+        report.problems.push_back({path.string(), "CHUNK_INFO", "", ErrorCode::bad_value,
+                                   "chunk coordinate differs from the manifest entry"});
+        break;
+      }
+    if (view.info.lattice_depth != manifest.lattice_depth)
+      report.problems.push_back({path.string(), "CHUNK_INFO", "", ErrorCode::bad_value,
+                                 "lattice_depth differs from the manifest"});
+    if (view.header.channel_mask != entry.channel_mask)
+      report.problems.push_back({path.string(), "header", "", ErrorCode::bad_value,
+                                 "channel_mask differs from the manifest entry"});
+    validate_chunk(view, path.string(), report);
+  }
+  std::error_code ec;
+  for (const auto& item : std::filesystem::directory_iterator(folder, ec)) {
+    const std::string name = item.path().filename().string();
+    if (item.path().extension() == ".pfc" && !named.count(name))
+      report.warnings.push_back({item.path().string(), "", "", ErrorCode::ok,
+                                 "chunk file not named by the manifest (ignored by loaders)"});
+  }
+}
+
+}  // namespace probeforge::formats

@@ -1,0 +1,21 @@
+# probeforge::bake: the offline side. Heavy dependencies are PRIVATE, except nlohmann-json,
+# which appears in the public headers (settings, reports, extras).
+add_library(probeforge_bake STATIC
+  src/bake.cpp
+  src/bake_plan.cpp
+  src/chunk_grid.cpp
+  src/gltf_builder.cpp
+  src/gltf_import.cpp
+  src/mesh_import.cpp
+  src/scene.cpp
+  src/settings.cpp)
+add_library(probeforge::bake ALIAS probeforge_bake)
+set_target_properties(probeforge_bake PROPERTIES EXPORT_NAME bake OUTPUT_NAME probeforge_bake
+  POSITION_INDEPENDENT_CODE ON)
+target_include_directories(probeforge_bake PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(probeforge_bake
+  PUBLIC probeforge::formats nlohmann_json::nlohmann_json
+  PRIVATE $<BUILD_INTERFACE:probeforge_warnings> embree TinyGLTF::TinyGLTF OpenMeshCore TBB::tbb
+          OpenEXR::OpenEXR Threads::Threads)

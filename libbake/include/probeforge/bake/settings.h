@@ -1,0 +1,88 @@
+// Bake settings: a plain struct whose default state is the documented default, filled from a
+// settings JSON file (or left at defaults for a bare glTF). The keys and their meaning are
+// documented in libbake/SETTINGS.md; the parser names the file and the key in every error
+// ("level.json: probes.min_spacing: must be a number > 0, got -1") and warns about keys it
+// does not know.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "probeforge/bake/scene.h"
+
+namespace probeforge::bake {
+
+enum class Quality { draft, standard, high, reference };
+const char* quality_name(Quality q);  // "draft", "default", "high", "reference"
+
+struct ProbeSettings {
+  double min_spacing_m = 1.0;       // finest cell edge is the largest 64 m / 2^k >= this
+  int max_depth = -1;               // octree depth cap; -1: as deep as min_spacing allows
+  double filler_spacing_m = 0.0;    // 0: off; else split cells coarser than this
+  double backface_threshold = 0.25; // fraction of back-face hits that marks a probe inside
+  bool refine_near_lights = true;
+};
+
+// An oriented box: centre, half extents along its own axes, rotation quaternion (x, y, z, w).
+struct OrientedBox {
+  Vec3d center{0, 0, 0};
+  Vec3d half_extents_m{0, 0, 0};
+  std::array<double, 4> rotation{0, 0, 0, 1};
+};
+
+struct SunSettings {
+  Vec3d direction{0, 1, 0};  // from the scene toward the sun
+  Vec3f color{1, 1, 1};
+  double illuminance = 1.0;  // irradiance on a surface facing the sun
+};
+
+struct SkySettings {
+  enum class Kind { none, constant, gradient, exr };
+  Kind kind = Kind::none;
+  Vec3f color{0, 0, 0};    // constant radiance
+  Vec3f zenith{0, 0, 0};   // gradient
+  Vec3f horizon{0, 0, 0};
+  std::filesystem::path exr;  // equirectangular environment map
+};
+
+struct BakeSettings {
+  std::filesystem::path scene;
+  std::optional<std::array<Vec3d, 2>> bounds;  // world-space min, max; default: scene bounds
+  ProbeSettings probes;
+  std::vector<OrientedBox> kill_volumes;
+  std::vector<std::string> water_materials;  // material names baked as water
+  Quality quality = Quality::standard;
+  int bounces = 2;
+  std::optional<SunSettings> sun;
+  SkySettings sky;
+  bool sound = false;  // bake the data for sound occlusion queries
+};
+
+// Smallest finest-cell edge a bake accepts (64 m / 2^16) and the bound on chunk counts.
+inline constexpr double kMinSpacingLimitM = 64.0 / 65536.0;
+inline constexpr std::uint64_t kMaxChunks = 1u << 20;
+
+// Defaults for a bare scene file.
+BakeSettings default_settings(const std::filesystem::path& scene);
+
+// Parses a settings file; `scene` and `sky.exr` paths are relative to the file's folder.
+BakeSettings load_settings_file(const std::filesystem::path& path, std::vector<std::string>& warnings);
+
+// Parses settings JSON; `source` names it in messages, `base` resolves relative paths.
+BakeSettings parse_settings(const nlohmann::json& json, const std::string& source,
+                            const std::filesystem::path& base, std::vector<std::string>& warnings);
+
+// The effective settings, for the report (every key, defaults included).
+nlohmann::json settings_to_json(const BakeSettings& settings);
+
+// Octree depth of the finest cell: the largest k <= 16 with 64 m / 2^k >= min_spacing_m,
+// capped by max_depth when that is set.
+std::uint32_t lattice_depth(const ProbeSettings& probes);
+
+}  // namespace probeforge::bake

@@ -1,0 +1,11 @@
+# probeforge::runtime: what an engine links. Standard library and probeforge::formats only.
+add_library(probeforge_runtime STATIC
+  src/baked_folder.cpp)
+add_library(probeforge::runtime ALIAS probeforge_runtime)
+set_target_properties(probeforge_runtime PROPERTIES EXPORT_NAME runtime OUTPUT_NAME probeforge_runtime
+  POSITION_INDEPENDENT_CODE ON)
+target_include_directories(probeforge_runtime PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(probeforge_runtime PUBLIC probeforge::formats PRIVATE $<BUILD_INTERFACE:probeforge_warnings>)
+target_compile_options(probeforge_runtime PRIVATE -fno-exceptions)

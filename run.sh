@@ -1,0 +1,52 @@
+#!/usr/bin/env bash
+# The two commands of the README, for a fresh Debian 12 machine (run as root, or with sudo):
+#   bash run.sh example   install what is missing, build (Release), bake examples/room.json,
+#                         validate what was baked
+#   bash run.sh test      install what is missing, build, run the whole test suite (ctest)
+# Both are idempotent: packages already installed and an up-to-date build are skipped.
+set -euo pipefail
+cd "$(dirname "$0")"
+
+PACKAGES=(cmake ninja-build g++ pkg-config
+          libembree-dev libopenmesh-dev libopenexr-dev libtinygltf-dev libcli11-dev nlohmann-json3-dev
+          libtbb-dev libgtest-dev libgmock-dev libbenchmark-dev)
+BUILD_DIR=${PROBEFORGE_BUILD_DIR:-build}
+JOBS=${PROBEFORGE_JOBS:-2}
+
+install_missing() {
+  local missing=()
+  for p in "${PACKAGES[@]}"; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+  done
+  [ ${#missing[@]} -eq 0 ] && return 0
+  echo "installing: ${missing[*]}"
+  local sudo=()
+  [ "$(id -u)" -eq 0 ] || sudo=(sudo)
+  "${sudo[@]}" apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive "${sudo[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}"
+}
+
+build() {
+  cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release
+  cmake --build "$BUILD_DIR" -j "$JOBS"
+}
+
+case "${1:-}" in
+  example)
+    install_missing
+    build
+    "$BUILD_DIR/tools/probeforge" bake examples/room.json -o "$BUILD_DIR/example_bake" \
+      --report "$BUILD_DIR/example_report.json"
+    "$BUILD_DIR/tools/probeforge" validate "$BUILD_DIR/example_bake"
+    echo "report: $BUILD_DIR/example_report.json"
+    ;;
+  test)
+    install_missing
+    build
+    ctest --test-dir "$BUILD_DIR" -j "$JOBS" --output-on-failure --timeout 600
+    ;;
+  *)
+    echo "usage: bash run.sh example|test" >&2
+    exit 2
+    ;;
+esac

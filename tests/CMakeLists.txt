@@ -1,0 +1,69 @@
+# The test suite: one GoogleTest program per library, mirroring its headers, plus CLI tests
+# of the real binary, the layering check and the installed-package consumer.
+include(GoogleTest)
+
+function(probeforge_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE GTest::gtest GTest::gtest_main probeforge_warnings)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+endfunction()
+
+probeforge_test(formats_tests
+  formats/chunk_test.cpp
+  formats/crc32_test.cpp
+  formats/file_io_test.cpp
+  formats/frozen_v1_test.cpp
+  formats/manifest_test.cpp
+  formats/validate_test.cpp)
+target_link_libraries(formats_tests PRIVATE probeforge::formats)
+target_compile_definitions(formats_tests PRIVATE PROBEFORGE_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/formats/data")
+
+probeforge_test(runtime_tests
+  runtime/baked_folder_test.cpp)
+target_link_libraries(runtime_tests PRIVATE probeforge::runtime)
+
+probeforge_test(bake_tests
+  bake/bake_test.cpp
+  bake/chunk_grid_test.cpp
+  bake/gltf_import_test.cpp
+  bake/mesh_import_test.cpp
+  bake/settings_test.cpp)
+target_link_libraries(bake_tests PRIVATE probeforge::bake probeforge::formats)
+
+probeforge_test(cli_tests tools/cli_test.cpp)
+target_link_libraries(cli_tests PRIVATE probeforge::bake nlohmann_json::nlohmann_json)
+target_compile_definitions(cli_tests PRIVATE PROBEFORGE_EXE="$<TARGET_FILE:probeforge>")
+add_dependencies(cli_tests probeforge)
+
+# The layer rule holds for the tree (the same script also runs at configure time)...
+add_test(NAME layering COMMAND ${CMAKE_COMMAND} -DPROBEFORGE_ROOT=${PROJECT_SOURCE_DIR}
+         -P ${PROJECT_SOURCE_DIR}/cmake/check_layering.cmake)
+# ...and the check does catch a violation: a tree whose libruntime includes Embree fails.
+add_test(NAME layering_catches_violation COMMAND ${CMAKE_COMMAND}
+         -DSCRIPT=${PROJECT_SOURCE_DIR}/cmake/check_layering.cmake -DWORK=${CMAKE_CURRENT_BINARY_DIR}/layering_bad
+         -P ${CMAKE_CURRENT_SOURCE_DIR}/layering_violation.cmake)
+
+# The example scene in the repo is what its generator writes today.
+add_test(NAME example_scene_is_current COMMAND ${CMAKE_COMMAND}
+         -DGENERATOR=$<TARGET_FILE:make_example_scene> -DCOMMITTED=${PROJECT_SOURCE_DIR}/examples/room.glb
+         -DOUT=${CMAKE_CURRENT_BINARY_DIR}/room_regenerated.glb -P ${CMAKE_CURRENT_SOURCE_DIR}/compare_generated.cmake)
+
+# Install into a scratch prefix, build examples/01_stream_and_sample against it as an
+# outside project would (find_package(probeforge)), bake the example scene and run it.
+set(prefix ${CMAKE_CURRENT_BINARY_DIR}/install_prefix)
+add_test(NAME install_package COMMAND ${CMAKE_COMMAND} --install ${PROJECT_BINARY_DIR} --prefix ${prefix})
+set_tests_properties(install_package PROPERTIES FIXTURES_SETUP installed)
+add_test(NAME consumer_configure COMMAND ${CMAKE_COMMAND} -S ${PROJECT_SOURCE_DIR}/examples/01_stream_and_sample
+         -B ${CMAKE_CURRENT_BINARY_DIR}/consumer -G ${CMAKE_GENERATOR} -DCMAKE_PREFIX_PATH=${prefix}
+         -DCMAKE_BUILD_TYPE=Release)
+set_tests_properties(consumer_configure PROPERTIES FIXTURES_REQUIRED installed FIXTURES_SETUP consumer_configured)
+add_test(NAME consumer_build COMMAND ${CMAKE_COMMAND} --build ${CMAKE_CURRENT_BINARY_DIR}/consumer -j 2)
+set_tests_properties(consumer_build PROPERTIES FIXTURES_REQUIRED consumer_configured FIXTURES_SETUP consumer_built)
+add_test(NAME consumer_bake_example COMMAND ${prefix}/bin/probeforge bake -q ${PROJECT_SOURCE_DIR}/examples/room.json
+         -o ${CMAKE_CURRENT_BINARY_DIR}/consumer_bake)
+set_tests_properties(consumer_bake_example PROPERTIES FIXTURES_REQUIRED installed FIXTURES_SETUP consumer_baked)
+add_test(NAME consumer_run COMMAND ${CMAKE_CURRENT_BINARY_DIR}/consumer/stream_and_sample
+         ${CMAKE_CURRENT_BINARY_DIR}/consumer_bake)
+set_tests_properties(consumer_run PROPERTIES FIXTURES_REQUIRED "consumer_built;consumer_baked"
+                     PASS_REGULAR_EXPRESSION "loaded 2 of 2 chunks")

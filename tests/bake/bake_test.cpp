@@ -1,0 +1,98 @@
+#include "probeforge/bake/bake.h"
+
+#include <gtest/gtest.h>
+
+#include "../support/temp_dir.h"
+#include "../support/test_scenes.h"
+#include "probeforge/bake/error.h"
+#include "probeforge/formats/validate.h"
+
+using namespace probeforge::bake;
+using probeforge::testing::files_in;
+using probeforge::testing::read_bytes;
+using probeforge::testing::TempDir;
+
+namespace {
+
+BakeResult bake_to(const std::filesystem::path& scene, const std::filesystem::path& out) {
+  BakeOptions options;
+  options.output_dir = out;
+  return run_bake(default_settings(scene), options);
+}
+
+}  // namespace
+
+TEST(Bake, WritesAChunkPerOverlappedChunkAndAManifestThatValidate) {
+  TempDir dir;
+  write_glb(probeforge::testing::box_scene({60, 1, 1}, {70, 2, 4}), dir / "scene.glb");
+  const BakeResult r = bake_to(dir / "scene.glb", dir / "out");
+  EXPECT_EQ(r.chunks_written, 2u);  // x from 60 to 70 crosses the border at 64
+  EXPECT_EQ(files_in(dir / "out"),
+            (std::vector<std::string>{"chunk_0_0_0.pfc", "chunk_1_0_0.pfc", "manifest.pfm"}));
+  probeforge::formats::ValidationReport v;
+  probeforge::formats::validate_folder(dir / "out", v);
+  EXPECT_TRUE(v.ok()) << v.problems.front().message;
+  EXPECT_EQ(v.chunks_checked, 2u);
+  EXPECT_EQ(r.report["scene"]["triangles"], 12);
+  EXPECT_EQ(r.report["output"]["chunks"], 2);
+  ASSERT_TRUE(r.report["passes"].is_array());
+  EXPECT_EQ(r.report["passes"][0]["name"], "import");
+  EXPECT_TRUE(r.report["passes"][0]["wall_seconds"].is_number());
+  EXPECT_FALSE(r.report["plan"]["sun"]["enabled"].get<bool>());
+}
+
+TEST(Bake, SameInputGivesByteIdenticalFiles) {
+  TempDir dir;
+  write_glb(probeforge::testing::box_scene({-5, 1, 1}, {70, 2, 4}), dir / "scene.glb");
+  bake_to(dir / "scene.glb", dir / "a");
+  bake_to(dir / "scene.glb", dir / "b");
+  const auto names = files_in(dir / "a");
+  ASSERT_EQ(names, files_in(dir / "b"));
+  for (const std::string& n : names) EXPECT_EQ(read_bytes(dir / "a" / n), read_bytes(dir / "b" / n)) << n;
+}
+
+TEST(Bake, BadInputWritesNothing) {
+  TempDir dir;
+  auto doc = probeforge::testing::box_scene();
+  doc.json["meshes"][0]["primitives"][0]["indices"] = 42;
+  write_glb(doc, dir / "bad.glb");
+  EXPECT_THROW(bake_to(dir / "bad.glb", dir / "out"), Error);
+  EXPECT_FALSE(std::filesystem::exists(dir / "out"));
+  BakeSettings s = default_settings(dir / "bad.glb");
+  EXPECT_THROW(run_bake(s, BakeOptions{dir / "out", {}}), Error);
+  EXPECT_FALSE(std::filesystem::exists(dir / "out"));
+}
+
+TEST(Bake, AbsurdBoundsFailBeforeWriting) {
+  TempDir dir;
+  write_glb(probeforge::testing::box_scene(), dir / "scene.glb");
+  BakeSettings s = default_settings(dir / "scene.glb");
+  s.bounds = std::array<Vec3d, 2>{Vec3d{-1e6, -1e6, -1e6}, Vec3d{1e6, 1e6, 1e6}};
+  try {
+    run_bake(s, BakeOptions{dir / "out", {}});
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("settings: bounds: bounds span more than"), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir / "out"));
+}
+
+TEST(Bake, RebakeRemovesChunksTheNewManifestDoesNotName) {
+  TempDir dir;
+  write_glb(probeforge::testing::box_scene({60, 1, 1}, {70, 2, 4}), dir / "wide.glb");
+  write_glb(probeforge::testing::box_scene({1, 1, 1}, {3, 2, 4}), dir / "small.glb");
+  bake_to(dir / "wide.glb", dir / "out");
+  bake_to(dir / "small.glb", dir / "out");
+  EXPECT_EQ(files_in(dir / "out"), (std::vector<std::string>{"chunk_0_0_0.pfc", "manifest.pfm"}));
+}
+
+TEST(Bake, ProgressIsReported) {
+  TempDir dir;
+  write_glb(probeforge::testing::box_scene({60, 1, 1}, {70, 2, 4}), dir / "scene.glb");
+  std::vector<std::string> passes;
+  BakeOptions options{dir / "out", [&](const BakeProgress& p) { passes.push_back(p.pass); }};
+  run_bake(default_settings(dir / "scene.glb"), options);
+  ASSERT_GE(passes.size(), 3u);
+  EXPECT_EQ(passes.front(), "import");
+  EXPECT_EQ(passes.back(), "write");
+}

@@ -1,0 +1,237 @@
+#include "probeforge/formats/chunk.h"
+
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <limits>
+#include <random>
+
+#include "format_test_util.h"
+
+using namespace probeforge::formats;
+using probeforge::testing::poke;
+using probeforge::testing::reseal;
+using probeforge::testing::sample_chunk;
+using probeforge::testing::table_field;
+
+namespace {
+
+Status parse(const std::vector<std::byte>& file, ChunkView& view) { return read_chunk(file, {true}, view); }
+
+}  // namespace
+
+TEST(ChunkFormat, RoundTripsEverySection) {
+  const std::int32_t coord[3] = {-3, 0, 156};
+  ChunkData in = sample_chunk(coord);
+  in.channel_mask = kChannelSky | kChannelSun;
+  in.probes[5].flags = kProbeRelocated;
+  const std::vector<std::byte> file = encode_chunk(in);
+  ChunkView v;
+  ASSERT_TRUE(parse(file, v)) << parse(file, v).message;
+  EXPECT_EQ(v.header.channel_mask, in.channel_mask);
+  EXPECT_EQ(std::memcmp(&v.info, &in.info, sizeof(ChunkInfo)), 0);
+  ASSERT_EQ(v.cells.size(), in.cells.size());
+  EXPECT_EQ(std::memcmp(v.cells.data(), in.cells.data(), in.cells.size() * sizeof(Cell)), 0);
+  ASSERT_EQ(v.cell_probes.size(), in.cell_probes.size());
+  EXPECT_EQ(std::memcmp(v.cell_probes.data(), in.cell_probes.data(), in.cell_probes.size() * sizeof(CellProbes)), 0);
+  ASSERT_EQ(v.cell_lut.size(), in.cell_lut.size());
+  EXPECT_TRUE(std::equal(v.cell_lut.begin(), v.cell_lut.end(), in.cell_lut.begin()));
+  ASSERT_EQ(v.probes.size(), in.probes.size());
+  EXPECT_EQ(std::memcmp(v.probes.data(), in.probes.data(), in.probes.size() * sizeof(Probe)), 0);
+  EXPECT_EQ(v.header.chunk_coord[2], 156);
+}
+
+TEST(ChunkFormat, SpansPointIntoTheBufferAligned) {
+  const std::vector<std::byte> file = encode_chunk(sample_chunk());
+  ChunkView v;
+  ASSERT_TRUE(parse(file, v));
+  const auto* lo = file.data();
+  EXPECT_GE(reinterpret_cast<const std::byte*>(v.probes.data()), lo);
+  EXPECT_LT(reinterpret_cast<const std::byte*>(v.probes.data()), lo + file.size());
+  EXPECT_EQ(reinterpret_cast<std::uintptr_t>(v.probes.data()) % 16, 0u);
+  EXPECT_EQ(reinterpret_cast<std::uintptr_t>(v.cells.data()) % 16, 0u);
+}
+
+TEST(ChunkFormat, EncodingIsDeterministic) {
+  EXPECT_EQ(encode_chunk(sample_chunk()), encode_chunk(sample_chunk()));
+}
+
+TEST(ChunkFormat, EmptyChunkIsValid) {
+  const std::int32_t coord[3] = {1, 2, 3};
+  ChunkView v;
+  ASSERT_TRUE(parse(encode_chunk(make_empty_chunk(coord, 6)), v));
+  EXPECT_EQ(v.cells.size(), 0u);
+  EXPECT_EQ(v.cell_lut.size(), 1u);
+  EXPECT_EQ(v.info.lattice_depth, 6u);
+}
+
+TEST(ChunkFormat, EveryTruncationIsAnErrorNeverACrash) {
+  const std::vector<std::byte> file = encode_chunk(sample_chunk());
+  for (std::size_t n = 0; n < file.size(); ++n) {
+    std::vector<std::byte> cut(file.begin(), file.begin() + std::ptrdiff_t(n));
+    ChunkView v;
+    const Status s = parse(cut, v);
+    EXPECT_FALSE(s.ok()) << "truncated to " << n << " bytes was accepted";
+    EXPECT_FALSE(s.message.empty());
+  }
+}
+
+TEST(ChunkFormat, EverySingleBitFlipIsDetected) {
+  const std::vector<std::byte> file = encode_chunk(sample_chunk());
+  std::size_t detected = 0;
+  for (std::size_t byte = 0; byte < file.size(); ++byte)
+    for (int bit = 0; bit < 8; ++bit) {
+      std::vector<std::byte> bad = file;
+      bad[byte] ^= std::byte(1u << bit);
+      ChunkView v;
+      if (!parse(bad, v).ok()) ++detected;
+      else ADD_FAILURE() << "flip of byte " << byte << " bit " << bit << " went unnoticed";
+    }
+  EXPECT_EQ(detected, file.size() * 8);
+}
+
+TEST(ChunkFormat, RandomMultiByteCorruptionNeverCrashes) {
+  const std::vector<std::byte> file = encode_chunk(sample_chunk());
+  std::mt19937 rng(1234);
+  for (int trial = 0; trial < 2000; ++trial) {
+    std::vector<std::byte> bad = file;
+    const int flips = 1 + int(rng() % 8);
+    for (int f = 0; f < flips; ++f) bad[rng() % bad.size()] = std::byte(rng() & 0xFF);
+    if (trial % 2) reseal(bad);  // half with valid header/table CRCs: structure checks must hold
+    ChunkView v;
+    const Status s = read_chunk(bad, {trial % 3 != 0}, v);
+    if (s.ok()) {  // whatever was accepted must be safe to index
+      for (const CellProbes& cp : v.cell_probes)
+        for (std::uint32_t p : cp.probe) EXPECT_TRUE(p == kInvalidIndex || p < v.probes.size());
+      for (std::uint32_t c : v.cell_lut) EXPECT_TRUE(c == kInvalidIndex || c < v.cells.size());
+    }
+  }
+}
+
+TEST(ChunkFormat, WrongMagicKindAndVersion) {
+  std::vector<std::byte> file = encode_chunk(sample_chunk());
+  ChunkView v;
+  std::vector<std::byte> bad = file;
+  bad[0] = std::byte('X');
+  EXPECT_EQ(parse(bad, v).code, ErrorCode::bad_magic);
+  bad = file;
+  std::memcpy(bad.data(), "PFMANIF", 7);
+  reseal(bad);
+  const Status kind = parse(bad, v);
+  EXPECT_EQ(kind.code, ErrorCode::bad_magic);
+  EXPECT_NE(kind.message.find("manifest"), std::string::npos) << kind.message;
+  bad = file;
+  poke<std::uint32_t>(bad, 8, 2);
+  reseal(bad);
+  const Status version = parse(bad, v);
+  EXPECT_EQ(version.code, ErrorCode::unsupported_version);
+  EXPECT_NE(version.message.find("version 2"), std::string::npos) << version.message;
+}
+
+TEST(ChunkFormat, OverlappingSectionsAreRejected) {
+  std::vector<std::byte> file = encode_chunk(sample_chunk());
+  std::uint64_t first_offset;
+  std::memcpy(&first_offset, file.data() + table_field(0, 8), 8);
+  poke<std::uint64_t>(file, table_field(1, 8), first_offset);  // section 1 starts on section 0
+  reseal(file);
+  ChunkView v;
+  const Status s = parse(file, v);
+  EXPECT_EQ(s.code, ErrorCode::bad_section_table);
+  EXPECT_NE(s.message.find("overlaps"), std::string::npos) << s.message;
+}
+
+TEST(ChunkFormat, SectionPastTheEndIsRejected) {
+  std::vector<std::byte> file = encode_chunk(sample_chunk());
+  poke<std::uint64_t>(file, table_field(4, 8), file.size() + 16);
+  reseal(file);
+  ChunkView v;
+  EXPECT_EQ(parse(file, v).code, ErrorCode::section_out_of_range);
+}
+
+TEST(ChunkFormat, CountsThatOverflowSizeArithmeticAreRejected) {
+  std::vector<std::byte> file = encode_chunk(sample_chunk());
+  // 2^61 elements of 8 bytes: the byte size wraps a 64-bit integer to 0.
+  poke<std::uint64_t>(file, table_field(1, 16), std::uint64_t(1) << 61);
+  reseal(file);
+  ChunkView v;
+  EXPECT_EQ(parse(file, v).code, ErrorCode::section_out_of_range);
+  file = encode_chunk(sample_chunk());
+  poke<std::uint64_t>(file, table_field(1, 16), std::numeric_limits<std::uint64_t>::max());
+  reseal(file);
+  EXPECT_EQ(parse(file, v).code, ErrorCode::section_out_of_range);
+  file = encode_chunk(sample_chunk());
+  poke<std::uint32_t>(file, 16, 0x7FFFFFFFu);  // section_count
+  reseal(file);
+  EXPECT_EQ(parse(file, v).code, ErrorCode::bad_header);
+}
+
+TEST(ChunkFormat, UnknownSectionsAreSkipped) {
+  ChunkData c = sample_chunk();
+  const std::uint32_t extra[4] = {1, 2, 3, 4};
+  const std::array<SectionData, 6> sections = {
+      section_of(kSectionChunkInfo, std::span<const ChunkInfo>(&c.info, 1)),
+      section_of(kSectionCells, std::span<const Cell>(c.cells)),
+      section_of(kSectionCellProbes, std::span<const CellProbes>(c.cell_probes)),
+      section_of(kSectionCellLut, std::span<const std::uint32_t>(c.cell_lut)),
+      section_of(kSectionProbes, std::span<const Probe>(c.probes)),
+      section_of(999u, std::span<const std::uint32_t>(extra, 4)),
+  };
+  const std::vector<std::byte> file = encode_container(FileKind::chunk, c.info.coord, 0, sections);
+  ChunkView v;
+  ASSERT_TRUE(parse(file, v));
+  ASSERT_EQ(v.unknown_sections.size(), 1u);
+  EXPECT_EQ(v.unknown_sections[0].entry.id, 999u);
+  EXPECT_EQ(v.probes.size(), 27u);
+}
+
+TEST(ChunkFormat, MissingSectionIsNamed) {
+  ChunkData c = sample_chunk();
+  const std::array<SectionData, 1> sections = {section_of(kSectionChunkInfo, std::span<const ChunkInfo>(&c.info, 1))};
+  ChunkView v;
+  const Status s = parse(encode_container(FileKind::chunk, c.info.coord, 0, sections), v);
+  EXPECT_EQ(s.code, ErrorCode::missing_section);
+  EXPECT_NE(s.message.find("CELLS"), std::string::npos) << s.message;
+}
+
+TEST(ChunkFormat, IndicesOutOfRangeAreRejected) {
+  ChunkView v;
+  ChunkData c = sample_chunk();
+  c.cell_probes[3].probe[5] = 27;  // one past the last probe
+  Status s = parse(encode_chunk(c), v);
+  EXPECT_EQ(s.code, ErrorCode::bad_value);
+  EXPECT_NE(s.message.find("cell 3 corner 5 names probe 27 (probe count 27)"), std::string::npos) << s.message;
+
+  c = sample_chunk();
+  c.cell_lut[2] = 8;
+  EXPECT_EQ(parse(encode_chunk(c), v).code, ErrorCode::bad_value);
+
+  c = sample_chunk();
+  c.cells[0].level = 2;  // deeper than lattice_depth 1
+  EXPECT_EQ(parse(encode_chunk(c), v).code, ErrorCode::bad_value);
+
+  c = sample_chunk();
+  c.cells[1].level = 0;  // a whole-chunk cell cannot start at lattice 1
+  EXPECT_EQ(parse(encode_chunk(c), v).code, ErrorCode::bad_value);
+
+  c = sample_chunk();
+  c.cell_lut.pop_back();  // LUT depth 1 needs 8 entries
+  EXPECT_EQ(parse(encode_chunk(c), v).code, ErrorCode::bad_section_size);
+
+  c = sample_chunk();
+  c.cell_probes.pop_back();
+  EXPECT_EQ(parse(encode_chunk(c), v).code, ErrorCode::bad_section_size);
+
+  c = sample_chunk();
+  c.info.lattice_depth = 17;
+  EXPECT_EQ(parse(encode_chunk(c), v).code, ErrorCode::bad_value);
+}
+
+TEST(ChunkFormat, ChecksumsCanBeSkippedAtLoad) {
+  std::vector<std::byte> file = encode_chunk(sample_chunk());
+  std::uint64_t probes_offset;
+  std::memcpy(&probes_offset, file.data() + table_field(4, 8), 8);
+  file[probes_offset] ^= std::byte(0x01);  // a float bit inside a probe position
+  ChunkView v;
+  EXPECT_EQ(read_chunk(file, {true}, v).code, ErrorCode::checksum_mismatch);
+  EXPECT_TRUE(read_chunk(file, {false}, v).ok());
+}

@@ -1,0 +1,71 @@
+// Builders for chunk files with real content, and a way to re-seal a file after a test
+// has edited its table or header on purpose (so structural checks, not CRCs, must catch it).
+#pragma once
+
+#include <cstring>
+#include <vector>
+
+#include "probeforge/formats/chunk.h"
+#include "probeforge/formats/crc32.h"
+
+namespace probeforge::testing {
+
+// A depth-1 chunk: 8 cells of level 1, 27 probes on the 3x3x3 corner lattice, LUT depth 1.
+inline formats::ChunkData sample_chunk(const std::int32_t coord[3] = nullptr) {
+  const std::int32_t origin[3] = {0, 0, 0};
+  formats::ChunkData c = formats::make_empty_chunk(coord ? coord : origin, 1);
+  c.info.cell_lut_depth = 1;
+  c.info.bounds_max_m[0] = c.info.bounds_max_m[1] = c.info.bounds_max_m[2] = 64;
+  c.cell_lut.assign(8, formats::kInvalidIndex);
+  for (int z = 0; z < 3; ++z)
+    for (int y = 0; y < 3; ++y)
+      for (int x = 0; x < 3; ++x) {
+        formats::Probe p{};
+        p.position_m[0] = 32.0f * x;
+        p.position_m[1] = 32.0f * y;
+        p.position_m[2] = 32.0f * z;
+        p.lattice[0] = c.info.coord[0] * 2 + x;
+        p.lattice[1] = c.info.coord[1] * 2 + y;
+        p.lattice[2] = c.info.coord[2] * 2 + z;
+        c.probes.push_back(p);
+      }
+  for (int z = 0; z < 2; ++z)
+    for (int y = 0; y < 2; ++y)
+      for (int x = 0; x < 2; ++x) {
+        formats::Cell cell{};
+        cell.lattice_min[0] = std::uint16_t(x);
+        cell.lattice_min[1] = std::uint16_t(y);
+        cell.lattice_min[2] = std::uint16_t(z);
+        cell.level = 1;
+        formats::CellProbes cp{};
+        for (int k = 0; k < 8; ++k)
+          cp.probe[k] = std::uint32_t((x + (k & 1)) + 3 * (y + ((k >> 1) & 1)) + 9 * (z + ((k >> 2) & 1)));
+        c.cell_lut[std::size_t(x + 2 * y + 4 * z)] = std::uint32_t(c.cells.size());
+        c.cells.push_back(cell);
+        c.cell_probes.push_back(cp);
+      }
+  return c;
+}
+
+// Recomputes the section table's and the header's CRCs (FORMAT.md offsets 48 and 52).
+inline void reseal(std::vector<std::byte>& file) {
+  if (file.size() < 64) return;
+  std::uint32_t count;
+  std::memcpy(&count, file.data() + 16, 4);
+  if (64 + std::uint64_t(count) * 32 > file.size()) count = 0;  // the parser rejects it anyway
+  const std::uint32_t table = formats::crc32(std::span<const std::byte>(file.data() + 64, std::size_t(count) * 32));
+  std::memcpy(file.data() + 48, &table, 4);
+  const std::uint32_t header = formats::crc32(std::span<const std::byte>(file.data(), 52));
+  std::memcpy(file.data() + 52, &header, 4);
+}
+
+// Byte offset of section table entry `i`, field at `field` (0 id, 4 element_size, 8 offset,
+// 16 count, 24 crc).
+inline std::size_t table_field(std::size_t i, std::size_t field) { return 64 + 32 * i + field; }
+
+template <class T>
+void poke(std::vector<std::byte>& file, std::size_t at, T value) {
+  std::memcpy(file.data() + at, &value, sizeof(T));
+}
+
+}  // namespace probeforge::testing

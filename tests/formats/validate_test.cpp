@@ -1,0 +1,141 @@
+#include "probeforge/formats/validate.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+#include "../support/temp_dir.h"
+#include "format_test_util.h"
+#include "probeforge/formats/crc32.h"
+#include "probeforge/formats/file_io.h"
+#include "probeforge/formats/manifest.h"
+
+using namespace probeforge::formats;
+using probeforge::testing::sample_chunk;
+using probeforge::testing::TempDir;
+
+namespace {
+
+ValidationReport validate(const ChunkData& c) {
+  const std::vector<std::byte> file = encode_chunk(c);
+  ChunkView v;
+  EXPECT_TRUE(read_chunk(file, {true}, v).ok());
+  ValidationReport r;
+  validate_chunk(v, "test.pfc", r);
+  return r;
+}
+
+bool mentions(const ValidationReport& r, const std::string& section, const std::string& text) {
+  for (const Problem& p : r.problems)
+    if (p.section == section && (p.message + " " + p.element).find(text) != std::string::npos) return true;
+  return false;
+}
+
+// Writes a baked folder of `chunks` with a matching manifest.
+void write_folder(const std::filesystem::path& dir, const std::vector<ChunkData>& chunks) {
+  Manifest m;
+  m.lattice_depth = chunks.empty() ? 0 : chunks[0].info.lattice_depth;
+  for (const ChunkData& c : chunks) {
+    const std::vector<std::byte> bytes = encode_chunk(c);
+    ManifestEntry e;
+    std::copy(c.info.coord, c.info.coord + 3, e.coord);
+    e.file_size = bytes.size();
+    e.file_crc32 = crc32(bytes);
+    e.file_name = canonical_chunk_file_name(c.info.coord);
+    ASSERT_TRUE(write_file_atomic(dir / e.file_name, bytes));
+    m.chunks.push_back(e);
+  }
+  ASSERT_TRUE(write_file_atomic(dir / kManifestFileName, encode_manifest(m)));
+}
+
+}  // namespace
+
+TEST(Validate, SampleChunkIsClean) {
+  const ValidationReport r = validate(sample_chunk());
+  EXPECT_TRUE(r.ok()) << r.problems.front().message;
+  EXPECT_EQ(r.probes_checked, 27u);
+  EXPECT_EQ(r.cells_checked, 8u);
+}
+
+TEST(Validate, NaNAndInfAreReported) {
+  ChunkData c = sample_chunk();
+  c.probes[4].position_m[1] = std::numeric_limits<float>::quiet_NaN();
+  c.probes[7].position_m[0] = std::numeric_limits<float>::infinity();
+  const ValidationReport r = validate(c);
+  EXPECT_TRUE(mentions(r, "PROBES", "probe 4"));
+  EXPECT_TRUE(mentions(r, "PROBES", "probe 7"));
+  c = sample_chunk();
+  c.info.bounds_max_m[2] = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_TRUE(mentions(validate(c), "CHUNK_INFO", "not finite"));
+}
+
+TEST(Validate, CornerProbeMustSitOnItsCorner) {
+  ChunkData c = sample_chunk();
+  std::swap(c.cell_probes[0].probe[0], c.cell_probes[0].probe[7]);
+  EXPECT_TRUE(mentions(validate(c), "CELL_PROBES", "cell 0"));
+}
+
+TEST(Validate, CellWithoutProbesIsReported) {
+  ChunkData c = sample_chunk();
+  for (std::uint32_t& p : c.cell_probes[6].probe) p = kInvalidIndex;
+  EXPECT_TRUE(mentions(validate(c), "CELL_PROBES", "no valid corner probe"));
+}
+
+TEST(Validate, LutEntryMustPointAtAContainingCell) {
+  ChunkData c = sample_chunk();
+  std::swap(c.cell_lut[0], c.cell_lut[7]);
+  const ValidationReport r = validate(c);
+  EXPECT_TRUE(mentions(r, "CELL_LUT", "entry 0"));
+  EXPECT_TRUE(mentions(r, "CELL_LUT", "entry 7"));
+}
+
+TEST(Validate, ProbeLatticeOutsideTheChunkIsReported) {
+  ChunkData c = sample_chunk();
+  c.probes[26].lattice[0] = 100;
+  EXPECT_TRUE(mentions(validate(c), "PROBES", "outside the chunk"));
+}
+
+TEST(Validate, ProblemsAreCappedPerSection) {
+  ChunkData c = sample_chunk();
+  for (Probe& p : c.probes) p.position_m[0] = std::numeric_limits<float>::quiet_NaN();
+  const ValidationReport r = validate(c);
+  EXPECT_EQ(r.problems.size(), 21u);  // 20 listed and one "7 more problems"
+  EXPECT_TRUE(mentions(r, "PROBES", "7 more problems"));
+}
+
+TEST(ValidateFolder, CleanFolder) {
+  TempDir dir;
+  const std::int32_t a[3] = {0, 0, 0}, b[3] = {1, 0, 0};
+  write_folder(dir.path(), {sample_chunk(a), sample_chunk(b)});
+  ValidationReport r;
+  validate_folder(dir.path(), r);
+  EXPECT_TRUE(r.ok()) << r.problems.front().message;
+  EXPECT_EQ(r.chunks_checked, 2u);
+}
+
+TEST(ValidateFolder, MissingStaleAndOrphanChunks) {
+  TempDir dir;
+  const std::int32_t a[3] = {0, 0, 0}, b[3] = {1, 0, 0}, c[3] = {2, 0, 0};
+  write_folder(dir.path(), {sample_chunk(a), sample_chunk(b)});
+  std::filesystem::remove(dir / "chunk_0_0_0.pfc");
+  ChunkData changed = sample_chunk(b);
+  changed.probes[0].position_m[0] = 0.5f;
+  ASSERT_TRUE(write_file_atomic(dir / "chunk_1_0_0.pfc", encode_chunk(changed)));
+  ASSERT_TRUE(write_file_atomic(dir / "chunk_2_0_0.pfc", encode_chunk(sample_chunk(c))));
+  ValidationReport r;
+  validate_folder(dir.path(), r);
+  ASSERT_EQ(r.problems.size(), 2u);
+  EXPECT_NE(r.problems[0].element.find("chunk_0_0_0.pfc"), std::string::npos);
+  EXPECT_NE(r.problems[1].message.find("stale"), std::string::npos);
+  ASSERT_EQ(r.warnings.size(), 1u);
+  EXPECT_NE(r.warnings[0].file.find("chunk_2_0_0.pfc"), std::string::npos);
+}
+
+TEST(ValidateFolder, MissingManifest) {
+  TempDir dir;
+  ValidationReport r;
+  validate_folder(dir.path(), r);
+  ASSERT_EQ(r.problems.size(), 1u);
+  EXPECT_EQ(r.problems[0].code, ErrorCode::io_error);
+}

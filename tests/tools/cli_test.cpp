@@ -1,0 +1,154 @@
+// Golden-behaviour tests of the real probeforge binary: exit codes, messages, JSON output.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+#include <nlohmann/json.hpp>
+
+#include "../support/temp_dir.h"
+#include "../support/test_scenes.h"
+
+using probeforge::testing::TempDir;
+
+namespace {
+
+struct CliRun {
+  int exit_code = -1;
+  std::string out;  // stdout and stderr, interleaved
+};
+
+CliRun probeforge_cli(const std::string& args, bool merge_stderr = true) {
+  const std::string cmd = std::string(PROBEFORGE_EXE) + " " + args + (merge_stderr ? " 2>&1" : " 2>/dev/null");
+  CliRun r;
+  FILE* p = ::popen(cmd.c_str(), "r");
+  if (!p) return r;
+  std::array<char, 4096> buf;
+  std::size_t n;
+  while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
+  const int status = ::pclose(p);
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+}  // namespace
+
+TEST(Cli, HelpAndVersion) {
+  CliRun r = probeforge_cli("--help");
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_NE(r.out.find("bake"), std::string::npos);
+  EXPECT_NE(r.out.find("Exit codes"), std::string::npos);
+  for (const char* sub : {"bake", "validate", "inspect"}) {
+    r = probeforge_cli(std::string(sub) + " --help");
+    EXPECT_EQ(r.exit_code, 0) << sub;
+    EXPECT_NE(r.out.find("Usage"), std::string::npos) << sub;
+  }
+  r = probeforge_cli("--version");
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_NE(r.out.find("probeforge 0."), std::string::npos);
+}
+
+TEST(Cli, UsageErrorsExitTwo) {
+  EXPECT_EQ(probeforge_cli("").exit_code, 2);
+  EXPECT_EQ(probeforge_cli("frobnicate").exit_code, 2);
+  EXPECT_EQ(probeforge_cli("bake").exit_code, 2);
+  EXPECT_EQ(probeforge_cli("bake x.glb").exit_code, 2);  // no -o
+  EXPECT_EQ(probeforge_cli("bake x.glb -o out --quality ultra").exit_code, 2);
+  EXPECT_EQ(probeforge_cli("--threads -3 validate x").exit_code, 2);
+}
+
+TEST(Cli, BakeValidateInspect) {
+  TempDir dir;
+  probeforge::bake::write_glb(probeforge::testing::box_scene({60, 1, 1}, {70, 2, 4}), dir / "scene.glb");
+  const std::string out = (dir / "out").string();
+  CliRun r = probeforge_cli("bake " + (dir / "scene.glb").string() + " -o " + out + " --report " +
+                         (dir / "report.json").string());
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_NE(r.out.find("wrote 2 chunks"), std::string::npos) << r.out;
+  std::ifstream report(dir / "report.json");
+  const nlohmann::json j = nlohmann::json::parse(report);
+  EXPECT_EQ(j["scene"]["triangles"], 12);
+
+  r = probeforge_cli("validate " + out);
+  EXPECT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_NE(r.out.find("ok: "), std::string::npos);
+  r = probeforge_cli("validate --json " + out, false);
+  EXPECT_EQ(r.exit_code, 0);
+  const nlohmann::json v = nlohmann::json::parse(r.out);
+  EXPECT_TRUE(v["ok"].get<bool>());
+  EXPECT_EQ(v["chunks_checked"], 2);
+
+  r = probeforge_cli("--json inspect " + out + "/chunk_1_0_0.pfc", false);
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  const nlohmann::json ins = nlohmann::json::parse(r.out);
+  EXPECT_EQ(ins["kind"], "chunk");
+  EXPECT_EQ(ins["chunk_coord"][0], 1);
+  EXPECT_EQ(ins["sections"].size(), 5u);
+  r = probeforge_cli("inspect " + out);
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_NE(r.out.find("2 chunks"), std::string::npos) << r.out;
+
+  r = probeforge_cli("bake --json --quiet " + (dir / "scene.glb").string() + " -o " + out, false);
+  ASSERT_EQ(r.exit_code, 0);
+  EXPECT_EQ(nlohmann::json::parse(r.out)["output"]["chunks"], 2);
+}
+
+TEST(Cli, CorruptChunkFailsValidationNamingTheFile) {
+  TempDir dir;
+  probeforge::bake::write_glb(probeforge::testing::box_scene(), dir / "scene.glb");
+  const std::string out = (dir / "out").string();
+  ASSERT_EQ(probeforge_cli("bake -q " + (dir / "scene.glb").string() + " -o " + out).exit_code, 0);
+  std::vector<std::byte> bytes = probeforge::testing::read_bytes(dir / "out" / "chunk_0_0_0.pfc");
+  bytes[100] ^= std::byte{1};
+  {
+    std::ofstream f(dir / "out" / "chunk_0_0_0.pfc", std::ios::binary);
+    f.write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(bytes.size()));
+  }
+  CliRun r = probeforge_cli("validate " + out);
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.out.find("chunk_0_0_0.pfc"), std::string::npos) << r.out;
+  r = probeforge_cli("validate " + out + "/chunk_0_0_0.pfc");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.out.find("checksum"), std::string::npos) << r.out;
+  r = probeforge_cli("inspect " + out + "/chunk_0_0_0.pfc");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.out.find("error: "), std::string::npos) << r.out;
+}
+
+TEST(Cli, BadInputsExitOneWithAMessageAndWriteNothing) {
+  TempDir dir;
+  auto doc = probeforge::testing::box_scene();
+  doc.json["accessors"][1]["count"] = 400;
+  probeforge::bake::write_glb(doc, dir / "bad.glb");
+  probeforge::testing::write_text(dir / "bad.json", "{\"scene\": \"scene.glb\", \"probes\": {\"min_spacing\": -2}}");
+  struct Case {
+    std::string input, fragment;
+  };
+  const Case cases[] = {
+      {(dir / "missing.glb").string(), "missing.glb: no such file"},
+      {(dir / "bad.glb").string(), "bad.glb: mesh 0 primitive 0 indices: accessor 1"},
+      {(dir / "bad.json").string(), "bad.json: probes.min_spacing: must be a number"},
+      {(dir / "missing.json").string(), "missing.json: cannot open settings file"},
+  };
+  for (const Case& c : cases) {
+    const CliRun r = probeforge_cli("bake " + c.input + " -o " + (dir / "out").string());
+    EXPECT_EQ(r.exit_code, 1) << c.input << ": " << r.out;
+    EXPECT_NE(r.out.find("error: "), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find(c.fragment), std::string::npos) << r.out;
+    EXPECT_FALSE(std::filesystem::exists(dir / "out")) << c.input;
+  }
+  const CliRun r = probeforge_cli("validate " + (dir / "nothing").string());
+  EXPECT_EQ(r.exit_code, 1);
+}
+
+TEST(Cli, ThreadCountDoesNotChangeOutput) {
+  TempDir dir;
+  probeforge::bake::write_glb(probeforge::testing::box_scene({-70, 1, 1}, {70, 2, 4}), dir / "scene.glb");
+  ASSERT_EQ(probeforge_cli("--threads 1 bake -q " + (dir / "scene.glb").string() + " -o " + (dir / "a").string()).exit_code, 0);
+  ASSERT_EQ(probeforge_cli("bake -q --threads 2 " + (dir / "scene.glb").string() + " -o " + (dir / "b").string()).exit_code, 0);
+  const auto names = probeforge::testing::files_in(dir / "a");
+  ASSERT_EQ(names, probeforge::testing::files_in(dir / "b"));
+  ASSERT_EQ(names.size(), 5u);  // x from -70 to 70 spans chunks -2..1, plus the manifest
+  for (const auto& n : names)
+    EXPECT_EQ(probeforge::testing::read_bytes(dir / "a" / n), probeforge::testing::read_bytes(dir / "b" / n)) << n;
+}

@@ -1,0 +1,19 @@
+// Each subcommand registers its options on the app and runs when selected.
+#pragma once
+
+#include <functional>
+
+#include <CLI/CLI.hpp>
+
+#include "cli_output.h"
+
+namespace probeforge::cli {
+
+// Returns the function that runs the subcommand once parsing has succeeded.
+using Runner = std::function<int()>;
+
+Runner add_bake_command(CLI::App& app, const GlobalOptions& global);
+Runner add_validate_command(CLI::App& app, const GlobalOptions& global);
+Runner add_inspect_command(CLI::App& app, const GlobalOptions& global);
+
+}  // namespace probeforge::cli
