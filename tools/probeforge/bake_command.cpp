@@ -47,6 +47,7 @@ Runner add_bake_command(CLI::App& app, const GlobalOptions& global) {
     options.output_dir = args->output;
     options.progress = [&progress](const bake::BakeProgress& p) { progress.update(p.pass, p.done, p.total); };
     bake::BakeResult result = bake::run_bake(settings, options);
+    progress.finish();
     nlohmann::json all_warnings = warnings;
     for (const std::string& w : result.warnings) all_warnings.push_back(w);
     result.report["warnings"] = all_warnings;

@@ -9,8 +9,11 @@ namespace probeforge::cli {
 
 Progress::Progress(const GlobalOptions& options) : enabled_(!options.quiet && ::isatty(STDERR_FILENO)) {}
 
-Progress::~Progress() {
+Progress::~Progress() { finish(); }
+
+void Progress::finish() {
   if (dirty_) std::fputs("\r\033[K", stderr);
+  dirty_ = false;
 }
 
 void Progress::update(const char* pass, std::size_t done, std::size_t total) {

@@ -25,6 +25,7 @@ class Progress {
   explicit Progress(const GlobalOptions& options);
   ~Progress();
   void update(const char* pass, std::size_t done, std::size_t total);
+  void finish();  // clears the line, so results print on a clean one
 
  private:
   bool enabled_ = false;
