@@ -3,12 +3,18 @@
 add_library(probeforge_bake STATIC
   src/bake.cpp
   src/bake_plan.cpp
+  src/chunk_assembly.cpp
   src/chunk_grid.cpp
   src/gltf_builder.cpp
   src/gltf_import.cpp
+  src/kill_volumes.cpp
   src/mesh_import.cpp
+  src/octree.cpp
+  src/probe_capture.cpp
+  src/probe_lattice.cpp
   src/scene.cpp
-  src/settings.cpp)
+  src/settings.cpp
+  src/triangle_box_overlap.cpp)
 add_library(probeforge::bake ALIAS probeforge_bake)
 set_target_properties(probeforge_bake PROPERTIES EXPORT_NAME bake OUTPUT_NAME probeforge_bake
   POSITION_INDEPENDENT_CODE ON)

@@ -14,7 +14,9 @@ probeforge_test(formats_tests
   formats/crc32_test.cpp
   formats/file_io_test.cpp
   formats/frozen_v1_test.cpp
+  formats/half_test.cpp
   formats/manifest_test.cpp
+  formats/octahedral_test.cpp
   formats/validate_test.cpp)
 target_link_libraries(formats_tests PRIVATE probeforge::formats)
 target_compile_definitions(formats_tests PRIVATE PROBEFORGE_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/formats/data")

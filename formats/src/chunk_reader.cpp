@@ -32,6 +32,8 @@ const char* chunk_section_name(std::uint32_t id) {
     case kSectionCellProbes: return "CELL_PROBES";
     case kSectionCellLut: return "CELL_LUT";
     case kSectionProbes: return "PROBES";
+    case kSectionProbeGBuffer: return "PROBE_GBUFFER";
+    case kSectionProbeDepth: return "PROBE_DEPTH";
   }
   return nullptr;
 }
@@ -88,11 +90,17 @@ Status read_chunk(std::span<const std::byte> file, const ChunkReadOptions& optio
   if (Status s = typed_section(c, kSectionCellProbes, out.cell_probes); !s) return s;
   if (Status s = typed_section(c, kSectionCellLut, out.cell_lut); !s) return s;
   if (Status s = typed_section(c, kSectionProbes, out.probes); !s) return s;
+  if (Status s = typed_section(c, kSectionProbeGBuffer, out.gbuffers); !s) return s;
+  if (Status s = typed_section(c, kSectionProbeDepth, out.depths); !s) return s;
 
   const std::uint64_t cell_count = out.cells.size();
   const std::uint64_t probe_count = out.probes.size();
   if (cell_count >= kInvalidIndex || probe_count >= kInvalidIndex)
     return Status::fail(ErrorCode::bad_section_size, "cell or probe count exceeds 2^32 - 2");
+  if (out.gbuffers.size() != probe_count || out.depths.size() != probe_count)
+    return Status::fail(ErrorCode::bad_section_size,
+                        "sections PROBE_GBUFFER and PROBE_DEPTH must hold one element per probe (" +
+                            std::to_string(probe_count) + ")");
   const std::uint32_t lattice_extent = 1u << ci.lattice_depth;
   for (std::size_t i = 0; i < out.cells.size(); ++i) {
     const Cell& cell = out.cells[i];

@@ -6,6 +6,8 @@
 
 #include "probeforge/formats/crc32.h"
 #include "probeforge/formats/file_io.h"
+#include "probeforge/formats/half.h"
+#include "probeforge/formats/octahedral.h"
 #include "probeforge/formats/manifest.h"
 
 namespace probeforge::formats {
@@ -52,26 +54,56 @@ void validate_chunk(const ChunkView& chunk, const std::string& file, ValidationR
   }
   {
     SectionProblems p{report, file, "PROBES"};
-    const float cell_m = kChunkSizeM / float(extent);
     for (std::size_t i = 0; i < chunk.probes.size(); ++i) {
       const Probe& probe = chunk.probes[i];
       const std::string element = "probe " + std::to_string(i);
-      if (!finite3(probe.position_m)) {
-        p.add(element, "position is NaN or Inf");
+      if (!finite3(probe.offset_m)) {
+        p.add(element, "offset is NaN or Inf");
         continue;
       }
       for (int a = 0; a < 3; ++a) {
         const std::int64_t local = std::int64_t(probe.lattice[a]) - std::int64_t(info.coord[a]) * extent;
         if (local < 0 || local > extent)
           p.add(element, "lattice key lies outside the chunk");
-        // A probe may be relocated by less than one finest cell... or half its own cell; the
-        // chunk edge is a bound no valid probe can leave.
-        const float lattice_pos = float(local) * cell_m;
-        if (std::fabs(probe.position_m[a] - lattice_pos) > kChunkSizeM * 0.5f)
-          p.add(element, "position is far from its lattice corner");
+        // Relocation moves a probe by at most 0.45 of an adjacent cell's edge, and no cell is
+        // larger than the chunk.
+        if (std::fabs(probe.offset_m[a]) > 0.45f * kChunkSizeM)
+          p.add(element, "offset from its lattice corner exceeds 0.45 x 64 m");
       }
       if (probe.flags & ~kProbeRelocated) p.add(element, "unknown flags");
       if (probe.reserved != 0) p.add(element, "reserved field is not zero");
+    }
+  }
+  {
+    SectionProblems p{report, file, "PROBE_GBUFFER"};
+    for (std::size_t i = 0; i < chunk.gbuffers.size(); ++i)
+      for (const GBufferTexel& t : chunk.gbuffers[i].texel) {
+        const float d = half_to_float(t.depth_half);
+        if (!std::isfinite(d) || d < 0) {
+          p.add("probe " + std::to_string(i), "depth is NaN, Inf or negative");
+          break;
+        }
+      }
+  }
+  {
+    SectionProblems p{report, file, "PROBE_DEPTH"};
+    for (std::size_t i = 0; i < chunk.depths.size(); ++i) {
+      const ProbeDepth& dm = chunk.depths[i];
+      bool bad_value = false, bad_border = false;
+      for (std::uint16_t h : dm.depth_half) {
+        const float d = half_to_float(h);
+        bad_value |= !std::isfinite(d) || d < 0;
+      }
+      // The border must repeat the texels across the octahedral map's edges.
+      for (int j = -1; j <= kDepthSide; ++j)
+        for (int k = -1; k <= kDepthSide; ++k) {
+          if (j >= 0 && j < kDepthSide && k >= 0 && k < kDepthSide) continue;
+          const auto w = octahedral_wrap(k, j, kDepthSide);
+          bad_border |= dm.depth_half[(j + 1) * kDepthStoredSide + (k + 1)] !=
+                        dm.depth_half[(w[1] + 1) * kDepthStoredSide + (w[0] + 1)];
+        }
+      if (bad_value) p.add("probe " + std::to_string(i), "depth is NaN, Inf or negative");
+      if (bad_border) p.add("probe " + std::to_string(i), "border texels do not repeat the wrapped map");
     }
   }
   {

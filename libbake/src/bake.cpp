@@ -1,10 +1,17 @@
 #include "probeforge/bake/bake.h"
 
 #include <chrono>
+#include <cmath>
+#include <mutex>
 #include <set>
 
 #include "probeforge/bake/bake_plan.h"
+#include "probeforge/bake/chunk_assembly.h"
 #include "probeforge/bake/chunk_grid.h"
+#include "probeforge/bake/kill_volumes.h"
+#include "probeforge/bake/octree.h"
+#include "probeforge/bake/probe_capture.h"
+#include "probeforge/bake/probe_lattice.h"
 #include "probeforge/bake/error.h"
 #include "probeforge/bake/mesh_import.h"
 #include "probeforge/formats/chunk.h"
@@ -74,6 +81,116 @@ BakeResult run_bake(const BakeSettings& settings, const BakeOptions& options) {
   }
   passes.push_back({{"name", "plan"}, {"wall_seconds", seconds_since(t)}});
 
+  // Octree by mark and sweep.
+  t = Clock::now();
+  OctreeInput octree_in;
+  octree_in.scene = &scene;
+  octree_in.chunks = coords;
+  octree_in.bounds_min = lo;
+  octree_in.bounds_max = hi;
+  octree_in.depth = depth;
+  if (settings.probes.filler_spacing_m > 0)
+    octree_in.filler_level = int(std::min<double>(depth, std::ceil(std::log2(64.0 / settings.probes.filler_spacing_m))));
+  if (settings.probes.refine_near_lights)
+    for (const Light& l : scene.lights)
+      if (l.type != LightType::directional && l.intensity > 0) octree_in.refine_points.push_back(l.position);
+  report_progress(options, "octree", 0, 1);
+  const Octree octree = build_octree(octree_in);
+  passes.push_back({{"name", "octree"}, {"wall_seconds", seconds_since(t)}, {"sweeps", octree.sweeps},
+                    {"leaves", octree.leaves.size()}});
+
+  // Probes at leaf corners, deduplicated on the lattice; kill volumes.
+  t = Clock::now();
+  const ProbeLattice lattice = build_probe_lattice(octree);
+  const std::vector<KillBox> kill_boxes = collect_kill_volumes(scene, settings);
+  const double cell_m = 64.0 / double(1u << depth);
+  std::vector<ProbeOutcome> outcomes(lattice.keys.size());
+  std::vector<ProbeToCapture> to_capture;
+  std::vector<std::size_t> capture_index;  // to_capture[i] is probe capture_index[i]
+  std::size_t killed = 0;
+  for (std::size_t p = 0; p < lattice.keys.size(); ++p) {
+    const Vec3d pos = lattice_position(lattice.keys[p], depth);
+    bool kill = false;
+    for (const KillBox& k : kill_boxes) kill = kill || inside_kill_box(k, pos);
+    if (kill) {
+      ++killed;
+      continue;
+    }
+    const double edge_m = cell_m * double(leaf_edge(depth, lattice.finest_adjacent_level[p]));
+    to_capture.push_back({pos, lattice.keys[p], 0.45 * edge_m});
+    capture_index.push_back(p);
+  }
+  passes.push_back({{"name", "probes"}, {"wall_seconds", seconds_since(t)}});
+
+  // G-buffer capture, with relocation of probes inside geometry.
+  t = Clock::now();
+  CaptureOptions capture_options;
+  capture_options.quality = capture_quality(settings.quality);
+  capture_options.backface_threshold = settings.probes.backface_threshold;
+  if (plan.enabled(formats::kChannelSun)) {
+    if (settings.sun) {
+      capture_options.sun_direction = settings.sun->direction;
+    } else {
+      for (const Light& l : scene.lights)
+        if (l.type == LightType::directional) {
+          capture_options.sun_direction = Vec3d{-l.direction[0], -l.direction[1], -l.direction[2]};
+          break;
+        }
+    }
+  }
+  report_progress(options, "capture", 0, to_capture.size());
+  const auto bvh_start = Clock::now();
+  const RayScene rays(scene);
+  const double bvh_seconds = seconds_since(bvh_start);
+  std::vector<CapturedProbe> captured(to_capture.size());
+  CaptureStats ray_stats;
+  std::mutex progress_mutex;
+  const std::size_t step = std::max<std::size_t>(1, to_capture.size() / 100);
+  capture_probes(rays, scene, to_capture, capture_options, captured, ray_stats, [&](std::size_t done) {
+    if (done % step != 0 && done != to_capture.size()) return;
+    std::lock_guard<std::mutex> lock(progress_mutex);
+    report_progress(options, "capture", done, to_capture.size());
+  });
+  const double capture_seconds = seconds_since(t);
+  std::size_t relocated = 0, inside = 0;
+  for (std::size_t i = 0; i < captured.size(); ++i) {
+    ProbeOutcome& o = outcomes[capture_index[i]];
+    if (captured[i].inside) {
+      ++inside;
+      continue;
+    }
+    o.kept = true;
+    o.relocated = captured[i].relocated;
+    relocated += o.relocated;
+    o.offset = captured[i].offset;
+    o.gbuffer = &captured[i].gbuffer;
+    o.depth = &captured[i].depth;
+  }
+  const double capture_ray_seconds = std::max(capture_seconds - bvh_seconds, 1e-9);
+  passes.push_back({{"name", "capture"},
+                    {"wall_seconds", capture_seconds},
+                    {"bvh_build_seconds", bvh_seconds},
+                    {"rays", ray_stats.total()},
+                    {"gbuffer_rays", ray_stats.gbuffer_rays.load()},
+                    {"depth_rays", ray_stats.depth_rays.load()},
+                    {"sun_rays", ray_stats.sun_rays.load()},
+                    {"relocation_rays", ray_stats.relocation_rays.load()},
+                    {"rays_per_s", double(ray_stats.total()) / capture_ray_seconds},
+                    {"gbuffer_rays_per_texel", capture_options.quality.gbuffer_rays_per_texel},
+                    {"depth_rays_per_texel", capture_options.quality.depth_rays_per_texel}});
+
+  // Channels stored: what the plan enabled and the capture really produced.
+  std::uint32_t channel_mask = 0;
+  if (plan.enabled(formats::kChannelSky)) channel_mask |= formats::kChannelSky;
+  if (capture_options.sun_direction) channel_mask |= formats::kChannelSun;
+  if (rays.has_water()) channel_mask |= formats::kChannelWater;
+
+  t = Clock::now();
+  AssemblyStats assembly;
+  const std::vector<formats::ChunkData> chunk_data =
+      assemble_chunks(octree, lattice, outcomes, coords, lo, hi, channel_mask, assembly);
+  passes.push_back({{"name", "prune"}, {"wall_seconds", seconds_since(t)}});
+
   // Nothing below may fail on the input: every check happened above, so a bad scene or bad
   // settings leave the output folder untouched.
   t = Clock::now();
@@ -83,28 +200,21 @@ BakeResult run_bake(const BakeSettings& settings, const BakeOptions& options) {
     throw Error(options.output_dir.string() + ": cannot create the output folder");
   formats::Manifest manifest;
   manifest.lattice_depth = depth;
-  // Channels are stored only once their data is: probe capture and lighting write them.
-  manifest.channel_mask = 0;
-  for (std::size_t i = 0; i < coords.size(); ++i) {
-    const std::int32_t coord[3] = {coords[i][0], coords[i][1], coords[i][2]};
-    formats::ChunkData chunk = formats::make_empty_chunk(coord, depth);
-    for (int a = 0; a < 3; ++a) {
-      const double origin = double(coord[a]) * 64.0;
-      chunk.info.bounds_min_m[a] = float(std::clamp(lo[a] - origin, 0.0, 64.0));
-      chunk.info.bounds_max_m[a] = float(std::clamp(hi[a] - origin, 0.0, 64.0));
-    }
+  manifest.channel_mask = channel_mask;
+  for (std::size_t i = 0; i < chunk_data.size(); ++i) {
+    const formats::ChunkData& chunk = chunk_data[i];
     const std::vector<std::byte> bytes = formats::encode_chunk(chunk);
     formats::ManifestEntry entry;
-    std::copy(coord, coord + 3, entry.coord);
+    std::copy(chunk.info.coord, chunk.info.coord + 3, entry.coord);
     entry.channel_mask = chunk.channel_mask;
     entry.file_size = bytes.size();
     entry.file_crc32 = formats::crc32(bytes);
-    entry.file_name = formats::canonical_chunk_file_name(coord);
+    entry.file_name = formats::canonical_chunk_file_name(chunk.info.coord);
     if (formats::Status s = formats::write_file_atomic(options.output_dir / entry.file_name, bytes); !s)
       throw Error(s.message);
     result.bytes_written += bytes.size();
     manifest.chunks.push_back(std::move(entry));
-    report_progress(options, "write", i + 1, coords.size());
+    report_progress(options, "write", i + 1, chunk_data.size());
   }
   const std::vector<std::byte> manifest_bytes = formats::encode_manifest(manifest);
   if (formats::Status s =
@@ -128,6 +238,23 @@ BakeResult run_bake(const BakeSettings& settings, const BakeOptions& options) {
   r["scene"] = scene_summary(scene);
   r["plan"] = plan_to_json(plan);
   r["lattice_depth"] = depth;
+  nlohmann::json per_level = nlohmann::json::array();
+  for (std::size_t level = 0; level < octree.leaves_per_level.size(); ++level)
+    per_level.push_back({{"level", level}, {"edge_m", 64.0 / double(1u << level)}, {"leaves", octree.leaves_per_level[level]}});
+  r["cells"] = {{"generated", octree.leaves.size()},
+                {"removed_no_valid_probe", assembly.cells_removed},
+                {"kept", assembly.cells_kept},
+                {"per_level", per_level}};
+  std::vector<std::size_t> probes_per_level(depth + 1, 0);
+  for (std::size_t p = 0; p < lattice.keys.size(); ++p)
+    if (outcomes[p].kept) probes_per_level[lattice.finest_adjacent_level[p]] += 1;
+  r["probes"] = {{"generated", lattice.keys.size()},
+                 {"removed_kill_volume", killed},
+                 {"removed_inside_geometry", inside},
+                 {"relocated", relocated},
+                 {"kept", lattice.keys.size() - killed - inside},
+                 {"stored_records", assembly.probe_records},
+                 {"kept_per_finest_adjacent_level", probes_per_level}};
   r["finest_cell_m"] = 64.0 / double(1u << depth);
   r["passes"] = passes;
   r["output"] = {{"folder", options.output_dir.string()},

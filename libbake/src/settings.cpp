@@ -162,8 +162,8 @@ BakeSettings parse_settings(const nlohmann::json& j, const std::string& source, 
   if (r.has("probes")) {
     Reader p(r.raw("probes"), source, "probes", warnings);
     s.probes.min_spacing_m = p.number("min_spacing", s.probes.min_spacing_m, kMinSpacingLimitM, 64.0,
-                                      "from 0.0009765625 (64 m / 2^16) to 64");
-    s.probes.max_depth = p.integer("max_depth", s.probes.max_depth, -1, 16);  // -1: no cap
+                                      "from 0.25 (64 m / 2^8) to 64");
+    s.probes.max_depth = p.integer("max_depth", s.probes.max_depth, -1, int(kMaxBakeDepth));  // -1: no cap
     s.probes.filler_spacing_m = p.number("filler_spacing", s.probes.filler_spacing_m, 0.0, 64.0, "from 0 (off) to 64");
     s.probes.backface_threshold = p.number("backface_threshold", s.probes.backface_threshold, 0.0, 1.0, "from 0 to 1");
     s.probes.refine_near_lights = p.boolean("refine_near_lights", s.probes.refine_near_lights);
@@ -268,7 +268,7 @@ nlohmann::json settings_to_json(const BakeSettings& s) {
 std::uint32_t lattice_depth(const ProbeSettings& probes) {
   std::uint32_t depth = 0;
   // 64 / 2^(k+1) >= spacing, compared exactly: both sides are dyadic or the user's double.
-  while (depth < 16 && 64.0 / double(1u << (depth + 1)) >= probes.min_spacing_m) ++depth;
+  while (depth < kMaxBakeDepth && 64.0 / double(1u << (depth + 1)) >= probes.min_spacing_m) ++depth;
   if (probes.max_depth >= 0) depth = std::min(depth, std::uint32_t(probes.max_depth));
   return depth;
 }

@@ -143,7 +143,7 @@ TEST(GltfImport, LightsMaterialsAndExtras) {
   add_light(doc, "sun", "directional", {1, 1, 1}, 3, {0, 0, 0}, {-0.70710678118654752, 0, 0, 0.70710678118654752});
   add_light(doc, "spot", "spot", {1, 1, 1}, 5, {0, 3, 0});
   doc.json["materials"][0]["extras"] = {{"water", true}, {"note", "pool"}};
-  doc.json["nodes"][0]["extras"] = {{"kill_volume", true}};
+  doc.json["nodes"][0]["extras"] = {{"lod_bias", 2}};
   Scene s;
   ASSERT_EQ(import_error(doc, &s), "");
   ASSERT_EQ(s.lights.size(), 3u);
@@ -159,7 +159,21 @@ TEST(GltfImport, LightsMaterialsAndExtras) {
   EXPECT_FLOAT_EQ(s.lights[2].outer_cone_rad, 0.6f);
   EXPECT_TRUE(s.materials[0].water);
   EXPECT_EQ(s.materials[0].extras["note"], "pool");
-  EXPECT_EQ(s.nodes[0].extras["kill_volume"], true);
+  EXPECT_EQ(s.nodes[0].extras["lod_bias"], 2);
+}
+
+TEST(GltfImport, KillVolumeNodesAreNotGeometry) {
+  GltfDocument doc = box_scene();
+  std::vector<Vec3f> p;
+  std::vector<std::uint32_t> idx;
+  append_box(p, idx, {-1, -1, -1}, {1, 1, 1});
+  const int proxy = add_triangle_mesh(doc, "proxy", p, idx);
+  add_node(doc, "kill", proxy, {10, 0, 0}, -1, {{"kill_volume", true}});
+  Scene s;
+  ASSERT_EQ(import_error(doc, &s), "");
+  EXPECT_EQ(s.triangles.size(), 12u);  // the proxy cube is not baked
+  ASSERT_EQ(s.nodes.size(), 2u);
+  EXPECT_EQ(s.nodes[1].world_from_node[12], 10.0);
 }
 
 TEST(GltfImport, GltfWithEmbeddedBuffer) {

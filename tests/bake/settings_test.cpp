@@ -37,7 +37,7 @@ TEST(Settings, DefaultsAreTheDocumentedOnes) {
 TEST(Settings, LatticeDepth) {
   ProbeSettings p;
   for (auto [spacing, depth] : {std::pair{64.0, 0u}, std::pair{63.9, 0u}, std::pair{32.0, 1u}, std::pair{1.5, 5u},
-                                std::pair{1.0, 6u}, std::pair{0.25, 8u}, std::pair{64.0 / 65536.0, 16u}}) {
+                                std::pair{1.0, 6u}, std::pair{0.25, 8u}, std::pair{0.1, 8u}}) {
     p.min_spacing_m = spacing;
     EXPECT_EQ(lattice_depth(p), depth) << spacing;
   }

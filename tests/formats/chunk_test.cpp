@@ -38,6 +38,10 @@ TEST(ChunkFormat, RoundTripsEverySection) {
   EXPECT_TRUE(std::equal(v.cell_lut.begin(), v.cell_lut.end(), in.cell_lut.begin()));
   ASSERT_EQ(v.probes.size(), in.probes.size());
   EXPECT_EQ(std::memcmp(v.probes.data(), in.probes.data(), in.probes.size() * sizeof(Probe)), 0);
+  ASSERT_EQ(v.gbuffers.size(), in.gbuffers.size());
+  EXPECT_EQ(std::memcmp(v.gbuffers.data(), in.gbuffers.data(), in.gbuffers.size() * sizeof(ProbeGBuffer)), 0);
+  ASSERT_EQ(v.depths.size(), in.depths.size());
+  EXPECT_EQ(std::memcmp(v.depths.data(), in.depths.data(), in.depths.size() * sizeof(ProbeDepth)), 0);
   EXPECT_EQ(v.header.chunk_coord[2], 156);
 }
 
@@ -68,9 +72,8 @@ TEST(ChunkFormat, EmptyChunkIsValid) {
 TEST(ChunkFormat, EveryTruncationIsAnErrorNeverACrash) {
   const std::vector<std::byte> file = encode_chunk(sample_chunk());
   for (std::size_t n = 0; n < file.size(); ++n) {
-    std::vector<std::byte> cut(file.begin(), file.begin() + std::ptrdiff_t(n));
     ChunkView v;
-    const Status s = parse(cut, v);
+    const Status s = read_chunk(std::span<const std::byte>(file.data(), n), {true}, v);
     EXPECT_FALSE(s.ok()) << "truncated to " << n << " bytes was accepted";
     EXPECT_FALSE(s.message.empty());
   }
@@ -78,16 +81,27 @@ TEST(ChunkFormat, EveryTruncationIsAnErrorNeverACrash) {
 
 TEST(ChunkFormat, EverySingleBitFlipIsDetected) {
   const std::vector<std::byte> file = encode_chunk(sample_chunk());
-  std::size_t detected = 0;
-  for (std::size_t byte = 0; byte < file.size(); ++byte)
+  // Every bit of the header, the table, the small sections and the padding; every 61st byte
+  // of the large per-probe sections (their CRC covers every byte alike).
+  std::uint64_t big_begin, big_end, end_of_depth_count;
+  std::memcpy(&big_begin, file.data() + table_field(5, 8), 8);
+  std::memcpy(&end_of_depth_count, file.data() + table_field(6, 16), 8);
+  std::memcpy(&big_end, file.data() + table_field(6, 8), 8);
+  big_end += end_of_depth_count * sizeof(ProbeDepth);
+  std::size_t tried = 0, detected = 0;
+  for (std::size_t byte = 0; byte < file.size(); ++byte) {
+    if (byte >= big_begin && byte < big_end && byte % 61 != 0) continue;
     for (int bit = 0; bit < 8; ++bit) {
+      ++tried;
       std::vector<std::byte> bad = file;
       bad[byte] ^= std::byte(1u << bit);
       ChunkView v;
       if (!parse(bad, v).ok()) ++detected;
       else ADD_FAILURE() << "flip of byte " << byte << " bit " << bit << " went unnoticed";
     }
-  EXPECT_EQ(detected, file.size() * 8);
+  }
+  EXPECT_EQ(detected, tried);
+  EXPECT_GT(tried, 8000u);
 }
 
 TEST(ChunkFormat, RandomMultiByteCorruptionNeverCrashes) {
@@ -142,7 +156,7 @@ TEST(ChunkFormat, OverlappingSectionsAreRejected) {
 
 TEST(ChunkFormat, SectionPastTheEndIsRejected) {
   std::vector<std::byte> file = encode_chunk(sample_chunk());
-  poke<std::uint64_t>(file, table_field(4, 8), file.size() + 16);
+  poke<std::uint64_t>(file, table_field(6, 8), file.size() + 16);
   reseal(file);
   ChunkView v;
   EXPECT_EQ(parse(file, v).code, ErrorCode::section_out_of_range);
@@ -168,12 +182,14 @@ TEST(ChunkFormat, CountsThatOverflowSizeArithmeticAreRejected) {
 TEST(ChunkFormat, UnknownSectionsAreSkipped) {
   ChunkData c = sample_chunk();
   const std::uint32_t extra[4] = {1, 2, 3, 4};
-  const std::array<SectionData, 6> sections = {
+  const std::array<SectionData, 8> sections = {
       section_of(kSectionChunkInfo, std::span<const ChunkInfo>(&c.info, 1)),
       section_of(kSectionCells, std::span<const Cell>(c.cells)),
       section_of(kSectionCellProbes, std::span<const CellProbes>(c.cell_probes)),
       section_of(kSectionCellLut, std::span<const std::uint32_t>(c.cell_lut)),
       section_of(kSectionProbes, std::span<const Probe>(c.probes)),
+      section_of(kSectionProbeGBuffer, std::span<const ProbeGBuffer>(c.gbuffers)),
+      section_of(kSectionProbeDepth, std::span<const ProbeDepth>(c.depths)),
       section_of(999u, std::span<const std::uint32_t>(extra, 4)),
   };
   const std::vector<std::byte> file = encode_container(FileKind::chunk, c.info.coord, 0, sections);
@@ -182,6 +198,16 @@ TEST(ChunkFormat, UnknownSectionsAreSkipped) {
   ASSERT_EQ(v.unknown_sections.size(), 1u);
   EXPECT_EQ(v.unknown_sections[0].entry.id, 999u);
   EXPECT_EQ(v.probes.size(), 27u);
+}
+
+TEST(ChunkFormat, PerProbeSectionsMustMatchTheProbeCount) {
+  ChunkData c = sample_chunk();
+  c.depths.pop_back();
+  ChunkView v;
+  EXPECT_EQ(parse(encode_chunk(c), v).code, ErrorCode::bad_section_size);
+  c = sample_chunk();
+  c.gbuffers.push_back(c.gbuffers[0]);
+  EXPECT_EQ(parse(encode_chunk(c), v).code, ErrorCode::bad_section_size);
 }
 
 TEST(ChunkFormat, MissingSectionIsNamed) {
@@ -230,7 +256,7 @@ TEST(ChunkFormat, ChecksumsCanBeSkippedAtLoad) {
   std::vector<std::byte> file = encode_chunk(sample_chunk());
   std::uint64_t probes_offset;
   std::memcpy(&probes_offset, file.data() + table_field(4, 8), 8);
-  file[probes_offset] ^= std::byte(0x01);  // a float bit inside a probe position
+  file[probes_offset] ^= std::byte(0x01);  // a float bit inside a probe offset
   ChunkView v;
   EXPECT_EQ(read_chunk(file, {true}, v).code, ErrorCode::checksum_mismatch);
   EXPECT_TRUE(read_chunk(file, {false}, v).ok());

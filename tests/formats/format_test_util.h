@@ -7,6 +7,8 @@
 
 #include "probeforge/formats/chunk.h"
 #include "probeforge/formats/crc32.h"
+#include "probeforge/formats/half.h"
+#include "probeforge/formats/octahedral.h"
 
 namespace probeforge::testing {
 
@@ -21,13 +23,25 @@ inline formats::ChunkData sample_chunk(const std::int32_t coord[3] = nullptr) {
     for (int y = 0; y < 3; ++y)
       for (int x = 0; x < 3; ++x) {
         formats::Probe p{};
-        p.position_m[0] = 32.0f * x;
-        p.position_m[1] = 32.0f * y;
-        p.position_m[2] = 32.0f * z;
         p.lattice[0] = c.info.coord[0] * 2 + x;
         p.lattice[1] = c.info.coord[1] * 2 + y;
         p.lattice[2] = c.info.coord[2] * 2 + z;
         c.probes.push_back(p);
+        // Data that differs per probe and texel, with a correctly wrapped depth border.
+        formats::ProbeGBuffer g{};
+        for (int t = 0; t < 256; ++t) {
+          g.texel[t].albedo_rgb565 = std::uint16_t(t * 97 + x);
+          g.texel[t].sky_visibility = std::uint8_t(t);
+          g.texel[t].depth_half = formats::float_to_half(1.0f + float(t) / 16.0f + float(y));
+        }
+        c.gbuffers.push_back(g);
+        formats::ProbeDepth d{};
+        for (int j = -1; j <= 24; ++j)
+          for (int i = -1; i <= 24; ++i) {
+            const auto w = formats::octahedral_wrap(i, j, 24);
+            d.depth_half[(j + 1) * 26 + (i + 1)] = formats::float_to_half(0.5f + float(w[0] + 24 * w[1]) / 64.0f + float(z));
+          }
+        c.depths.push_back(d);
       }
   for (int z = 0; z < 2; ++z)
     for (int y = 0; y < 2; ++y)

@@ -60,8 +60,8 @@ TEST(Validate, SampleChunkIsClean) {
 
 TEST(Validate, NaNAndInfAreReported) {
   ChunkData c = sample_chunk();
-  c.probes[4].position_m[1] = std::numeric_limits<float>::quiet_NaN();
-  c.probes[7].position_m[0] = std::numeric_limits<float>::infinity();
+  c.probes[4].offset_m[1] = std::numeric_limits<float>::quiet_NaN();
+  c.probes[7].offset_m[0] = std::numeric_limits<float>::infinity();
   const ValidationReport r = validate(c);
   EXPECT_TRUE(mentions(r, "PROBES", "probe 4"));
   EXPECT_TRUE(mentions(r, "PROBES", "probe 7"));
@@ -90,6 +90,17 @@ TEST(Validate, LutEntryMustPointAtAContainingCell) {
   EXPECT_TRUE(mentions(r, "CELL_LUT", "entry 7"));
 }
 
+TEST(Validate, BadDepthsAndBordersAreReported) {
+  ChunkData c = sample_chunk();
+  c.depths[3].depth_half[0] ^= 1;  // a border texel no longer repeats its wrapped twin
+  c.depths[5].depth_half[100] = 0x7E00;  // NaN
+  c.gbuffers[6].texel[9].depth_half = 0xBC00;  // -1
+  const ValidationReport r = validate(c);
+  EXPECT_TRUE(mentions(r, "PROBE_DEPTH", "probe 3"));
+  EXPECT_TRUE(mentions(r, "PROBE_DEPTH", "NaN"));
+  EXPECT_TRUE(mentions(r, "PROBE_GBUFFER", "probe 6"));
+}
+
 TEST(Validate, ProbeLatticeOutsideTheChunkIsReported) {
   ChunkData c = sample_chunk();
   c.probes[26].lattice[0] = 100;
@@ -98,7 +109,7 @@ TEST(Validate, ProbeLatticeOutsideTheChunkIsReported) {
 
 TEST(Validate, ProblemsAreCappedPerSection) {
   ChunkData c = sample_chunk();
-  for (Probe& p : c.probes) p.position_m[0] = std::numeric_limits<float>::quiet_NaN();
+  for (Probe& p : c.probes) p.offset_m[0] = std::numeric_limits<float>::quiet_NaN();
   const ValidationReport r = validate(c);
   EXPECT_EQ(r.problems.size(), 21u);  // 20 listed and one "7 more problems"
   EXPECT_TRUE(mentions(r, "PROBES", "7 more problems"));
@@ -120,7 +131,7 @@ TEST(ValidateFolder, MissingStaleAndOrphanChunks) {
   write_folder(dir.path(), {sample_chunk(a), sample_chunk(b)});
   std::filesystem::remove(dir / "chunk_0_0_0.pfc");
   ChunkData changed = sample_chunk(b);
-  changed.probes[0].position_m[0] = 0.5f;
+  changed.probes[0].offset_m[0] = 0.5f;  // same size, other bytes
   ASSERT_TRUE(write_file_atomic(dir / "chunk_1_0_0.pfc", encode_chunk(changed)));
   ASSERT_TRUE(write_file_atomic(dir / "chunk_2_0_0.pfc", encode_chunk(sample_chunk(c))));
   ValidationReport r;

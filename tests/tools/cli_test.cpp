@@ -83,7 +83,7 @@ TEST(Cli, BakeValidateInspect) {
   const nlohmann::json ins = nlohmann::json::parse(r.out);
   EXPECT_EQ(ins["kind"], "chunk");
   EXPECT_EQ(ins["chunk_coord"][0], 1);
-  EXPECT_EQ(ins["sections"].size(), 5u);
+  EXPECT_EQ(ins["sections"].size(), 7u);
   r = probeforge_cli("inspect " + out);
   EXPECT_EQ(r.exit_code, 0);
   EXPECT_NE(r.out.find("2 chunks"), std::string::npos) << r.out;
@@ -144,8 +144,10 @@ TEST(Cli, BadInputsExitOneWithAMessageAndWriteNothing) {
 TEST(Cli, ThreadCountDoesNotChangeOutput) {
   TempDir dir;
   probeforge::bake::write_glb(probeforge::testing::box_scene({-70, 1, 1}, {70, 2, 4}), dir / "scene.glb");
-  ASSERT_EQ(probeforge_cli("--threads 1 bake -q " + (dir / "scene.glb").string() + " -o " + (dir / "a").string()).exit_code, 0);
-  ASSERT_EQ(probeforge_cli("bake -q --threads 2 " + (dir / "scene.glb").string() + " -o " + (dir / "b").string()).exit_code, 0);
+  probeforge::testing::write_text(dir / "s.json", R"({"scene": "scene.glb", "probes": {"min_spacing": 4}, "quality": "draft"})");
+  const std::string in = (dir / "s.json").string();
+  ASSERT_EQ(probeforge_cli("--threads 1 bake -q " + in + " -o " + (dir / "a").string()).exit_code, 0);
+  ASSERT_EQ(probeforge_cli("bake -q --threads 2 " + in + " -o " + (dir / "b").string()).exit_code, 0);
   const auto names = probeforge::testing::files_in(dir / "a");
   ASSERT_EQ(names, probeforge::testing::files_in(dir / "b"));
   ASSERT_EQ(names.size(), 5u);  // x from -70 to 70 spans chunks -2..1, plus the manifest

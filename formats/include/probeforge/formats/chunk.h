@@ -27,6 +27,8 @@ enum ChunkSectionId : std::uint32_t {
   kSectionCellProbes = 3,
   kSectionCellLut = 4,
   kSectionProbes = 5,
+  kSectionProbeGBuffer = 6,
+  kSectionProbeDepth = 7,
 };
 
 // The name FORMAT.md uses for a section id ("CHUNK_INFO"), or nullptr when unknown.
@@ -76,15 +78,39 @@ struct CellProbes {
 };
 static_assert(sizeof(CellProbes) == 32);
 
-// PROBES: one element per probe.
+// PROBES: one element per probe. The probe sits at its lattice corner plus offset_m, so a
+// probe on a chunk border is stored bit for bit the same in both chunks.
 struct Probe {
-  float position_m[3];       // chunk-local; differs from the lattice corner if relocated
+  float offset_m[3];         // from its lattice corner; non-zero only if relocated
   std::int32_t lattice[3];   // world lattice coordinate of its corner (the dedupe key)
   std::uint32_t flags;       // kProbeRelocated, ...
   std::uint32_t reserved;    // zero
 };
 static_assert(sizeof(Probe) == 32);
 inline constexpr std::uint32_t kProbeRelocated = 1u << 0;
+
+// One G-buffer texel, 8 bytes (FORMAT.md, "PROBE_GBUFFER").
+struct GBufferTexel {
+  std::uint16_t albedo_rgb565;  // linear albedo, 5:6:5 bits
+  std::uint8_t normal_oct[2];   // octahedral-encoded mean surface normal, unorm8 of [-1, 1]
+  std::uint8_t sky_visibility;  // unorm8: fraction of the texel's rays that escape
+  std::uint8_t sun_visibility;  // unorm8: fraction of its surface hits that see the sun
+  std::uint16_t depth_half;     // binary16 mean radial distance of hits (water included), m
+};
+static_assert(sizeof(GBufferTexel) == 8);
+
+// PROBE_GBUFFER: per probe, 16 x 16 texels of the octahedral map (octahedral.h).
+struct ProbeGBuffer {
+  GBufferTexel texel[16 * 16];
+};
+static_assert(sizeof(ProbeGBuffer) == 2048);
+
+// PROBE_DEPTH: per probe, the 24 x 24 radial depth map excluding water with its one-texel
+// wrapped border: 26 x 26 binary16 distances in metres (65504 where no ray hit).
+struct ProbeDepth {
+  std::uint16_t depth_half[26 * 26];
+};
+static_assert(sizeof(ProbeDepth) == 1352);
 
 // A parsed chunk; the spans point into the buffer given to read_chunk.
 struct ChunkView {
@@ -94,6 +120,8 @@ struct ChunkView {
   std::span<const CellProbes> cell_probes;
   std::span<const std::uint32_t> cell_lut;  // x fastest, then y, then z
   std::span<const Probe> probes;
+  std::span<const ProbeGBuffer> gbuffers;  // one per probe
+  std::span<const ProbeDepth> depths;      // one per probe
   std::vector<SectionView> unknown_sections;  // ids this reader does not know
 };
 
@@ -116,6 +144,8 @@ struct ChunkData {
   std::vector<CellProbes> cell_probes;
   std::vector<std::uint32_t> cell_lut;
   std::vector<Probe> probes;
+  std::vector<ProbeGBuffer> gbuffers;
+  std::vector<ProbeDepth> depths;
 };
 
 // A chunk with no cells and no probes: a valid file for a region nothing was baked in.

@@ -64,8 +64,10 @@ struct BakeSettings {
   bool sound = false;  // bake the data for sound occlusion queries
 };
 
-// Smallest finest-cell edge a bake accepts (64 m / 2^16) and the bound on chunk counts.
-inline constexpr double kMinSpacingLimitM = 64.0 / 65536.0;
+// Smallest finest-cell edge a bake accepts: 64 m / 2^8, the deepest cell LUT format v1
+// stores (256^3 entries); and the bound on chunk counts.
+inline constexpr double kMinSpacingLimitM = 0.25;
+inline constexpr std::uint32_t kMaxBakeDepth = 8;
 inline constexpr std::uint64_t kMaxChunks = 1u << 20;
 
 // Defaults for a bare scene file.
@@ -81,7 +83,7 @@ BakeSettings parse_settings(const nlohmann::json& json, const std::string& sourc
 // The effective settings, for the report (every key, defaults included).
 nlohmann::json settings_to_json(const BakeSettings& settings);
 
-// Octree depth of the finest cell: the largest k <= 16 with 64 m / 2^k >= min_spacing_m,
+// Octree depth of the finest cell: the largest k <= 8 with 64 m / 2^k >= min_spacing_m,
 // capped by max_depth when that is set.
 std::uint32_t lattice_depth(const ProbeSettings& probes);
 

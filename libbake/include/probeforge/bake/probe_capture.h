@@ -1,0 +1,97 @@
+// Probe G-buffer capture with Embree ray casts (the talk's "Gbuffer Capture", done by
+// supersampling each octahedral texel with stratified rays instead of rendering cube maps).
+//
+// Per probe:
+//   16 x 16 G-buffer texels (formats::ProbeGBuffer): mean albedo, mean normal, sky visibility
+//     (fraction of the texel's rays that escape), sun visibility (fraction of its front-face
+//     hits whose shadow ray toward the sun is unoccluded; only traced when there is a sun),
+//     mean radial depth of hits, water included;
+//   24 x 24 radial depth excluding water, with its wrapped one-texel border (26 x 26).
+// A probe whose G-buffer rays hit back faces above the threshold is inside geometry: the
+// capture tries to push it toward free space by at most 0.45 of its smallest adjacent cell
+// edge (a few candidate positions, each re-tested with a smaller ray set) and re-captures
+// it there; if no candidate passes it is marked inside (pruned by the bake).
+//
+// Rays are cast in packets of 16 (rtcIntersect16 / rtcOccluded16) over all cores. Each
+// probe's rays are seeded from a hash of its lattice key, so its data does not depend on
+// the thread count, nor on which chunk or job captures it.
+#pragma once
+
+#include <atomic>
+#include <functional>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <span>
+#include <vector>
+
+#include "probeforge/bake/octree.h"
+#include "probeforge/bake/scene.h"
+#include "probeforge/bake/settings.h"
+#include "probeforge/formats/chunk.h"
+
+namespace probeforge::bake {
+
+struct CaptureQuality {
+  int gbuffer_rays_per_texel = 16;  // a square number: stratified sqrt x sqrt per texel
+  int depth_rays_per_texel = 4;     // a square number
+  int relocation_test_rays = 256;   // rays per candidate position when relocating
+};
+
+// draft 4/1, default 16/4, high 64/16, reference 256/64 (G-buffer/depth rays per texel).
+CaptureQuality capture_quality(Quality q);
+
+// The static scene as Embree sees it: one BVH over everything and, when the scene has
+// water, a second one without the water surfaces (for the depth that passes through water).
+class RayScene {
+ public:
+  explicit RayScene(const Scene& scene);
+  ~RayScene();
+  RayScene(const RayScene&) = delete;
+  RayScene& operator=(const RayScene&) = delete;
+
+  bool has_water() const;
+  struct Impl;
+  const Impl& impl() const { return *impl_; }
+
+ private:
+  std::unique_ptr<Impl> impl_;
+};
+
+struct CaptureOptions {
+  CaptureQuality quality;
+  std::optional<Vec3d> sun_direction;  // toward the sun; none: no sun rays at all
+  double backface_threshold = 0.25;
+};
+
+struct ProbeToCapture {
+  Vec3d position{0, 0, 0};  // world, at its lattice corner
+  LatticeCoord key{0, 0, 0};
+  double max_relocation_m = 0;  // 0.45 x its smallest adjacent cell edge
+};
+
+struct CapturedProbe {
+  formats::ProbeGBuffer gbuffer{};
+  formats::ProbeDepth depth{};
+  Vec3d offset{0, 0, 0};  // relocation from the lattice corner
+  bool relocated = false;
+  bool inside = false;    // still inside geometry: prune it
+  float backface_fraction = 0;
+};
+
+struct CaptureStats {
+  std::atomic<std::uint64_t> gbuffer_rays{0}, depth_rays{0}, sun_rays{0}, relocation_rays{0};
+  std::uint64_t total() const { return gbuffer_rays + depth_rays + sun_rays + relocation_rays; }
+};
+
+// Captures every probe; `out` must have one element per probe. `progress` (may be empty) is
+// called from worker threads with the number of probes finished so far.
+void capture_probes(const RayScene& rays, const Scene& scene, std::span<const ProbeToCapture> probes,
+                    const CaptureOptions& options, std::span<CapturedProbe> out, CaptureStats& stats,
+                    const std::function<void(std::size_t)>& progress = {});
+
+// Bit-exact helpers shared with tests: the stratified direction of sample s of texel (i, j)
+// of an n x n map, for a probe seeded with `seed`.
+std::uint64_t probe_seed(const LatticeCoord& key);
+
+}  // namespace probeforge::bake

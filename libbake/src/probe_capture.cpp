@@ -1,0 +1,450 @@
+#include "probeforge/bake/probe_capture.h"
+
+#include <embree3/rtcore.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "probeforge/bake/error.h"
+#include "probeforge/formats/half.h"
+#include "probeforge/formats/octahedral.h"
+#include "transform.h"
+
+namespace probeforge::bake {
+
+namespace fmt = probeforge::formats;
+
+struct RayScene::Impl {
+  RTCDevice device = nullptr;
+  RTCScene all = nullptr;     // every triangle
+  RTCScene opaque = nullptr;  // without water (== all when the scene has no water)
+  Vec3d origin{0, 0, 0};      // Embree coordinates are float, relative to this
+  std::vector<Vec3f> normal;  // per triangle, unit, counter-clockwise front
+  std::vector<std::uint32_t> material;
+  std::vector<std::uint8_t> is_water;
+  std::vector<std::uint32_t> opaque_to_triangle;  // primID in `opaque` -> triangle
+  const Scene* scene = nullptr;
+};
+
+namespace {
+
+constexpr float kFarDepthM = 65504.0f;  // binary16 max: "no hit"
+constexpr float kRayNearM = 1e-4f;
+
+RTCScene build_bvh(RTCDevice device, const Scene& s, const Vec3d& origin, const std::vector<std::uint32_t>& tris) {
+  RTCScene scene = rtcNewScene(device);
+  rtcSetSceneFlags(scene, RTC_SCENE_FLAG_ROBUST);
+  rtcSetSceneBuildQuality(scene, RTC_BUILD_QUALITY_HIGH);
+  RTCGeometry g = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
+  auto* vb = static_cast<float*>(
+      rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), tris.size() * 3));
+  auto* ib = static_cast<unsigned*>(
+      rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), tris.size()));
+  if (!vb || !ib) throw Error("Embree could not allocate the scene buffers");
+  for (std::size_t t = 0; t < tris.size(); ++t)
+    for (int k = 0; k < 3; ++k) {
+      const Vec3d& p = s.positions[s.triangles[tris[t]][k]];
+      for (int a = 0; a < 3; ++a) vb[(t * 3 + k) * 3 + a] = float(p[a] - origin[a]);
+      ib[t * 3 + k] = unsigned(t * 3 + k);
+    }
+  rtcCommitGeometry(g);
+  rtcAttachGeometry(scene, g);
+  rtcReleaseGeometry(g);
+  rtcCommitScene(scene);
+  if (rtcGetDeviceError(device) != RTC_ERROR_NONE) throw Error("Embree could not build the scene");
+  return scene;
+}
+
+// splitmix64: a tiny, well-mixed generator; one stream per probe.
+struct Rng {
+  std::uint64_t state;
+  std::uint64_t next() {
+    std::uint64_t z = (state += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+  }
+  float uniform() { return float(next() >> 40) * (1.0f / 16777216.0f); }  // [0, 1)
+};
+
+struct RayHit {
+  float t = 0;                 // distance; meaningful when hit
+  std::uint32_t triangle = 0;  // scene triangle index
+  float u = 0, v = 0;          // barycentrics of vertices 1 and 2
+  bool hit = false;
+};
+
+// Traces dirs from one origin in packets of 16.
+void trace(RTCScene scene, const std::vector<std::uint32_t>* prim_map, const Vec3f& org, const Vec3f* dirs,
+           std::size_t count, RayHit* out) {
+  RTCIntersectContext ctx;
+  rtcInitIntersectContext(&ctx);
+  alignas(64) RTCRayHit16 rh;
+  alignas(64) int valid[16];
+  for (std::size_t base = 0; base < count; base += 16) {
+    const std::size_t n = std::min<std::size_t>(16, count - base);
+    for (std::size_t k = 0; k < 16; ++k) {
+      const bool on = k < n;
+      valid[k] = on ? -1 : 0;
+      const Vec3f d = on ? dirs[base + k] : Vec3f{0, 1, 0};
+      rh.ray.org_x[k] = org[0];
+      rh.ray.org_y[k] = org[1];
+      rh.ray.org_z[k] = org[2];
+      rh.ray.dir_x[k] = d[0];
+      rh.ray.dir_y[k] = d[1];
+      rh.ray.dir_z[k] = d[2];
+      rh.ray.tnear[k] = kRayNearM;
+      rh.ray.tfar[k] = std::numeric_limits<float>::infinity();
+      rh.ray.time[k] = 0;
+      rh.ray.mask[k] = 0xFFFFFFFFu;
+      rh.ray.id[k] = unsigned(k);
+      rh.ray.flags[k] = 0;
+      rh.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
+      rh.hit.primID[k] = RTC_INVALID_GEOMETRY_ID;
+    }
+    rtcIntersect16(valid, scene, &ctx, &rh);
+    for (std::size_t k = 0; k < n; ++k) {
+      RayHit& h = out[base + k];
+      h.hit = rh.hit.geomID[k] != RTC_INVALID_GEOMETRY_ID;
+      if (!h.hit) continue;
+      h.t = rh.ray.tfar[k];
+      h.triangle = prim_map ? (*prim_map)[rh.hit.primID[k]] : rh.hit.primID[k];
+      h.u = rh.hit.u[k];
+      h.v = rh.hit.v[k];
+    }
+  }
+}
+
+// Shadow rays from many origins along one direction; visible[i] = not occluded.
+void occluded(RTCScene scene, const Vec3f* orgs, std::size_t count, const Vec3f& dir, bool* visible) {
+  RTCIntersectContext ctx;
+  rtcInitIntersectContext(&ctx);
+  alignas(64) RTCRay16 r;
+  alignas(64) int valid[16];
+  for (std::size_t base = 0; base < count; base += 16) {
+    const std::size_t n = std::min<std::size_t>(16, count - base);
+    for (std::size_t k = 0; k < 16; ++k) {
+      const bool on = k < n;
+      valid[k] = on ? -1 : 0;
+      const Vec3f o = on ? orgs[base + k] : Vec3f{0, 0, 0};
+      r.org_x[k] = o[0];
+      r.org_y[k] = o[1];
+      r.org_z[k] = o[2];
+      r.dir_x[k] = dir[0];
+      r.dir_y[k] = dir[1];
+      r.dir_z[k] = dir[2];
+      r.tnear[k] = kRayNearM;
+      r.tfar[k] = std::numeric_limits<float>::infinity();
+      r.time[k] = 0;
+      r.mask[k] = 0xFFFFFFFFu;
+      r.id[k] = unsigned(k);
+      r.flags[k] = 0;
+    }
+    rtcOccluded16(valid, scene, &ctx, &r);
+    for (std::size_t k = 0; k < n; ++k) visible[base + k] = r.tfar[k] >= 0.0f;  // -inf when occluded
+  }
+}
+
+// Stratified directions for every texel of an n x n octahedral map, texel after texel.
+void texel_directions(int n, int per_texel, Rng& rng, std::vector<Vec3f>& out) {
+  const int side = int(std::lround(std::sqrt(double(per_texel))));
+  out.resize(std::size_t(n) * std::size_t(n) * std::size_t(per_texel));
+  std::size_t r = 0;
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i)
+      for (int sy = 0; sy < side; ++sy)
+        for (int sx = 0; sx < side; ++sx) {
+          const float fu = float(i) + (float(sx) + rng.uniform()) / float(side);
+          const float fv = float(j) + (float(sy) + rng.uniform()) / float(side);
+          out[r++] = fmt::octahedral_decode(fmt::octahedral_coord(fu, fv, n));
+        }
+}
+
+float srgb_to_linear(std::uint8_t c) {
+  const float s = float(c) / 255.0f;
+  return s <= 0.04045f ? s / 12.92f : std::pow((s + 0.055f) / 1.055f, 2.4f);
+}
+
+Vec3f albedo_at(const Scene& s, std::uint32_t tri, float u, float v) {
+  const Material& m = s.materials[s.primitives[s.triangle_primitive[tri]].material];
+  Vec3f c{m.base_color[0], m.base_color[1], m.base_color[2]};
+  if (m.base_color_texture >= 0) {
+    const Texture& tex = s.textures[std::size_t(m.base_color_texture)];
+    const auto& t = s.triangles[tri];
+    const float w = 1.0f - u - v;
+    float tu = w * s.uvs[t[0]][0] + u * s.uvs[t[1]][0] + v * s.uvs[t[2]][0];
+    float tv = w * s.uvs[t[0]][1] + u * s.uvs[t[1]][1] + v * s.uvs[t[2]][1];
+    tu -= std::floor(tu);
+    tv -= std::floor(tv);
+    const int x = std::min(tex.width - 1, int(tu * float(tex.width)));
+    const int y = std::min(tex.height - 1, int(tv * float(tex.height)));
+    const std::uint8_t* px = &tex.rgba8[(std::size_t(y) * std::size_t(tex.width) + std::size_t(x)) * 4];
+    for (int k = 0; k < 3; ++k) c[k] *= srgb_to_linear(px[k]);
+  }
+  for (float& x : c) x = std::clamp(x, 0.0f, 1.0f);
+  return c;
+}
+
+bool double_sided(const Scene& s, std::uint32_t tri) {
+  return s.materials[s.primitives[s.triangle_primitive[tri]].material].double_sided;
+}
+
+std::uint8_t unorm8(float x) { return std::uint8_t(std::lround(std::clamp(x, 0.0f, 1.0f) * 255.0f)); }
+
+std::uint16_t rgb565(const Vec3f& c) {
+  const auto q = [](float x, int bits) { return std::uint16_t(std::lround(std::clamp(x, 0.0f, 1.0f) * float((1 << bits) - 1))); };
+  return std::uint16_t((q(c[0], 5) << 11) | (q(c[1], 6) << 5) | q(c[2], 5));
+}
+
+float dot3(const Vec3f& a, const Vec3f& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+
+// Fraction of rays from `org` that hit a back face (of a single-sided material).
+float backface_fraction(const RayScene::Impl& rs, const Vec3f& org, const std::vector<Vec3f>& dirs,
+                        std::vector<RayHit>& hits) {
+  hits.resize(dirs.size());
+  trace(rs.all, nullptr, org, dirs.data(), dirs.size(), hits.data());
+  std::size_t back = 0;
+  for (std::size_t r = 0; r < dirs.size(); ++r)
+    if (hits[r].hit && !double_sided(*rs.scene, hits[r].triangle) && dot3(dirs[r], rs.normal[hits[r].triangle]) > 0)
+      ++back;
+  return float(back) / float(dirs.size());
+}
+
+struct Scratch {
+  std::vector<Vec3f> dirs, test_dirs, sun_orgs;
+  std::vector<RayHit> hits, test_hits;
+  std::vector<std::uint8_t> sun_visible;
+  std::vector<std::size_t> sun_ray_of;
+};
+
+void capture_gbuffer(const RayScene::Impl& rs, const Vec3f& org, const CaptureOptions& opt, Rng rng, Scratch& s,
+                     CapturedProbe& out, CaptureStats& stats) {
+  const int n = fmt::kGBufferSide, per = opt.quality.gbuffer_rays_per_texel;
+  texel_directions(n, per, rng, s.dirs);
+  s.hits.resize(s.dirs.size());
+  trace(rs.all, nullptr, org, s.dirs.data(), s.dirs.size(), s.hits.data());
+  stats.gbuffer_rays += s.dirs.size();
+  // Sun visibility: one shadow ray per front-face hit, only when there is a sun.
+  s.sun_orgs.clear();
+  s.sun_ray_of.assign(s.dirs.size(), SIZE_MAX);
+  Vec3f sun{0, 0, 0};
+  if (opt.sun_direction) {
+    sun = {float((*opt.sun_direction)[0]), float((*opt.sun_direction)[1]), float((*opt.sun_direction)[2])};
+    for (std::size_t r = 0; r < s.dirs.size(); ++r) {
+      const RayHit& h = s.hits[r];
+      if (!h.hit) continue;
+      Vec3f nrm = rs.normal[h.triangle];
+      const bool back = dot3(s.dirs[r], nrm) > 0;
+      if (back && !double_sided(*rs.scene, h.triangle)) continue;
+      if (back) nrm = {-nrm[0], -nrm[1], -nrm[2]};
+      s.sun_ray_of[r] = s.sun_orgs.size();
+      s.sun_orgs.push_back({org[0] + s.dirs[r][0] * h.t + nrm[0] * 1e-3f, org[1] + s.dirs[r][1] * h.t + nrm[1] * 1e-3f,
+                            org[2] + s.dirs[r][2] * h.t + nrm[2] * 1e-3f});
+    }
+    s.sun_visible.resize(s.sun_orgs.size());
+    occluded(rs.opaque, s.sun_orgs.data(), s.sun_orgs.size(), sun, reinterpret_cast<bool*>(s.sun_visible.data()));
+    stats.sun_rays += s.sun_orgs.size();
+  }
+  std::size_t back_hits = 0;
+  for (int texel = 0; texel < n * n; ++texel) {
+    Vec3f albedo{0, 0, 0}, normal{0, 0, 0};
+    double depth = 0;
+    int hits = 0, misses = 0, sun_lit = 0;
+    for (int k = 0; k < per; ++k) {
+      const std::size_t r = std::size_t(texel) * std::size_t(per) + std::size_t(k);
+      const RayHit& h = s.hits[r];
+      if (!h.hit) {
+        ++misses;
+        continue;
+      }
+      ++hits;
+      Vec3f nrm = rs.normal[h.triangle];
+      if (dot3(s.dirs[r], nrm) > 0) {
+        if (double_sided(*rs.scene, h.triangle)) nrm = {-nrm[0], -nrm[1], -nrm[2]};
+        else ++back_hits;
+      }
+      const Vec3f a = albedo_at(*rs.scene, h.triangle, h.u, h.v);
+      for (int c = 0; c < 3; ++c) {
+        albedo[c] += a[c];
+        normal[c] += nrm[c];
+      }
+      depth += h.t;
+      if (s.sun_ray_of[r] != SIZE_MAX && s.sun_visible[s.sun_ray_of[r]]) ++sun_lit;
+    }
+    fmt::GBufferTexel& t = out.gbuffer.texel[texel];
+    t.sky_visibility = unorm8(float(misses) / float(per));
+    if (hits > 0) {
+      for (int c = 0; c < 3; ++c) albedo[c] /= float(hits);
+      t.albedo_rgb565 = rgb565(albedo);
+      const fmt::OctCoord oc = fmt::octahedral_encode(normal);
+      t.normal_oct[0] = unorm8(oc[0] * 0.5f + 0.5f);
+      t.normal_oct[1] = unorm8(oc[1] * 0.5f + 0.5f);
+      t.sun_visibility = unorm8(float(sun_lit) / float(hits));
+      t.depth_half = fmt::float_to_half(std::min(float(depth / hits), kFarDepthM));
+    } else {
+      t.albedo_rgb565 = 0;
+      t.normal_oct[0] = t.normal_oct[1] = 128;
+      t.sun_visibility = 0;
+      t.depth_half = fmt::kHalfMax;
+    }
+  }
+  out.backface_fraction = float(back_hits) / float(s.dirs.size());
+}
+
+void capture_depth(const RayScene::Impl& rs, const Vec3f& org, const CaptureOptions& opt, Rng rng, Scratch& s,
+                   CapturedProbe& out, CaptureStats& stats) {
+  const int n = fmt::kDepthSide, per = opt.quality.depth_rays_per_texel;
+  texel_directions(n, per, rng, s.dirs);
+  s.hits.resize(s.dirs.size());
+  trace(rs.opaque, &rs.opaque_to_triangle, org, s.dirs.data(), s.dirs.size(), s.hits.data());
+  stats.depth_rays += s.dirs.size();
+  float map[fmt::kDepthSide * fmt::kDepthSide];
+  for (int texel = 0; texel < n * n; ++texel) {
+    double sum = 0;
+    int hits = 0;
+    for (int k = 0; k < per; ++k) {
+      const RayHit& h = s.hits[std::size_t(texel) * std::size_t(per) + std::size_t(k)];
+      if (h.hit) {
+        sum += h.t;
+        ++hits;
+      }
+    }
+    map[texel] = hits ? std::min(float(sum / hits), kFarDepthM) : kFarDepthM;
+  }
+  for (int j = -1; j <= n; ++j)
+    for (int i = -1; i <= n; ++i) {
+      const auto w = fmt::octahedral_wrap(i, j, n);
+      out.depth.depth_half[(j + 1) * fmt::kDepthStoredSide + (i + 1)] = fmt::float_to_half(map[w[1] * n + w[0]]);
+    }
+}
+
+}  // namespace
+
+CaptureQuality capture_quality(Quality q) {
+  switch (q) {
+    case Quality::draft: return {4, 1, 64};
+    case Quality::standard: return {16, 4, 256};
+    case Quality::high: return {64, 16, 256};
+    case Quality::reference: return {256, 64, 1024};
+  }
+  return {};
+}
+
+RayScene::RayScene(const Scene& scene) : impl_(std::make_unique<Impl>()) {
+  Impl& r = *impl_;
+  r.scene = &scene;
+  r.device = rtcNewDevice("threads=0");
+  if (!r.device) throw Error("Embree: cannot create a device");
+  for (int a = 0; a < 3; ++a) r.origin[a] = std::round(0.5 * (scene.bounds_min[a] + scene.bounds_max[a]));
+  const std::size_t nt = scene.triangles.size();
+  r.normal.resize(nt);
+  r.is_water.resize(nt);
+  std::vector<std::uint32_t> every(nt), dry;
+  for (std::uint32_t t = 0; t < nt; ++t) {
+    every[t] = t;
+    const auto& tri = scene.triangles[t];
+    const Vec3d n = normalize(cross(sub(scene.positions[tri[1]], scene.positions[tri[0]]),
+                                    sub(scene.positions[tri[2]], scene.positions[tri[0]])));
+    r.normal[t] = {float(n[0]), float(n[1]), float(n[2])};
+    r.is_water[t] = scene.materials[scene.primitives[scene.triangle_primitive[t]].material].water;
+    if (!r.is_water[t]) dry.push_back(t);
+  }
+  r.all = build_bvh(r.device, scene, r.origin, every);
+  if (dry.size() == nt) {
+    r.opaque = r.all;
+    rtcRetainScene(r.opaque);
+    r.opaque_to_triangle = every;
+  } else {
+    r.opaque = build_bvh(r.device, scene, r.origin, dry);
+    r.opaque_to_triangle = dry;
+  }
+}
+
+RayScene::~RayScene() {
+  if (impl_->opaque) rtcReleaseScene(impl_->opaque);
+  if (impl_->all) rtcReleaseScene(impl_->all);
+  if (impl_->device) rtcReleaseDevice(impl_->device);
+}
+
+bool RayScene::has_water() const { return impl_->opaque != impl_->all; }
+
+std::uint64_t probe_seed(const LatticeCoord& key) {
+  Rng r{0x70726F6265666F72ull};  // "probefor"
+  for (std::int64_t k : key) {
+    r.state ^= std::uint64_t(k);
+    r.next();
+  }
+  return r.next();
+}
+
+void capture_probes(const RayScene& rays, const Scene& scene, std::span<const ProbeToCapture> probes,
+                    const CaptureOptions& options, std::span<CapturedProbe> out, CaptureStats& stats,
+                    const std::function<void(std::size_t)>& progress) {
+  (void)scene;
+  const RayScene::Impl& rs = rays.impl();
+  std::atomic<std::size_t> done{0};
+  tbb::parallel_for(std::size_t(0), probes.size(), [&](std::size_t i) {
+    thread_local Scratch s;
+    const ProbeToCapture& p = probes[i];
+    CapturedProbe& result = out[i];
+    result = CapturedProbe{};
+    const std::uint64_t seed = probe_seed(p.key);
+    const Vec3f org{float(p.position[0] - rs.origin[0]), float(p.position[1] - rs.origin[1]),
+                    float(p.position[2] - rs.origin[2])};
+    capture_gbuffer(rs, org, options, Rng{seed}, s, result, stats);
+    if (result.backface_fraction > options.backface_threshold) {
+      // Inside geometry: try a few positions toward free space, nearest first.
+      Rng test_rng{seed ^ 0x5245'4C4F'4341'5445ull};
+      const int side = int(std::lround(std::sqrt(double(options.quality.relocation_test_rays))));
+      texel_directions(side, 1, test_rng, s.test_dirs);
+      Vec3f free_dir{0, 0, 0};
+      for (std::size_t r = 0; r < s.dirs.size(); ++r) {
+        const RayHit& h = s.hits[r];
+        const bool back = h.hit && !double_sided(scene, h.triangle) && dot3(s.dirs[r], rs.normal[h.triangle]) > 0;
+        if (!back)
+          for (int c = 0; c < 3; ++c) free_dir[c] += s.dirs[r][c];
+      }
+      std::vector<Vec3d> candidates;
+      const double len = std::sqrt(double(dot3(free_dir, free_dir)));
+      if (len > 1e-6) candidates.push_back({free_dir[0] / len, free_dir[1] / len, free_dir[2] / len});
+      for (int a = 0; a < 3; ++a)
+        for (double sgn : {1.0, -1.0}) {
+          Vec3d d{0, 0, 0};
+          d[a] = sgn;
+          candidates.push_back(d);
+        }
+      bool moved = false;
+      for (double step : {1.0 / 3.0, 2.0 / 3.0, 1.0}) {
+        for (const Vec3d& d : candidates) {
+          const Vec3d offset{d[0] * step * p.max_relocation_m, d[1] * step * p.max_relocation_m,
+                             d[2] * step * p.max_relocation_m};
+          const Vec3f o2{org[0] + float(offset[0]), org[1] + float(offset[1]), org[2] + float(offset[2])};
+          stats.relocation_rays += s.test_dirs.size();
+          if (backface_fraction(rs, o2, s.test_dirs, s.test_hits) <= options.backface_threshold) {
+            capture_gbuffer(rs, o2, options, Rng{seed}, s, result, stats);
+            if (result.backface_fraction <= options.backface_threshold) {
+              result.offset = offset;
+              result.relocated = true;
+              moved = true;
+              break;
+            }
+          }
+        }
+        if (moved) break;
+      }
+      if (!moved) {
+        result.inside = true;
+        if (progress) progress(++done);
+        return;
+      }
+    }
+    const Vec3f final_org{org[0] + float(result.offset[0]), org[1] + float(result.offset[1]),
+                          org[2] + float(result.offset[2])};
+    capture_depth(rs, final_org, options, Rng{seed ^ 0x4445'5054'4800'0000ull}, s, result, stats);
+    if (progress) progress(++done);
+  });
+}
+
+}  // namespace probeforge::bake
