@@ -30,8 +30,10 @@ probeforge_test(bake_tests
   bake/chunk_grid_test.cpp
   bake/gltf_import_test.cpp
   bake/mesh_import_test.cpp
+  bake/octree_test.cpp
+  bake/probe_bake_test.cpp
   bake/settings_test.cpp)
-target_link_libraries(bake_tests PRIVATE probeforge::bake probeforge::formats)
+target_link_libraries(bake_tests PRIVATE probeforge::bake probeforge::formats TBB::tbb)
 
 probeforge_test(cli_tests tools/cli_test.cpp)
 target_link_libraries(cli_tests PRIVATE probeforge::bake nlohmann_json::nlohmann_json)

@@ -144,10 +144,21 @@ Octree build_octree(const OctreeInput& in) {
       if (leaf.level >= D) return;
       const Box box = leaf_box(leaf, D);
       if (!boxes_overlap(box, in.bounds_min, in.bounds_max)) return;
-      if (!tris[i].empty() || (in.filler_level >= 0 && leaf.level < std::uint32_t(in.filler_level))) {
+      if (in.filler_level >= 0 && leaf.level < std::uint32_t(in.filler_level)) {
         marked[i] = 1;
         return;
       }
+      // Geometry counts only where it lies inside the bounds.
+      Box clipped = box;
+      for (int a = 0; a < 3; ++a) {
+        clipped.lo[a] = std::max(clipped.lo[a], in.bounds_min[a]);
+        clipped.hi[a] = std::min(clipped.hi[a], in.bounds_max[a]);
+      }
+      for (std::uint32_t t : tris[i])
+        if (tri_overlaps(scene, t, clipped)) {
+          marked[i] = 1;
+          return;
+        }
       const double edge_m = box.hi[0] - box.lo[0];
       for (const Vec3d& p : in.refine_points)
         if (distance_to_box(p, box) <= edge_m) {

@@ -1,0 +1,202 @@
+// The probe bake end to end on small generated scenes: pruning, kill volumes, effects,
+// border probes and determinism across thread counts.
+#include <gtest/gtest.h>
+#include <tbb/global_control.h>
+
+#include <map>
+
+#include "../support/temp_dir.h"
+#include "../support/test_scenes.h"
+#include "probeforge/bake/bake.h"
+#include "probeforge/formats/file_io.h"
+#include "probeforge/formats/half.h"
+#include "probeforge/formats/manifest.h"
+#include "probeforge/formats/validate.h"
+
+using namespace probeforge;
+using namespace probeforge::bake;
+using probeforge::testing::TempDir;
+
+namespace {
+
+struct Baked {
+  BakeResult result;
+  std::vector<std::vector<std::byte>> files;  // chunk files, manifest order
+  std::vector<formats::ChunkView> chunks;
+};
+
+Baked bake_doc(const GltfDocument& doc, const TempDir& dir, nlohmann::json settings = nlohmann::json::object()) {
+  write_glb(doc, dir / "scene.glb");
+  settings["scene"] = (dir / "scene.glb").string();
+  std::vector<std::string> warnings;
+  const BakeSettings s = parse_settings(settings, "test", dir.path(), warnings);
+  Baked b;
+  b.result = run_bake(s, BakeOptions{dir / "out", {}});
+  std::vector<std::byte> mbytes;
+  EXPECT_TRUE(formats::read_file(dir / "out" / formats::kManifestFileName, mbytes));
+  formats::Manifest m;
+  EXPECT_TRUE(formats::read_manifest(mbytes, m));
+  b.files.resize(m.chunks.size());
+  b.chunks.resize(m.chunks.size());
+  for (std::size_t i = 0; i < m.chunks.size(); ++i) {
+    EXPECT_TRUE(formats::read_file(dir / "out" / m.chunks[i].file_name, b.files[i]));
+    EXPECT_TRUE(formats::read_chunk(b.files[i], {true}, b.chunks[i]));
+  }
+  formats::ValidationReport v;
+  formats::validate_folder(dir / "out", v);
+  EXPECT_TRUE(v.ok()) << v.problems.front().file << ": " << v.problems.front().section << ": "
+                      << v.problems.front().element << ": " << v.problems.front().message;
+  return b;
+}
+
+const nlohmann::json& pass(const BakeResult& r, const std::string& name) {
+  for (const auto& p : r.report["passes"])
+    if (p["name"] == name) return p;
+  static const nlohmann::json none;
+  ADD_FAILURE() << "no pass " << name;
+  return none;
+}
+
+Vec3d probe_world(const formats::ChunkView& c, const formats::Probe& p) {
+  const double cell = 64.0 / double(1u << c.info.lattice_depth);
+  return {double(p.lattice[0]) * cell + p.offset_m[0], double(p.lattice[1]) * cell + p.offset_m[1],
+          double(p.lattice[2]) * cell + p.offset_m[2]};
+}
+
+bool strictly_inside(const Vec3d& p, const Vec3f& lo, const Vec3f& hi) {
+  for (int a = 0; a < 3; ++a)
+    if (!(p[a] > lo[a] && p[a] < hi[a])) return false;
+  return true;
+}
+
+// A closed room of six 1.5 m thick walls (each a closed box) around [1.5, 10.5]^3.
+GltfDocument thick_room(std::vector<std::pair<Vec3f, Vec3f>>& walls) {
+  walls = {{{0, 0, 0}, {1.5f, 12, 12}}, {{10.5f, 0, 0}, {12, 12, 12}}, {{1.5f, 0, 0}, {10.5f, 1.5f, 12}},
+           {{1.5f, 10.5f, 0}, {10.5f, 12, 12}}, {{1.5f, 1.5f, 0}, {10.5f, 10.5f, 1.5f}},
+           {{1.5f, 1.5f, 10.5f}, {10.5f, 10.5f, 12}}};
+  GltfDocument doc = make_gltf_document();
+  std::vector<Vec3f> p;
+  std::vector<std::uint32_t> idx;
+  for (const auto& w : walls) append_box(p, idx, w.first, w.second);
+  add_node(doc, "room", add_triangle_mesh(doc, "room", p, idx, add_material(doc, "stone", {0.5f, 0.5f, 0.5f, 1})));
+  return doc;
+}
+
+}  // namespace
+
+TEST(ProbeBake, ClosedBoxHasNoProbeInsideItsWalls) {
+  TempDir dir;
+  std::vector<std::pair<Vec3f, Vec3f>> walls;
+  const Baked b = bake_doc(thick_room(walls), dir, {{"quality", "draft"}});
+  std::size_t probes = 0;
+  for (const formats::ChunkView& c : b.chunks)
+    for (const formats::Probe& p : c.probes) {
+      ++probes;
+      const Vec3d w = probe_world(c, p);
+      for (const auto& wall : walls) EXPECT_FALSE(strictly_inside(w, wall.first, wall.second)) << w[0] << " " << w[1] << " " << w[2];
+    }
+  EXPECT_GT(probes, 0u);
+  EXPECT_GT(b.result.report["probes"]["removed_inside_geometry"].get<int>(), 0);
+  // Lattice points inside the room survive.
+  bool interior = false;
+  for (const formats::ChunkView& c : b.chunks)
+    for (const formats::Probe& p : c.probes) interior |= strictly_inside(probe_world(c, p), {2, 2, 2}, {10, 10, 10});
+  EXPECT_TRUE(interior);
+}
+
+TEST(ProbeBake, KillVolumesRemoveProbes) {
+  TempDir dir;
+  std::vector<std::pair<Vec3f, Vec3f>> walls;
+  GltfDocument doc = thick_room(walls);
+  add_node(doc, "kill_node", -1, {8, 8, 8}, -1, {{"kill_volume", true}});  // cube [7, 9]^3
+  // Filler cells of 1 m put a probe on every lattice point, so the count below is exact.
+  const Baked b = bake_doc(doc, dir,
+                           {{"quality", "draft"},
+                            {"probes", {{"filler_spacing", 1.0}}},
+                            {"bounds", {{"min", {0, 0, 0}}, {"max", {12, 12, 12}}}},
+                            {"kill_volumes", {{{"min", {2.5, 2.5, 2.5}}, {"max", {5.5, 5.5, 5.5}}}}}});
+  for (const formats::ChunkView& c : b.chunks)
+    for (const formats::Probe& p : c.probes) {
+      const Vec3d w = probe_world(c, p);
+      EXPECT_FALSE(strictly_inside(w, {2.4f, 2.4f, 2.4f}, {5.6f, 5.6f, 5.6f}));
+      EXPECT_FALSE(strictly_inside(w, {6.9f, 6.9f, 6.9f}, {9.1f, 9.1f, 9.1f}));
+    }
+  // [2.5, 5.5]^3 holds the 1 m lattice points 3..5 (27), [7, 9]^3 the points 7..9 (27).
+  EXPECT_EQ(b.result.report["probes"]["removed_kill_volume"], 54);
+}
+
+TEST(ProbeBake, NoSunMeansNoSunRaysAndNoSunChannel) {
+  TempDir dir;
+  std::vector<std::pair<Vec3f, Vec3f>> walls;
+  const Baked none = bake_doc(thick_room(walls), dir, {{"quality", "draft"}});
+  const auto& capture = pass(none.result, "capture");
+  EXPECT_EQ(capture["sun_rays"], 0);
+  EXPECT_GT(capture["gbuffer_rays"].get<std::uint64_t>(), 0u);
+  for (const formats::ChunkView& c : none.chunks) EXPECT_EQ(c.header.channel_mask & formats::kChannelSun, 0u);
+
+  TempDir dir2;
+  const Baked sun = bake_doc(thick_room(walls), dir2,
+                             {{"quality", "draft"}, {"sun", {{"direction", {0.3, 1, 0.2}}, {"illuminance", 3}}}});
+  EXPECT_GT(pass(sun.result, "capture")["sun_rays"].get<std::uint64_t>(), 0u);
+  for (const formats::ChunkView& c : sun.chunks) EXPECT_NE(c.header.channel_mask & formats::kChannelSun, 0u);
+}
+
+TEST(ProbeBake, OutsideOfAnOpenSceneSeesTheSky) {
+  TempDir dir;
+  GltfDocument doc = make_gltf_document();
+  std::vector<Vec3f> p = {{0, 0, 0}, {8, 0, 0}, {0, 0, 8}, {8, 0, 8}};
+  add_node(doc, "ground", add_triangle_mesh(doc, "ground", p, {0, 2, 1, 1, 2, 3}));
+  const Baked b = bake_doc(doc, dir, {{"quality", "draft"}, {"bounds", {{"min", {0, 0, 0}}, {"max", {8, 4, 8}}}}});
+  // A probe 1 m above the middle of the ground: the upper hemisphere escapes, the lower hits.
+  for (const formats::ChunkView& c : b.chunks)
+    for (std::size_t i = 0; i < c.probes.size(); ++i) {
+      const formats::Probe& pr = c.probes[i];
+      if (pr.lattice[0] != 4 || pr.lattice[1] != 1 || pr.lattice[2] != 4) continue;
+      const formats::GBufferTexel& up = c.gbuffers[i].texel[8 * 16 + 8];  // near the centre: +Y
+      const formats::GBufferTexel& down = c.gbuffers[i].texel[0];         // a corner: -Y
+      EXPECT_EQ(up.sky_visibility, 255);
+      EXPECT_EQ(down.sky_visibility, 0);
+      // The corner texel looks almost straight down: the ground is about 1 m away.
+      EXPECT_NEAR(formats::half_to_float(down.depth_half), 1.0f, 0.05f);
+      return;
+    }
+  FAIL() << "probe at (4, 1, 4) not found";
+}
+
+TEST(ProbeBake, BorderProbesAreIdenticalInBothChunks) {
+  TempDir dir;
+  GltfDocument doc = probeforge::testing::box_scene({60, 1, 1}, {70, 3, 4});
+  const Baked b = bake_doc(doc, dir, {{"quality", "draft"}});
+  ASSERT_EQ(b.chunks.size(), 2u);
+  std::map<std::array<std::int32_t, 3>, std::size_t> in_first;
+  for (std::size_t i = 0; i < b.chunks[0].probes.size(); ++i) {
+    const auto& l = b.chunks[0].probes[i].lattice;
+    in_first[{l[0], l[1], l[2]}] = i;
+  }
+  std::size_t shared = 0;
+  for (std::size_t j = 0; j < b.chunks[1].probes.size(); ++j) {
+    const auto& l = b.chunks[1].probes[j].lattice;
+    auto it = in_first.find({l[0], l[1], l[2]});
+    if (it == in_first.end()) continue;
+    ++shared;
+    EXPECT_EQ(l[0], 64);  // only probes on the border plane x = 64 m are shared
+    EXPECT_EQ(std::memcmp(&b.chunks[0].probes[it->second], &b.chunks[1].probes[j], sizeof(formats::Probe)), 0);
+    EXPECT_EQ(std::memcmp(&b.chunks[0].gbuffers[it->second], &b.chunks[1].gbuffers[j], sizeof(formats::ProbeGBuffer)), 0);
+    EXPECT_EQ(std::memcmp(&b.chunks[0].depths[it->second], &b.chunks[1].depths[j], sizeof(formats::ProbeDepth)), 0);
+  }
+  EXPECT_GT(shared, 10u);
+}
+
+TEST(ProbeBake, ByteIdenticalWhateverTheThreadCount) {
+  std::vector<std::vector<std::byte>> files[2];
+  for (int run = 0; run < 2; ++run) {
+    tbb::global_control threads(tbb::global_control::max_allowed_parallelism, std::size_t(run + 1));
+    TempDir dir;
+    std::vector<std::pair<Vec3f, Vec3f>> walls;
+    GltfDocument doc = thick_room(walls);
+    add_light(doc, "lamp", "point", {1, 1, 1}, 10, {6, 6, 6});
+    files[run] = bake_doc(doc, dir, {{"quality", "draft"}, {"sun", {{"direction", {0.3, 1, 0.2}}}}}).files;
+  }
+  ASSERT_EQ(files[0].size(), files[1].size());
+  for (std::size_t i = 0; i < files[0].size(); ++i) EXPECT_EQ(files[0][i], files[1][i]) << "chunk " << i;
+}
