@@ -1,6 +1,8 @@
 #include "probeforge/formats/validate.h"
 
+#include <array>
 #include <cmath>
+#include <map>
 #include <set>
 #include <string>
 
@@ -167,7 +169,43 @@ void validate_chunk_file(const std::filesystem::path& path, ValidationReport& re
   validate_chunk(view, path.string(), report);
 }
 
+namespace {
+
+// A probe on a chunk border, as one chunk stores it: the CRC of its PROBES record,
+// G-buffer and depth map, which every chunk holding it must agree on bit for bit.
+struct BorderProbe {
+  std::string file;
+  std::uint32_t crc = 0;
+};
+
+std::uint32_t probe_crc(const ChunkView& c, std::size_t i) {
+  std::uint32_t crc = crc32(std::as_bytes(std::span<const Probe>(&c.probes[i], 1)));
+  crc = crc32(std::as_bytes(std::span<const ProbeGBuffer>(&c.gbuffers[i], 1)), crc);
+  return crc32(std::as_bytes(std::span<const ProbeDepth>(&c.depths[i], 1)), crc);
+}
+
+void check_border_probes(const ChunkView& c, const std::string& file,
+                         std::map<std::array<std::int32_t, 3>, BorderProbe>& seen, ValidationReport& report) {
+  const std::int64_t extent = std::int64_t(1) << c.info.lattice_depth;
+  SectionProblems p{report, file, "PROBES"};
+  for (std::size_t i = 0; i < c.probes.size(); ++i) {
+    const std::int32_t* l = c.probes[i].lattice;
+    bool on_border = false;
+    for (int a = 0; a < 3; ++a) on_border |= (std::int64_t(l[a]) - std::int64_t(c.info.coord[a]) * extent) % extent == 0;
+    if (!on_border) continue;
+    const std::uint32_t crc = probe_crc(c, i);
+    auto [it, inserted] = seen.try_emplace({l[0], l[1], l[2]}, BorderProbe{file, crc});
+    if (!inserted && it->second.crc != crc)
+      p.add("probe " + std::to_string(i), "border probe at lattice (" + std::to_string(l[0]) + ", " +
+                                              std::to_string(l[1]) + ", " + std::to_string(l[2]) +
+                                              ") differs from the same probe in " + it->second.file);
+  }
+}
+
+}  // namespace
+
 void validate_folder(const std::filesystem::path& folder, ValidationReport& report) {
+  std::map<std::array<std::int32_t, 3>, BorderProbe> border_probes;
   const std::filesystem::path manifest_path = folder / kManifestFileName;
   std::vector<std::byte> bytes;
   if (Status s = read_file(manifest_path, bytes); !s) {
@@ -216,6 +254,7 @@ void validate_folder(const std::filesystem::path& folder, ValidationReport& repo
       report.problems.push_back({path.string(), "header", "", ErrorCode::bad_value,
                                  "channel_mask differs from the manifest entry"});
     validate_chunk(view, path.string(), report);
+    check_border_probes(view, path.string(), border_probes, report);
   }
   std::error_code ec;
   for (const auto& item : std::filesystem::directory_iterator(folder, ec)) {

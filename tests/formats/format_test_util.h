@@ -27,19 +27,20 @@ inline formats::ChunkData sample_chunk(const std::int32_t coord[3] = nullptr) {
         p.lattice[1] = c.info.coord[1] * 2 + y;
         p.lattice[2] = c.info.coord[2] * 2 + z;
         c.probes.push_back(p);
-        // Data that differs per probe and texel, with a correctly wrapped depth border.
+        // Data that differs per probe and texel (a function of the world lattice key, so a
+        // probe on a chunk border is the same in both chunks), with a wrapped depth border.
         formats::ProbeGBuffer g{};
         for (int t = 0; t < 256; ++t) {
-          g.texel[t].albedo_rgb565 = std::uint16_t(t * 97 + x);
+          g.texel[t].albedo_rgb565 = std::uint16_t(t * 97 + p.lattice[0]);
           g.texel[t].sky_visibility = std::uint8_t(t);
-          g.texel[t].depth_half = formats::float_to_half(1.0f + float(t) / 16.0f + float(y));
+          g.texel[t].depth_half = formats::float_to_half(1.0f + float(t) / 16.0f + float(p.lattice[1]));
         }
         c.gbuffers.push_back(g);
         formats::ProbeDepth d{};
         for (int j = -1; j <= 24; ++j)
           for (int i = -1; i <= 24; ++i) {
             const auto w = formats::octahedral_wrap(i, j, 24);
-            d.depth_half[(j + 1) * 26 + (i + 1)] = formats::float_to_half(0.5f + float(w[0] + 24 * w[1]) / 64.0f + float(z));
+            d.depth_half[(j + 1) * 26 + (i + 1)] = formats::float_to_half(0.5f + float(w[0] + 24 * w[1]) / 64.0f + float(p.lattice[2] & 7));
           }
         c.depths.push_back(d);
       }

@@ -150,3 +150,24 @@ TEST(ValidateFolder, MissingManifest) {
   ASSERT_EQ(r.problems.size(), 1u);
   EXPECT_EQ(r.problems[0].code, ErrorCode::io_error);
 }
+
+TEST(ValidateFolder, BorderProbesMustAgreeBetweenChunks) {
+  TempDir dir;
+  const std::int32_t a[3] = {0, 0, 0}, b[3] = {1, 0, 0};
+  ChunkData left = sample_chunk(a), right = sample_chunk(b);
+  // Both sample chunks hold the probes on the plane x = 64 m (lattice x = 2): the left
+  // chunk's x = 2 column and the right chunk's x = 0 column.
+  write_folder(dir.path(), {left, right});
+  ValidationReport r;
+  validate_folder(dir.path(), r);
+  EXPECT_TRUE(r.ok()) << r.problems.front().message;
+  // Same lattice keys, different G-buffer: the right chunk's copy of a shared probe differs.
+  right.gbuffers[0].texel[3].sky_visibility ^= 0x10;  // probe 0 of the right chunk: lattice (2, 0, 0)
+  TempDir dir2;
+  write_folder(dir2.path(), {left, right});
+  ValidationReport r2;
+  validate_folder(dir2.path(), r2);
+  ASSERT_FALSE(r2.ok());
+  EXPECT_NE(r2.problems[0].message.find("border probe at lattice (2, 0, 0) differs"), std::string::npos)
+      << r2.problems[0].message;
+}

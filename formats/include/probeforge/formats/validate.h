@@ -40,8 +40,9 @@ void validate_chunk(const ChunkView& chunk, const std::string& file, ValidationR
 void validate_chunk_file(const std::filesystem::path& path, ValidationReport& report);
 
 // A folder: its manifest, every chunk it names (present, same size and CRC as recorded,
-// coordinate, lattice depth and channel mask as the manifest says), and warnings for
-// .pfc files it does not name.
+// coordinate, lattice depth and channel mask as the manifest says), probes on chunk
+// borders identical (record, G-buffer, depth) in every chunk that stores them, and
+// warnings for .pfc files it does not name.
 void validate_folder(const std::filesystem::path& folder, ValidationReport& report);
 
 }  // namespace probeforge::formats
