@@ -3,6 +3,7 @@
 add_library(probeforge_bake STATIC
   src/bake.cpp
   src/bake_plan.cpp
+  src/capture_benchmark.cpp
   src/chunk_assembly.cpp
   src/chunk_grid.cpp
   src/gltf_builder.cpp
@@ -12,6 +13,8 @@ add_library(probeforge_bake STATIC
   src/octree.cpp
   src/probe_capture.cpp
   src/probe_lattice.cpp
+  src/probe_placement.cpp
+  src/procedural_scenes.cpp
   src/scene.cpp
   src/settings.cpp
   src/triangle_box_overlap.cpp)

@@ -3,6 +3,7 @@
 add_executable(probeforge
   probeforge/main.cpp
   probeforge/bake_command.cpp
+  probeforge/bench_command.cpp
   probeforge/cli_output.cpp
   probeforge/inspect_command.cpp
   probeforge/validate_command.cpp)

@@ -7,11 +7,8 @@
 
 #include "probeforge/bake/bake_plan.h"
 #include "probeforge/bake/chunk_assembly.h"
-#include "probeforge/bake/chunk_grid.h"
-#include "probeforge/bake/kill_volumes.h"
-#include "probeforge/bake/octree.h"
 #include "probeforge/bake/probe_capture.h"
-#include "probeforge/bake/probe_lattice.h"
+#include "probeforge/bake/probe_placement.h"
 #include "probeforge/bake/error.h"
 #include "probeforge/bake/mesh_import.h"
 #include "probeforge/formats/chunk.h"
@@ -66,61 +63,23 @@ BakeResult run_bake(const BakeSettings& settings, const BakeOptions& options) {
 
   t = Clock::now();
   const BakePlan plan = plan_bake(scene, settings);
-  const std::uint32_t depth = lattice_depth(settings.probes);
-  Vec3d lo = scene.bounds_min, hi = scene.bounds_max;
-  if (settings.bounds) {
-    lo = (*settings.bounds)[0];
-    hi = (*settings.bounds)[1];
-  }
-  std::vector<ChunkCoord> coords;
-  try {
-    coords = chunks_overlapping(lo, hi);
-  } catch (const Error& e) {
-    throw Error((settings.bounds ? std::string("settings: bounds: ") : settings.scene.string() + ": scene bounds: ") +
-                e.what());
-  }
   passes.push_back({{"name", "plan"}, {"wall_seconds", seconds_since(t)}});
 
-  // Octree by mark and sweep.
-  t = Clock::now();
-  OctreeInput octree_in;
-  octree_in.scene = &scene;
-  octree_in.chunks = coords;
-  octree_in.bounds_min = lo;
-  octree_in.bounds_max = hi;
-  octree_in.depth = depth;
-  if (settings.probes.filler_spacing_m > 0)
-    octree_in.filler_level = int(std::min<double>(depth, std::ceil(std::log2(64.0 / settings.probes.filler_spacing_m))));
-  if (settings.probes.refine_near_lights)
-    for (const Light& l : scene.lights)
-      if (l.type != LightType::directional && l.intensity > 0) octree_in.refine_points.push_back(l.position);
+  // Octree by mark and sweep, probes at its corners, kill volumes.
   report_progress(options, "octree", 0, 1);
-  const Octree octree = build_octree(octree_in);
-  passes.push_back({{"name", "octree"}, {"wall_seconds", seconds_since(t)}, {"sweeps", octree.sweeps},
-                    {"leaves", octree.leaves.size()}});
-
-  // Probes at leaf corners, deduplicated on the lattice; kill volumes.
-  t = Clock::now();
-  const ProbeLattice lattice = build_probe_lattice(octree);
-  const std::vector<KillBox> kill_boxes = collect_kill_volumes(scene, settings);
-  const double cell_m = 64.0 / double(1u << depth);
+  const ProbePlacement placed = place_probes(scene, settings);
+  const std::uint32_t depth = placed.depth;
+  const Vec3d lo = placed.bounds_min, hi = placed.bounds_max;
+  const std::vector<ChunkCoord>& coords = placed.chunks;
+  const Octree& octree = placed.octree;
+  const ProbeLattice& lattice = placed.lattice;
+  const std::vector<ProbeToCapture>& to_capture = placed.to_capture;
+  const std::vector<std::size_t>& capture_index = placed.capture_index;
+  const std::size_t killed = placed.killed;
   std::vector<ProbeOutcome> outcomes(lattice.keys.size());
-  std::vector<ProbeToCapture> to_capture;
-  std::vector<std::size_t> capture_index;  // to_capture[i] is probe capture_index[i]
-  std::size_t killed = 0;
-  for (std::size_t p = 0; p < lattice.keys.size(); ++p) {
-    const Vec3d pos = lattice_position(lattice.keys[p], depth);
-    bool kill = false;
-    for (const KillBox& k : kill_boxes) kill = kill || inside_kill_box(k, pos);
-    if (kill) {
-      ++killed;
-      continue;
-    }
-    const double edge_m = cell_m * double(leaf_edge(depth, lattice.finest_adjacent_level[p]));
-    to_capture.push_back({pos, lattice.keys[p], 0.45 * edge_m});
-    capture_index.push_back(p);
-  }
-  passes.push_back({{"name", "probes"}, {"wall_seconds", seconds_since(t)}});
+  passes.push_back({{"name", "octree"}, {"wall_seconds", placed.octree_seconds}, {"sweeps", octree.sweeps},
+                    {"leaves", octree.leaves.size()}});
+  passes.push_back({{"name", "probes"}, {"wall_seconds", placed.probes_seconds}});
 
   // G-buffer capture, with relocation of probes inside geometry.
   t = Clock::now();

@@ -379,6 +379,30 @@ std::uint64_t probe_seed(const LatticeCoord& key) {
   return r.next();
 }
 
+std::uint64_t cast_capture_rays_bare(const RayScene& rays, std::span<const ProbeToCapture> probes,
+                                     const CaptureQuality& quality) {
+  const RayScene::Impl& rs = rays.impl();
+  std::atomic<std::uint64_t> cast{0};
+  tbb::parallel_for(std::size_t(0), probes.size(), [&](std::size_t i) {
+    thread_local Scratch s;
+    const ProbeToCapture& p = probes[i];
+    const std::uint64_t seed = probe_seed(p.key);
+    const Vec3f org{float(p.position[0] - rs.origin[0]), float(p.position[1] - rs.origin[1]),
+                    float(p.position[2] - rs.origin[2])};
+    Rng rng{seed};
+    texel_directions(fmt::kGBufferSide, quality.gbuffer_rays_per_texel, rng, s.dirs);
+    s.hits.resize(s.dirs.size());
+    trace(rs.all, nullptr, org, s.dirs.data(), s.dirs.size(), s.hits.data());
+    std::uint64_t n = s.dirs.size();
+    Rng depth_rng{seed ^ 0x4445'5054'4800'0000ull};
+    texel_directions(fmt::kDepthSide, quality.depth_rays_per_texel, depth_rng, s.dirs);
+    s.hits.resize(s.dirs.size());
+    trace(rs.opaque, &rs.opaque_to_triangle, org, s.dirs.data(), s.dirs.size(), s.hits.data());
+    cast += n + s.dirs.size();
+  });
+  return cast;
+}
+
 void capture_probes(const RayScene& rays, const Scene& scene, std::span<const ProbeToCapture> probes,
                     const CaptureOptions& options, std::span<CapturedProbe> out, CaptureStats& stats,
                     const std::function<void(std::size_t)>& progress) {

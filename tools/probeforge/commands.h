@@ -15,5 +15,6 @@ using Runner = std::function<int()>;
 Runner add_bake_command(CLI::App& app, const GlobalOptions& global);
 Runner add_validate_command(CLI::App& app, const GlobalOptions& global);
 Runner add_inspect_command(CLI::App& app, const GlobalOptions& global);
+Runner add_bench_command(CLI::App& app, const GlobalOptions& global);
 
 }  // namespace probeforge::cli

@@ -90,8 +90,13 @@ void capture_probes(const RayScene& rays, const Scene& scene, std::span<const Pr
                     const CaptureOptions& options, std::span<CapturedProbe> out, CaptureStats& stats,
                     const std::function<void(std::size_t)>& progress = {});
 
-// Bit-exact helpers shared with tests: the stratified direction of sample s of texel (i, j)
-// of an n x n map, for a probe seeded with `seed`.
+// The seed of a probe's ray streams: a hash of its lattice key only.
 std::uint64_t probe_seed(const LatticeCoord& key);
+
+// For benchmarks: casts exactly the G-buffer and depth rays capture_probes() casts for these
+// probes (same directions, same API, packets of 16, same parallel loop) and does nothing
+// with the hits. Returns the number of rays cast.
+std::uint64_t cast_capture_rays_bare(const RayScene& rays, std::span<const ProbeToCapture> probes,
+                                     const CaptureQuality& quality);
 
 }  // namespace probeforge::bake
