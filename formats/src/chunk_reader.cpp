@@ -34,6 +34,7 @@ const char* chunk_section_name(std::uint32_t id) {
     case kSectionProbes: return "PROBES";
     case kSectionProbeGBuffer: return "PROBE_GBUFFER";
     case kSectionProbeDepth: return "PROBE_DEPTH";
+    case kSectionPrunedProbes: return "PRUNED_PROBES";
   }
   return nullptr;
 }
@@ -92,6 +93,7 @@ Status read_chunk(std::span<const std::byte> file, const ChunkReadOptions& optio
   if (Status s = typed_section(c, kSectionProbes, out.probes); !s) return s;
   if (Status s = typed_section(c, kSectionProbeGBuffer, out.gbuffers); !s) return s;
   if (Status s = typed_section(c, kSectionProbeDepth, out.depths); !s) return s;
+  if (Status s = typed_section(c, kSectionPrunedProbes, out.pruned); !s) return s;
 
   const std::uint64_t cell_count = out.cells.size();
   const std::uint64_t probe_count = out.probes.size();

@@ -15,7 +15,7 @@ ChunkData make_empty_chunk(const std::int32_t coord[3], std::uint32_t lattice_de
 }
 
 std::vector<std::byte> encode_chunk(const ChunkData& chunk) {
-  const std::array<SectionData, 7> sections = {
+  const std::array<SectionData, 8> sections = {
       section_of(kSectionChunkInfo, std::span<const ChunkInfo>(&chunk.info, 1)),
       section_of(kSectionCells, std::span<const Cell>(chunk.cells)),
       section_of(kSectionCellProbes, std::span<const CellProbes>(chunk.cell_probes)),
@@ -23,6 +23,7 @@ std::vector<std::byte> encode_chunk(const ChunkData& chunk) {
       section_of(kSectionProbes, std::span<const Probe>(chunk.probes)),
       section_of(kSectionProbeGBuffer, std::span<const ProbeGBuffer>(chunk.gbuffers)),
       section_of(kSectionProbeDepth, std::span<const ProbeDepth>(chunk.depths)),
+      section_of(kSectionPrunedProbes, std::span<const PrunedProbe>(chunk.pruned)),
   };
   return encode_container(FileKind::chunk, chunk.info.coord, chunk.channel_mask, sections);
 }

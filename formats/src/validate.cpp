@@ -77,6 +77,21 @@ void validate_chunk(const ChunkView& chunk, const std::string& file, ValidationR
     }
   }
   {
+    SectionProblems p{report, file, "PRUNED_PROBES"};
+    for (std::size_t i = 0; i < chunk.pruned.size(); ++i) {
+      const PrunedProbe& pr = chunk.pruned[i];
+      if (pr.reason != kPrunedInsideGeometry && pr.reason != kPrunedKillVolume)
+        p.add("entry " + std::to_string(i), "unknown reason " + std::to_string(pr.reason));
+      for (int a = 0; a < 3; ++a) {
+        const std::int64_t local = std::int64_t(pr.lattice[a]) - std::int64_t(info.coord[a]) * extent;
+        if (local < 0 || local > extent) {
+          p.add("entry " + std::to_string(i), "lattice key lies outside the chunk");
+          break;
+        }
+      }
+    }
+  }
+  {
     SectionProblems p{report, file, "PROBE_GBUFFER"};
     for (std::size_t i = 0; i < chunk.gbuffers.size(); ++i)
       for (const GBufferTexel& t : chunk.gbuffers[i].texel) {

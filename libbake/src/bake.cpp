@@ -77,6 +77,7 @@ BakeResult run_bake(const BakeSettings& settings, const BakeOptions& options) {
   const std::vector<std::size_t>& capture_index = placed.capture_index;
   const std::size_t killed = placed.killed;
   std::vector<ProbeOutcome> outcomes(lattice.keys.size());
+  for (ProbeOutcome& o : outcomes) o.pruned_reason = formats::kPrunedKillVolume;  // until captured
   passes.push_back({{"name", "octree"}, {"wall_seconds", placed.octree_seconds}, {"sweeps", octree.sweeps},
                     {"leaves", octree.leaves.size()}});
   passes.push_back({{"name", "probes"}, {"wall_seconds", placed.probes_seconds}});
@@ -116,6 +117,7 @@ BakeResult run_bake(const BakeSettings& settings, const BakeOptions& options) {
     ProbeOutcome& o = outcomes[capture_index[i]];
     if (captured[i].inside) {
       ++inside;
+      o.pruned_reason = formats::kPrunedInsideGeometry;
       continue;
     }
     o.kept = true;

@@ -27,19 +27,27 @@ std::vector<formats::ChunkData> assemble_chunks(const Octree& octree, const Prob
     const std::vector<std::size_t>& leaves = leaves_of[coord];
     // Kept cells and the global probes they use, in global (sorted) order.
     std::vector<std::size_t> kept;
-    std::vector<std::uint32_t> used;
+    std::vector<std::uint32_t> used, pruned;
     for (std::size_t li : leaves) {
       bool any = false;
       for (std::uint32_t p : lattice.leaf_corners[li])
         if (probes[p].kept) {
           any = true;
           used.push_back(p);
+        } else {
+          pruned.push_back(p);
         }
       if (any) kept.push_back(li);
       else stats.cells_removed += 1;
     }
     std::sort(used.begin(), used.end());
     used.erase(std::unique(used.begin(), used.end()), used.end());
+    std::sort(pruned.begin(), pruned.end());
+    pruned.erase(std::unique(pruned.begin(), pruned.end()), pruned.end());
+    for (std::uint32_t g : pruned)
+      chunk.pruned.push_back({{std::int32_t(lattice.keys[g][0]), std::int32_t(lattice.keys[g][1]),
+                               std::int32_t(lattice.keys[g][2])},
+                              probes[g].pruned_reason});
     const auto local_index = [&](std::uint32_t global) {
       return std::uint32_t(std::lower_bound(used.begin(), used.end(), global) - used.begin());
     };

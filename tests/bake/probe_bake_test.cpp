@@ -4,6 +4,7 @@
 #include <tbb/global_control.h>
 
 #include <map>
+#include <set>
 
 #include "../support/temp_dir.h"
 #include "../support/test_scenes.h"
@@ -199,4 +200,24 @@ TEST(ProbeBake, ByteIdenticalWhateverTheThreadCount) {
   }
   ASSERT_EQ(files[0].size(), files[1].size());
   for (std::size_t i = 0; i < files[0].size(); ++i) EXPECT_EQ(files[0][i], files[1][i]) << "chunk " << i;
+}
+
+TEST(ProbeBake, PrunedProbesAreRecordedWithTheirReason) {
+  TempDir dir;
+  std::vector<std::pair<Vec3f, Vec3f>> walls;
+  const Baked b = bake_doc(thick_room(walls), dir,
+                           {{"quality", "draft"}, {"kill_volumes", {{{"min", {1.6, 1.6, 1.6}}, {"max", {3.5, 3.5, 3.5}}}}}});
+  std::size_t inside = 0, killed = 0;
+  std::set<std::array<std::int32_t, 3>> kept;
+  for (const formats::ChunkView& c : b.chunks)
+    for (const formats::Probe& p : c.probes) kept.insert({p.lattice[0], p.lattice[1], p.lattice[2]});
+  for (const formats::ChunkView& c : b.chunks)
+    for (const formats::PrunedProbe& p : c.pruned) {
+      EXPECT_FALSE(kept.count({p.lattice[0], p.lattice[1], p.lattice[2]}));
+      inside += p.reason == formats::kPrunedInsideGeometry;
+      killed += p.reason == formats::kPrunedKillVolume;
+    }
+  EXPECT_EQ(inside, b.result.report["probes"]["removed_inside_geometry"].get<std::size_t>());
+  EXPECT_EQ(killed, b.result.report["probes"]["removed_kill_volume"].get<std::size_t>());
+  EXPECT_GT(killed, 0u);
 }

@@ -182,7 +182,7 @@ TEST(ChunkFormat, CountsThatOverflowSizeArithmeticAreRejected) {
 TEST(ChunkFormat, UnknownSectionsAreSkipped) {
   ChunkData c = sample_chunk();
   const std::uint32_t extra[4] = {1, 2, 3, 4};
-  const std::array<SectionData, 8> sections = {
+  const std::array<SectionData, 9> sections = {
       section_of(kSectionChunkInfo, std::span<const ChunkInfo>(&c.info, 1)),
       section_of(kSectionCells, std::span<const Cell>(c.cells)),
       section_of(kSectionCellProbes, std::span<const CellProbes>(c.cell_probes)),
@@ -190,6 +190,7 @@ TEST(ChunkFormat, UnknownSectionsAreSkipped) {
       section_of(kSectionProbes, std::span<const Probe>(c.probes)),
       section_of(kSectionProbeGBuffer, std::span<const ProbeGBuffer>(c.gbuffers)),
       section_of(kSectionProbeDepth, std::span<const ProbeDepth>(c.depths)),
+      section_of(kSectionPrunedProbes, std::span<const PrunedProbe>(c.pruned)),
       section_of(999u, std::span<const std::uint32_t>(extra, 4)),
   };
   const std::vector<std::byte> file = encode_container(FileKind::chunk, c.info.coord, 0, sections);

@@ -83,7 +83,7 @@ TEST(Cli, BakeValidateInspect) {
   const nlohmann::json ins = nlohmann::json::parse(r.out);
   EXPECT_EQ(ins["kind"], "chunk");
   EXPECT_EQ(ins["chunk_coord"][0], 1);
-  EXPECT_EQ(ins["sections"].size(), 7u);
+  EXPECT_EQ(ins["sections"].size(), 8u);
   r = probeforge_cli("inspect " + out);
   EXPECT_EQ(r.exit_code, 0);
   EXPECT_NE(r.out.find("2 chunks"), std::string::npos) << r.out;

@@ -29,6 +29,7 @@ enum ChunkSectionId : std::uint32_t {
   kSectionProbes = 5,
   kSectionProbeGBuffer = 6,
   kSectionProbeDepth = 7,
+  kSectionPrunedProbes = 8,
 };
 
 // The name FORMAT.md uses for a section id ("CHUNK_INFO"), or nullptr when unknown.
@@ -112,6 +113,16 @@ struct ProbeDepth {
 };
 static_assert(sizeof(ProbeDepth) == 1352);
 
+// PRUNED_PROBES: diagnostics, not used at run time: the corners of this chunk's cells whose
+// probe the bake removed, and why (for pictures and reports).
+struct PrunedProbe {
+  std::int32_t lattice[3];
+  std::uint32_t reason;  // kPrunedInsideGeometry or kPrunedKillVolume
+};
+static_assert(sizeof(PrunedProbe) == 16);
+inline constexpr std::uint32_t kPrunedInsideGeometry = 1;
+inline constexpr std::uint32_t kPrunedKillVolume = 2;
+
 // A parsed chunk; the spans point into the buffer given to read_chunk.
 struct ChunkView {
   Header header;
@@ -122,6 +133,7 @@ struct ChunkView {
   std::span<const Probe> probes;
   std::span<const ProbeGBuffer> gbuffers;  // one per probe
   std::span<const ProbeDepth> depths;      // one per probe
+  std::span<const PrunedProbe> pruned;
   std::vector<SectionView> unknown_sections;  // ids this reader does not know
 };
 
@@ -146,6 +158,7 @@ struct ChunkData {
   std::vector<Probe> probes;
   std::vector<ProbeGBuffer> gbuffers;
   std::vector<ProbeDepth> depths;
+  std::vector<PrunedProbe> pruned;
 };
 
 // A chunk with no cells and no probes: a valid file for a region nothing was baked in.

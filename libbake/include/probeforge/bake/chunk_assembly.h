@@ -18,6 +18,7 @@ namespace probeforge::bake {
 
 struct ProbeOutcome {
   bool kept = false;
+  std::uint32_t pruned_reason = 0;  // formats::kPruned*, when not kept
   bool relocated = false;
   Vec3d offset{0, 0, 0};
   const formats::ProbeGBuffer* gbuffer = nullptr;  // when kept
