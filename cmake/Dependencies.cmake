@@ -7,6 +7,8 @@ find_package(TinyGLTF 2.7 REQUIRED)
 find_package(CLI11 2.1 REQUIRED)
 find_package(nlohmann_json 3.11 REQUIRED)
 find_package(TBB 2021 REQUIRED)
+# libpng writes the PNG pictures of `inspect --image`: a well-kept encoder beats our own.
+find_package(PNG 1.6 REQUIRED)
 find_package(Threads REQUIRED)
 if(PROBEFORGE_BUILD_TESTS)
   find_package(GTest 1.12 REQUIRED)

@@ -2,6 +2,7 @@
 # which appears in the public headers (settings, reports, extras).
 add_library(probeforge_bake STATIC
   src/bake.cpp
+  src/bake_pictures.cpp
   src/bake_plan.cpp
   src/capture_benchmark.cpp
   src/chunk_assembly.cpp
@@ -27,4 +28,4 @@ target_include_directories(probeforge_bake PUBLIC
 target_link_libraries(probeforge_bake
   PUBLIC probeforge::formats nlohmann_json::nlohmann_json
   PRIVATE $<BUILD_INTERFACE:probeforge_warnings> embree TinyGLTF::TinyGLTF OpenMeshCore TBB::tbb
-          OpenEXR::OpenEXR Threads::Threads)
+          OpenEXR::OpenEXR PNG::PNG Threads::Threads)

@@ -36,7 +36,7 @@ probeforge_test(bake_tests
 target_link_libraries(bake_tests PRIVATE probeforge::bake probeforge::formats TBB::tbb)
 
 probeforge_test(cli_tests tools/cli_test.cpp)
-target_link_libraries(cli_tests PRIVATE probeforge::bake nlohmann_json::nlohmann_json)
+target_link_libraries(cli_tests PRIVATE probeforge::bake probeforge::runtime nlohmann_json::nlohmann_json OpenEXR::OpenEXR)
 target_compile_definitions(cli_tests PRIVATE PROBEFORGE_EXE="$<TARGET_FILE:probeforge>")
 add_dependencies(cli_tests probeforge)
 

@@ -6,7 +6,15 @@
 #include <cstdio>
 #include <nlohmann/json.hpp>
 
+#include <ImfChannelList.h>
+#include <ImfFrameBuffer.h>
+#include <ImfHeader.h>
+#include <ImfInputFile.h>
+
+#include <cstring>
+
 #include "../support/temp_dir.h"
+#include "probeforge/runtime/baked_folder.h"
 #include "../support/test_scenes.h"
 
 using probeforge::testing::TempDir;
@@ -153,4 +161,45 @@ TEST(Cli, ThreadCountDoesNotChangeOutput) {
   ASSERT_EQ(names.size(), 5u);  // x from -70 to 70 spans chunks -2..1, plus the manifest
   for (const auto& n : names)
     EXPECT_EQ(probeforge::testing::read_bytes(dir / "a" / n), probeforge::testing::read_bytes(dir / "b" / n)) << n;
+}
+
+TEST(Cli, InspectImageWritesPicturesAPersonCanOpen) {
+  TempDir dir;
+  probeforge::bake::write_glb(probeforge::testing::box_scene({1, 1, 1}, {5, 3, 4}), dir / "scene.glb");
+  probeforge::testing::write_text(dir / "s.json", R"({"scene": "scene.glb", "quality": "draft"})");
+  ASSERT_EQ(probeforge_cli("bake -q " + (dir / "s.json").string() + " -o " + (dir / "out").string()).exit_code, 0);
+  const std::string prefix = (dir / "pic").string();
+  CliRun r = probeforge_cli("--json inspect " + (dir / "out").string() + " --image " + prefix + " --scene " +
+                                (dir / "scene.glb").string() + " --probe 0 --near 3,5,3",
+                            false);
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["files"].size(), 5u);
+  EXPECT_EQ(j["probes"].size(), 2u);
+  for (const char* view : {"_top.png", "_front.png", "_side.png"}) {
+    const std::vector<std::byte> png = probeforge::testing::read_bytes(prefix + view);
+    ASSERT_GT(png.size(), 33u) << view;
+    EXPECT_EQ(std::memcmp(png.data(), "\x89PNG\r\n\x1a\n", 8), 0) << view;
+  }
+  // The atlas holds the first chosen probe's sky visibility in its first tile.
+  Imf::InputFile exr((prefix + "_gbuffer.exr").c_str());
+  const Imath::Box2i win = exr.header().dataWindow();
+  const int w = win.max.x - win.min.x + 1, h = win.max.y - win.min.y + 1;
+  EXPECT_EQ(w, 32);
+  EXPECT_EQ(h, 16);
+  EXPECT_NE(exr.header().channels().findChannel("sky.Y"), nullptr);
+  EXPECT_NE(exr.header().channels().findChannel("albedo.R"), nullptr);
+  std::vector<float> sky(std::size_t(w) * std::size_t(h));
+  Imf::FrameBuffer fb;
+  fb.insert("sky.Y", Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(sky.data()), sizeof(float), sizeof(float) * w));
+  exr.setFrameBuffer(fb);
+  exr.readPixels(win.min.y, win.max.y);
+  probeforge::runtime::BakedFolder folder;
+  ASSERT_TRUE(probeforge::runtime::open_baked_folder(dir / "out", folder));
+  probeforge::runtime::LoadedChunk chunk;
+  ASSERT_TRUE(probeforge::runtime::load_chunk(folder, folder.manifest.chunks[0].coord, {}, chunk));
+  for (int t = 0; t < 256; t += 17)
+    EXPECT_FLOAT_EQ(sky[std::size_t((t / 16) * w + t % 16)], chunk.view.gbuffers[0].texel[t].sky_visibility / 255.0f);
+  // A bad probe index is an error, not a crash.
+  EXPECT_EQ(probeforge_cli("inspect " + (dir / "out").string() + " --image " + prefix + " --probe 99999").exit_code, 1);
 }

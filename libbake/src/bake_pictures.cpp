@@ -1,0 +1,203 @@
+#include "probeforge/bake/bake_pictures.h"
+
+#include <ImfChannelList.h>
+#include <ImfFrameBuffer.h>
+#include <ImfHeader.h>
+#include <ImfOutputFile.h>
+#include <png.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+
+#include "probeforge/bake/error.h"
+#include "probeforge/formats/file_io.h"
+#include "probeforge/formats/half.h"
+#include "probeforge/formats/octahedral.h"
+
+namespace probeforge::bake {
+namespace {
+
+namespace fmt = probeforge::formats;
+
+// OpenEXR writes to a path: write beside the target, then rename over it.
+void write_exr(const std::filesystem::path& path, int width, int height,
+               const std::vector<std::pair<std::string, const std::vector<float>*>>& channels) {
+  const std::filesystem::path temp =
+      path.parent_path() / ("." + path.filename().string() + ".tmp." + std::to_string(::getpid()));
+  try {
+    Imf::Header header(width, height);
+    for (const auto& c : channels) header.channels().insert(c.first, Imf::Channel(Imf::FLOAT));
+    Imf::FrameBuffer fb;
+    for (const auto& c : channels)
+      fb.insert(c.first, Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(const_cast<float*>(c.second->data())),
+                                    sizeof(float), sizeof(float) * std::size_t(width)));
+    Imf::OutputFile file(temp.c_str(), header);
+    file.setFrameBuffer(fb);
+    file.writePixels(height);
+  } catch (const std::exception& e) {
+    std::error_code ec;
+    std::filesystem::remove(temp, ec);
+    throw Error(path.string() + ": cannot write OpenEXR: " + e.what());
+  }
+  std::error_code ec;
+  std::filesystem::rename(temp, path, ec);
+  if (ec) throw Error(path.string() + ": cannot rename into place: " + ec.message());
+}
+
+void write_png(const std::filesystem::path& path, int width, int height, const std::vector<std::uint8_t>& rgb) {
+  png_image image{};
+  image.version = PNG_IMAGE_VERSION;
+  image.width = png_uint_32(width);
+  image.height = png_uint_32(height);
+  image.format = PNG_FORMAT_RGB;
+  png_alloc_size_t size = 0;
+  if (!png_image_write_to_memory(&image, nullptr, &size, 0, rgb.data(), 0, nullptr))
+    throw Error(path.string() + ": libpng: " + image.message);
+  std::vector<std::byte> bytes(size);
+  if (!png_image_write_to_memory(&image, bytes.data(), &size, 0, rgb.data(), 0, nullptr))
+    throw Error(path.string() + ": libpng: " + image.message);
+  bytes.resize(size);
+  if (fmt::Status s = fmt::write_file_atomic(path, bytes); !s) throw Error(s.message);
+}
+
+struct Canvas {
+  int w = 0, h = 0;
+  std::vector<std::uint8_t> rgb;
+  void put(int x, int y, const std::array<std::uint8_t, 3>& c, float alpha = 1.0f) {
+    if (x < 0 || y < 0 || x >= w || y >= h) return;
+    std::uint8_t* p = &rgb[(std::size_t(y) * std::size_t(w) + std::size_t(x)) * 3];
+    for (int k = 0; k < 3; ++k) p[k] = std::uint8_t(std::lround(p[k] * (1 - alpha) + c[k] * alpha));
+  }
+};
+
+// One orthographic view: which world axes go right and up on the picture.
+struct View {
+  const char* name;
+  int right, up;
+  bool flip_up;  // top view: +z goes down the picture
+};
+
+}  // namespace
+
+std::vector<std::filesystem::path> write_probe_atlas(const std::string& prefix, const std::vector<AtlasProbe>& probes) {
+  if (probes.empty()) return {};
+  const int n = fmt::kGBufferSide, count = int(probes.size());
+  const int w = n * count;
+  std::vector<float> ch[9];
+  for (auto& c : ch) c.assign(std::size_t(w) * std::size_t(n), 0.0f);
+  for (int p = 0; p < count; ++p)
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i) {
+        const fmt::GBufferTexel& t = probes[std::size_t(p)].gbuffer->texel[j * n + i];
+        const std::size_t at = std::size_t(j) * std::size_t(w) + std::size_t(p * n + i);
+        ch[0][at] = float((t.albedo_rgb565 >> 11) & 31) / 31.0f;
+        ch[1][at] = float((t.albedo_rgb565 >> 5) & 63) / 63.0f;
+        ch[2][at] = float(t.albedo_rgb565 & 31) / 31.0f;
+        const fmt::OctDirection nrm = fmt::octahedral_decode(
+            {float(t.normal_oct[0]) / 255.0f * 2.0f - 1.0f, float(t.normal_oct[1]) / 255.0f * 2.0f - 1.0f});
+        ch[3][at] = nrm[0];
+        ch[4][at] = nrm[1];
+        ch[5][at] = nrm[2];
+        ch[6][at] = float(t.sky_visibility) / 255.0f;
+        ch[7][at] = float(t.sun_visibility) / 255.0f;
+        ch[8][at] = fmt::half_to_float(t.depth_half);
+      }
+  const std::filesystem::path gpath = prefix + "_gbuffer.exr";
+  write_exr(gpath, w, n,
+            {{"albedo.R", &ch[0]}, {"albedo.G", &ch[1]}, {"albedo.B", &ch[2]}, {"normal.X", &ch[3]},
+             {"normal.Y", &ch[4]}, {"normal.Z", &ch[5]}, {"sky.Y", &ch[6]}, {"sun.Y", &ch[7]}, {"depth.Y", &ch[8]}});
+  const int d = fmt::kDepthStoredSide, dw = d * count;
+  std::vector<float> depth(std::size_t(dw) * std::size_t(d));
+  for (int p = 0; p < count; ++p)
+    for (int j = 0; j < d; ++j)
+      for (int i = 0; i < d; ++i)
+        depth[std::size_t(j) * std::size_t(dw) + std::size_t(p * d + i)] =
+            fmt::half_to_float(probes[std::size_t(p)].depth->depth_half[j * d + i]);
+  const std::filesystem::path dpath = prefix + "_depth.exr";
+  write_exr(dpath, dw, d, {{"depth.Y", &depth}});
+  return {gpath, dpath};
+}
+
+std::vector<std::filesystem::path> write_orthographic_views(const std::string& prefix, const Scene* silhouette,
+                                                            const std::vector<PictureCell>& cells,
+                                                            const std::vector<PictureProbe>& probes,
+                                                            const Vec3d& lo, const Vec3d& hi, int pixels) {
+  // Cells: dark blue (coarse) to pale violet (fine), apart from the probe colours.
+  static const std::array<std::uint8_t, 3> kLevel[9] = {{40, 50, 120},  {50, 70, 150},  {60, 90, 180},
+                                                        {70, 110, 200}, {90, 130, 215}, {110, 150, 230},
+                                                        {140, 160, 240}, {170, 170, 245}, {200, 190, 250}};
+  static const View kViews[3] = {{"top", 0, 2, true}, {"front", 0, 1, false}, {"side", 2, 1, false}};
+  std::vector<std::filesystem::path> written;
+  for (const View& v : kViews) {
+    const double span_r = std::max(hi[v.right] - lo[v.right], 1e-6), span_u = std::max(hi[v.up] - lo[v.up], 1e-6);
+    const double scale = double(pixels - 16) / std::max(span_r, span_u);
+    Canvas c;
+    c.w = std::max(16, int(std::ceil(span_r * scale)) + 16);
+    c.h = std::max(16, int(std::ceil(span_u * scale)) + 16);
+    c.rgb.assign(std::size_t(c.w) * std::size_t(c.h) * 3, 24);
+    auto to_px = [&](const Vec3d& p, double& x, double& y) {
+      x = 8 + (p[v.right] - lo[v.right]) * scale;
+      const double u = (p[v.up] - lo[v.up]) * scale;
+      y = v.flip_up ? 8 + u : double(c.h) - 8 - u;
+    };
+    if (silhouette) {
+      // Filled triangles, blended so overlapping depth reads as denser grey.
+      for (const auto& tri : silhouette->triangles) {
+        double x[3], y[3];
+        for (int k = 0; k < 3; ++k) to_px(silhouette->positions[tri[k]], x[k], y[k]);
+        const int x0 = std::max(0, int(std::floor(std::min({x[0], x[1], x[2]})))),
+                  x1 = std::min(c.w - 1, int(std::ceil(std::max({x[0], x[1], x[2]}))));
+        const int y0 = std::max(0, int(std::floor(std::min({y[0], y[1], y[2]})))),
+                  y1 = std::min(c.h - 1, int(std::ceil(std::max({y[0], y[1], y[2]}))));
+        const double area = (x[1] - x[0]) * (y[2] - y[0]) - (x[2] - x[0]) * (y[1] - y[0]);
+        if (std::fabs(area) < 1e-9) continue;
+        for (int py = y0; py <= y1; ++py)
+          for (int px = x0; px <= x1; ++px) {
+            const double sx = px + 0.5, sy = py + 0.5;
+            const double w0 = ((x[1] - sx) * (y[2] - sy) - (x[2] - sx) * (y[1] - sy)) / area;
+            const double w1 = ((x[2] - sx) * (y[0] - sy) - (x[0] - sx) * (y[2] - sy)) / area;
+            if (w0 >= 0 && w1 >= 0 && w0 + w1 <= 1) c.put(px, py, {150, 150, 150}, 0.25f);
+          }
+      }
+    }
+    std::vector<const PictureCell*> order;
+    for (const PictureCell& cell : cells) order.push_back(&cell);
+    std::stable_sort(order.begin(), order.end(), [](const PictureCell* a, const PictureCell* b) { return a->level < b->level; });
+    for (const PictureCell* cell : order) {
+      double xa, ya, xb, yb;
+      to_px(cell->lo, xa, ya);
+      to_px(cell->hi, xb, yb);
+      const int l = int(std::lround(std::min(xa, xb))), r = int(std::lround(std::max(xa, xb)));
+      const int t = int(std::lround(std::min(ya, yb))), b = int(std::lround(std::max(ya, yb)));
+      const auto& col = kLevel[std::clamp(cell->level, 0, 8)];
+      for (int x = l; x <= r; ++x) {
+        c.put(x, t, col, 0.6f);
+        c.put(x, b, col, 0.6f);
+      }
+      for (int y = t; y <= b; ++y) {
+        c.put(l, y, col, 0.6f);
+        c.put(r, y, col, 0.6f);
+      }
+    }
+    for (ProbeState pass : {ProbeState::pruned, ProbeState::kept, ProbeState::relocated})
+      for (const PictureProbe& p : probes) {
+        if (p.state != pass) continue;
+        double x, y;
+        to_px(p.position, x, y);
+        const std::array<std::uint8_t, 3> col = pass == ProbeState::kept        ? std::array<std::uint8_t, 3>{70, 230, 90}
+                                                : pass == ProbeState::relocated ? std::array<std::uint8_t, 3>{255, 170, 30}
+                                                                                : std::array<std::uint8_t, 3>{240, 40, 40};
+        for (int dy = -2; dy <= 2; ++dy)
+          for (int dx = -2; dx <= 2; ++dx)
+            if (dx * dx + dy * dy <= 5) c.put(int(x) + dx, int(y) + dy, col);
+      }
+    const std::filesystem::path path = prefix + "_" + v.name + ".png";
+    write_png(path, c.w, c.h, c.rgb);
+    written.push_back(path);
+  }
+  return written;
+}
+
+}  // namespace probeforge::bake
