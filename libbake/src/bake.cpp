@@ -198,6 +198,11 @@ BakeResult run_bake(const BakeSettings& settings, const BakeOptions& options) {
   r["settings"] = settings_to_json(settings);
   r["scene"] = scene_summary(scene);
   r["plan"] = plan_to_json(plan);
+  // What the chunks really hold: a planned effect whose data has not been baked yet (the
+  // lighting channels, until lighting lands) says so.
+  for (auto& [name, entry] : r["plan"].items())
+    for (std::uint32_t bit = 1; bit <= formats::kKnownChannels; bit <<= 1)
+      if (formats::channel_name(bit) == name) entry["stored"] = (channel_mask & bit) != 0;
   r["lattice_depth"] = depth;
   nlohmann::json per_level = nlohmann::json::array();
   for (std::size_t level = 0; level < octree.leaves_per_level.size(); ++level)

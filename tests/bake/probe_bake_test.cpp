@@ -221,3 +221,73 @@ TEST(ProbeBake, PrunedProbesAreRecordedWithTheirReason) {
   EXPECT_EQ(killed, b.result.report["probes"]["removed_kill_volume"].get<std::size_t>());
   EXPECT_GT(killed, 0u);
 }
+
+TEST(ProbeBake, TenKilometresOutBakesTheSameChunksShifted) {
+  // 156 chunks of 64 m = 9,984 m on x and z. The structure must match exactly (cells, LUT,
+  // probes, relocation offsets); the captured data matches up to ray jitter, which is seeded
+  // by the (shifted) lattice key.
+  const float shift = 156 * 64.0f;
+  TempDir near_dir, far_dir;
+  const Baked near = bake_doc(probeforge::testing::box_scene({60, 1, 1}, {70, 3, 4}), near_dir, {{"quality", "draft"}});
+  const Baked far = bake_doc(probeforge::testing::box_scene({60 + shift, 1, 1 + shift}, {70 + shift, 3, 4 + shift}),
+                             far_dir, {{"quality", "draft"}});
+  ASSERT_EQ(near.chunks.size(), far.chunks.size());
+  for (std::size_t c = 0; c < near.chunks.size(); ++c) {
+    const formats::ChunkView &a = near.chunks[c], &b = far.chunks[c];
+    EXPECT_EQ(a.info.coord[0] + 156, b.info.coord[0]);
+    EXPECT_EQ(a.info.coord[2] + 156, b.info.coord[2]);
+    ASSERT_EQ(a.cells.size(), b.cells.size());
+    EXPECT_EQ(std::memcmp(a.cells.data(), b.cells.data(), a.cells.size() * sizeof(formats::Cell)), 0);
+    EXPECT_EQ(std::memcmp(a.cell_lut.data(), b.cell_lut.data(), a.cell_lut.size() * 4), 0);
+    ASSERT_EQ(a.probes.size(), b.probes.size());
+    for (std::size_t i = 0; i < a.probes.size(); ++i) {
+      EXPECT_EQ(a.probes[i].lattice[0] + 156 * 64, b.probes[i].lattice[0]);
+      EXPECT_EQ(std::memcmp(a.probes[i].offset_m, b.probes[i].offset_m, 12), 0);
+    }
+    for (std::size_t i = 0; i < a.probes.size(); ++i) {
+      double sky_a = 0, sky_b = 0, depth_a = 0, depth_b = 0;
+      for (int t = 0; t < 256; ++t) {
+        sky_a += a.gbuffers[i].texel[t].sky_visibility / 255.0 / 256;
+        sky_b += b.gbuffers[i].texel[t].sky_visibility / 255.0 / 256;
+      }
+      for (int t = 0; t < 26 * 26; ++t) {
+        depth_a += std::min(formats::half_to_float(a.depths[i].depth_half[t]), 100.0f) / (26 * 26);
+        depth_b += std::min(formats::half_to_float(b.depths[i].depth_half[t]), 100.0f) / (26 * 26);
+      }
+      EXPECT_NEAR(sky_a, sky_b, 0.03) << "probe " << i;
+      EXPECT_NEAR(depth_a, depth_b, 0.03 * depth_a + 0.05) << "probe " << i;
+    }
+  }
+}
+
+TEST(ProbeBake, WaterStopsTheLightingDepthButNotTheWeightingDepth) {
+  // Ground at y = 0, a water plane at y = 2.5; the probe at (4, 3, 4) looks straight down.
+  for (bool water : {true, false}) {
+    TempDir dir;
+    GltfDocument doc = make_gltf_document();
+    const int ground_mat = add_material(doc, "ground", {0.5f, 0.5f, 0.5f, 1});
+    const int water_mat = add_material(doc, "lake", {0.1f, 0.2f, 0.3f, 1});
+    add_node(doc, "ground",
+             add_triangle_mesh(doc, "ground", {{0, 0, 0}, {8, 0, 0}, {0, 0, 8}, {8, 0, 8}}, {0, 2, 1, 1, 2, 3}, ground_mat));
+    add_node(doc, "water",
+             add_triangle_mesh(doc, "water", {{0, 2.5f, 0}, {8, 2.5f, 0}, {0, 2.5f, 8}, {8, 2.5f, 8}}, {0, 2, 1, 1, 2, 3},
+                               water_mat));
+    nlohmann::json settings = {{"quality", "draft"}, {"bounds", {{"min", {0, 0, 0}}, {"max", {8, 4, 8}}}}};
+    if (water) settings["water_materials"] = {"lake"};
+    const Baked b = bake_doc(doc, dir, settings);
+    bool found = false;
+    for (const formats::ChunkView& c : b.chunks) {
+      EXPECT_EQ((c.header.channel_mask & formats::kChannelWater) != 0, water);
+      for (std::size_t i = 0; i < c.probes.size(); ++i) {
+        const formats::Probe& p = c.probes[i];
+        if (p.lattice[0] != 4 || p.lattice[1] != 3 || p.lattice[2] != 4) continue;
+        found = true;
+        const float lighting = formats::half_to_float(c.gbuffers[i].texel[0].depth_half);  // corner: -Y
+        const float weighting = formats::half_to_float(c.depths[i].depth_half[1 * 26 + 1]);
+        EXPECT_NEAR(lighting, 0.5f, 0.05f);  // the water surface, 0.5 m below
+        EXPECT_NEAR(weighting, water ? 3.0f : 0.5f, 0.1f) << "water " << water;
+      }
+    }
+    EXPECT_TRUE(found);
+  }
+}
