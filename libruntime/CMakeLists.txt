@@ -1,6 +1,8 @@
 # probeforge::runtime: what an engine links. Standard library and probeforge::formats only.
 add_library(probeforge_runtime STATIC
-  src/baked_folder.cpp)
+  src/baked_folder.cpp
+  src/octahedral_projection.cpp
+  src/spherical_harmonics.cpp)
 add_library(probeforge::runtime ALIAS probeforge_runtime)
 set_target_properties(probeforge_runtime PROPERTIES EXPORT_NAME runtime OUTPUT_NAME probeforge_runtime
   POSITION_INDEPENDENT_CODE ON)

@@ -22,7 +22,8 @@ target_link_libraries(formats_tests PRIVATE probeforge::formats)
 target_compile_definitions(formats_tests PRIVATE PROBEFORGE_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/formats/data")
 
 probeforge_test(runtime_tests
-  runtime/baked_folder_test.cpp)
+  runtime/baked_folder_test.cpp
+  runtime/spherical_harmonics_test.cpp)
 target_link_libraries(runtime_tests PRIVATE probeforge::runtime)
 
 probeforge_test(bake_tests

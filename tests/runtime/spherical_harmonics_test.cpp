@@ -1,0 +1,228 @@
+// Analytic checks of the SH lighting math: exact texel solid angles, uniform and
+// half-occluded skies, a single bright texel, a lone directional light, de-ringing and
+// linearity. Each closed form is written out next to its test.
+#include "probeforge/runtime/spherical_harmonics.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "probeforge/formats/octahedral.h"
+#include "probeforge/runtime/octahedral_projection.h"
+
+using namespace probeforge::runtime;
+using probeforge::formats::octahedral_decode;
+
+namespace {
+
+constexpr double kPiD = 3.14159265358979323846;
+
+std::array<float, 3> random_direction(std::mt19937& rng) {
+  std::normal_distribution<float> g;
+  for (;;) {
+    std::array<float, 3> d{g(rng), g(rng), g(rng)};
+    const float l = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+    if (l > 1e-3f) return {d[0] / l, d[1] / l, d[2] / l};
+  }
+}
+
+// The L2-truncated irradiance of a delta source of irradiance 1 at angle acos(c):
+// sum_l A_l (2l + 1) / (4 pi) P_l(c) = 1/4 + c/2 + 5/32 (3c^2 - 1).
+double truncated_delta(double c) { return 0.25 + 0.5 * c + 5.0 / 32.0 * (3 * c * c - 1); }
+
+}  // namespace
+
+TEST(OctahedralProjection, TexelSolidAnglesSumToFourPi) {
+  for (int side : {2, 16, 24, 32}) {
+    const OctahedralProjection& t = octahedral_projection(side);
+    double sum = 0;
+    for (double w : t.solid_angle) sum += w;
+    EXPECT_NEAR(sum, 4 * kPiD, 1e-6) << side;
+  }
+}
+
+TEST(OctahedralProjection, TexelSolidAnglesMatchNumericalIntegration) {
+  // d omega = du dv / |p|^3 for the octahedron point p(u, v) (the Jacobian of a central
+  // projection of the plane |x| + |y| + |z| = 1, whose normal has length sqrt(3) ... the
+  // cross product of p's partial derivatives is (+-1, +-1, +-1) and p . that = +-1).
+  const int side = 16, sub = 200;
+  const OctahedralProjection& t = octahedral_projection(side);
+  for (int texel : {0, 7, 8, 17, 100, 119, 136, 255}) {
+    const int i = texel % side, j = texel / side;
+    double sum = 0;
+    for (int b = 0; b < sub; ++b)
+      for (int a = 0; a < sub; ++a) {
+        const double u = -1 + 2.0 * (i + (a + 0.5) / sub) / side, v = -1 + 2.0 * (j + (b + 0.5) / sub) / side;
+        double x = u, z = v, y = 1 - std::fabs(u) - std::fabs(v);
+        if (y < 0) {
+          x = (1 - std::fabs(v)) * (u >= 0 ? 1 : -1);
+          z = (1 - std::fabs(u)) * (v >= 0 ? 1 : -1);
+        }
+        sum += std::pow(x * x + y * y + z * z, -1.5) * (2.0 / side / sub) * (2.0 / side / sub);
+      }
+    EXPECT_NEAR(t.solid_angle[std::size_t(texel)], sum, 2e-5 * sum) << "texel " << texel;
+  }
+}
+
+TEST(OctahedralProjection, TexelsAreNotEqualArea) {
+  const OctahedralProjection& t = octahedral_projection(16);
+  const auto [lo, hi] = std::minmax_element(t.solid_angle.begin(), t.solid_angle.end());
+  EXPECT_GT(*hi / *lo, 1.5);  // 4 pi / N^2 weighting would be wrong by this much
+}
+
+TEST(ShLighting, UniformSkyGivesPiLForEveryNormal) {
+  const OctahedralProjection& t = octahedral_projection(16);
+  const float L[3] = {0.5f, 1.0f, 2.0f};
+  std::vector<float> radiance(256 * 3);
+  for (int i = 0; i < 256; ++i)
+    for (int k = 0; k < 3; ++k) radiance[std::size_t(i * 3 + k)] = L[k];
+  const Sh9Rgb sh = project_texels(t, radiance.data());
+  std::mt19937 rng(3);
+  for (int n = 0; n < 2000; ++n) {
+    const auto normal = random_direction(rng);
+    const auto e = sh_irradiance(sh, normal);
+    for (int k = 0; k < 3; ++k) EXPECT_NEAR(e[k], kPiD * L[k], 1e-4 * kPiD * L[k]);
+  }
+}
+
+namespace {
+
+// Max |E_sh - pi L (1 + cos theta) / 2| / (pi L) for a sky above the horizon, ground below,
+// with each texel's radiance the sky fraction of its exact solid angle (what a G-buffer
+// texel's sky visibility holds).
+double half_sky_error(int side) {
+  const int sub = 32;
+  const OctahedralProjection& t = octahedral_projection(side);
+  std::vector<float> radiance(std::size_t(side * side) * 3, 0.0f);
+  for (int j = 0; j < side; ++j)
+    for (int i = 0; i < side; ++i) {
+      double up = 0, all = 0;
+      for (int b = 0; b < sub; ++b)
+        for (int a = 0; a < sub; ++a) {
+          const double u0 = -1 + 2.0 * (i + double(a) / sub) / side, v0 = -1 + 2.0 * (j + double(b) / sub) / side;
+          const double w = octahedral_rect_solid_angle(u0, u0 + 2.0 / side / sub, v0, v0 + 2.0 / side / sub);
+          const double uc = u0 + 1.0 / side / sub, vc = v0 + 1.0 / side / sub;
+          all += w;
+          if (std::fabs(uc) + std::fabs(vc) < 1) up += w;
+        }
+      for (int k = 0; k < 3; ++k) radiance[std::size_t((j * side + i) * 3 + k)] = float(up / all);
+    }
+  const Sh9Rgb sh = project_texels(t, radiance.data());
+  double worst = 0;
+  for (int deg = 0; deg <= 180; deg += 5) {
+    const double th = deg * kPiD / 180;
+    for (double phi : {0.0, 0.7, 2.1}) {
+      const std::array<float, 3> n{float(std::sin(th) * std::cos(phi)), float(std::cos(th)),
+                                   float(std::sin(th) * std::sin(phi))};
+      worst = std::max(worst, std::fabs(sh_irradiance(sh, n)[0] - kPiD * (1 + std::cos(th)) / 2) / kPiD);
+    }
+  }
+  return worst;
+}
+
+}  // namespace
+
+TEST(ShLighting, SkyHalfOccludedByAnInfinitePlane) {
+  // E = pi L (1 + cos theta) / 2 is exactly bands 0 and 1, so L2 truncation costs nothing;
+  // what remains is the horizon cutting texels of the 16 x 16 map: measured 0.57% of pi L,
+  // and it shrinks as the map gets finer.
+  const double e16 = half_sky_error(16), e32 = half_sky_error(32);
+  EXPECT_LT(e16, 0.0075);
+  EXPECT_LT(e32, 0.6 * e16);
+}
+
+TEST(ShLighting, SingleBrightTexel) {
+  // One texel of radiance 1e4 (a lamp seen through a pinhole) and nothing else: close to a
+  // delta of irradiance 1e4 * Omega, which L2 reproduces as the truncated series above.
+  const int side = 16, hot = 5 * side + 11;
+  const OctahedralProjection& t = octahedral_projection(side);
+  std::vector<float> radiance(std::size_t(side * side) * 3, 0.0f);
+  const float L = 1e4f;
+  for (int k = 0; k < 3; ++k) radiance[std::size_t(hot * 3 + k)] = L;
+  const Sh9Rgb sh = project_texels(t, radiance.data());
+  const double e_total = L * t.solid_angle[hot];
+  // The texel as 64 x 64 pieces of exact solid angle, for the references.
+  std::vector<std::pair<std::array<double, 3>, double>> pieces;
+  const int sub = 64;
+  for (int b = 0; b < sub; ++b)
+    for (int a = 0; a < sub; ++a) {
+      const double u0 = -1 + 2.0 * (11 + double(a) / sub) / side, v0 = -1 + 2.0 * (5 + double(b) / sub) / side;
+      const double w = octahedral_rect_solid_angle(u0, u0 + 2.0 / side / sub, v0, v0 + 2.0 / side / sub);
+      const auto d = octahedral_decode({float(u0 + 1.0 / side / sub), float(v0 + 1.0 / side / sub)});
+      pieces.push_back({{d[0], d[1], d[2]}, w});
+    }
+  std::mt19937 rng(5);
+  for (int n = 0; n < 500; ++n) {
+    const auto normal = random_direction(rng);
+    double l2 = 0, truth = 0;
+    for (const auto& [d, w] : pieces) {
+      const double c = normal[0] * d[0] + normal[1] * d[1] + normal[2] * d[2];
+      l2 += L * w * truncated_delta(c);
+      truth += L * w * std::max(0.0, c);
+    }
+    const double e = sh_irradiance_unclamped(sh, normal)[0];
+    ASSERT_TRUE(std::isfinite(e));
+    EXPECT_NEAR(e, l2, 1e-3 * e_total);                      // the L2 closed form over the texel
+    EXPECT_NEAR(e, truth, 0.09375 * e_total + 1e-3 * e_total);  // the truth, within truncation
+  }
+}
+
+TEST(ShLighting, LoneDirectionalLightAndTheDocumentedTruncationError) {
+  Sh9Rgb sh;
+  const std::array<float, 3> d{0.48f, 0.6f, 0.64f};  // unit
+  sh_add_directional(sh, d, {3.0f, 3.0f, 3.0f});
+  double worst = 0, worst_c = 0;
+  for (int k = 0; k <= 2000; ++k) {
+    const double c = -1 + 2.0 * k / 2000;
+    // A normal at angle acos(c) from d.
+    const double s = std::sqrt(std::max(0.0, 1 - c * c));
+    const std::array<double, 3> perp{0.8, 0.0, -0.6};  // unit, orthogonal to d
+    const std::array<float, 3> n{float(c * d[0] + s * perp[0]), float(c * d[1] + s * perp[1]), float(c * d[2] + s * perp[2])};
+    const double e = sh_irradiance_unclamped(sh, n)[0];
+    EXPECT_NEAR(e, 3.0 * truncated_delta(c), 1e-5 * 3.0);
+    const double err = std::fabs(e - 3.0 * std::max(0.0, c));
+    if (err > worst) worst = err, worst_c = c;
+  }
+  EXPECT_NEAR(worst, 0.09375 * 3.0, 1e-3);  // the header's bound, reached near c = 0
+  EXPECT_NEAR(worst_c, 0.0, 0.01);
+}
+
+TEST(ShLighting, DeringingRemovesNegativeLobes) {
+  Sh9Rgb sh;
+  sh_add_directional(sh, {0.0f, 1.0f, 0.0f}, {1.0f, 2.0f, 4.0f});
+  std::mt19937 rng(9);
+  float before = 1e9f;
+  for (int n = 0; n < 20000; ++n) before = std::fmin(before, sh_irradiance_unclamped(sh, random_direction(rng))[0]);
+  EXPECT_LT(before, -0.03f);  // a delta rings: min of 1/4 + c/2 + 5/32 (3c^2 - 1) is -0.0396
+  const float t = sh_dering(sh);
+  EXPECT_GT(t, 0.0f);
+  EXPECT_LT(t, 1.0f);
+  for (int n = 0; n < 20000; ++n) {
+    const auto dir = random_direction(rng);
+    const auto e = sh_irradiance_unclamped(sh, dir);
+    for (int k = 0; k < 3; ++k) EXPECT_GE(e[k], -1e-3f * float(1 << k));
+    for (float v : sh_irradiance(sh, dir)) EXPECT_GE(v, 0.0f);
+  }
+  // The light still comes from above: de-ringing keeps the dominant direction.
+  EXPECT_GT(sh_irradiance(sh, {0, 1, 0})[0], sh_irradiance(sh, {0, -1, 0})[0] * 3);
+  // Smooth light needs no windowing at all.
+  Sh9Rgb sky;
+  sh_add_directional(sky, {0, 1, 0}, {1, 1, 1});
+  for (auto& c : sky.c) c = {c[0] * 0.1f, c[1] * 0.1f, c[2] * 0.1f};
+  sky.c[0] = {1, 1, 1};
+  EXPECT_EQ(sh_dering(sky), 0.0f);
+}
+
+TEST(ShLighting, DoublingTheLightDoublesEveryCoefficientExactly) {
+  const OctahedralProjection& t = octahedral_projection(16);
+  std::vector<float> a(256 * 3), b(256 * 3);
+  std::mt19937 rng(11);
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    a[i] = std::uniform_real_distribution<float>(0, 10)(rng);
+    b[i] = 2 * a[i];
+  }
+  const Sh9Rgb sa = project_texels(t, a.data()), sb = project_texels(t, b.data());
+  for (int i = 0; i < kShCoefficients; ++i)
+    for (int k = 0; k < 3; ++k) EXPECT_EQ(sb.c[std::size_t(i)][std::size_t(k)], 2 * sa.c[std::size_t(i)][std::size_t(k)]);
+}
