@@ -16,15 +16,19 @@ endif()
 
 option(PROBEFORGE_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(PROBEFORGE_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+option(PROBEFORGE_SANITIZE "Build everything with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(PROBEFORGE_FUZZ "Build the libFuzzer targets in tests/fuzz (needs clang)" OFF)
 
 include(GNUInstallDirs)
+include(cmake/Sanitizers.cmake)
 include(cmake/Dependencies.cmake)
 include(cmake/Layering.cmake)
 probeforge_check_layering()
 
 # Warnings for our own code only.
 add_library(probeforge_warnings INTERFACE)
-target_compile_options(probeforge_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow=local)
+target_compile_options(probeforge_warnings INTERFACE -Wall -Wextra -Wpedantic
+  $<$<CXX_COMPILER_ID:GNU>:-Wshadow=local>)
 
 add_subdirectory(formats)
 add_subdirectory(libruntime)
@@ -35,6 +39,9 @@ add_subdirectory(examples)
 if(PROBEFORGE_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(PROBEFORGE_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()
 
 include(cmake/Install.cmake)

@@ -2,12 +2,13 @@
 # The two commands of the README, for a fresh Debian 12 machine (run as root, or with sudo):
 #   bash run.sh example   install what is missing, build (Release), bake examples/room.json,
 #                         validate what was baked
-#   bash run.sh test      install what is missing, build, run the whole test suite (ctest)
+#   bash run.sh test      install what is missing, build, run the whole test suite (ctest), then
+#                         again built with ASan + UBSan (clang), then each fuzz target for 30 s
 # Both are idempotent: packages already installed and an up-to-date build are skipped.
 set -euo pipefail
 cd "$(dirname "$0")"
 
-PACKAGES=(cmake ninja-build g++ pkg-config
+PACKAGES=(cmake ninja-build g++ clang-14 libclang-rt-14-dev pkg-config
           libembree-dev libopenmesh-dev libopenexr-dev libtinygltf-dev libcli11-dev nlohmann-json3-dev
           libtbb-dev libpng-dev libgtest-dev libgmock-dev libbenchmark-dev)
 BUILD_DIR=${PROBEFORGE_BUILD_DIR:-build}
@@ -44,6 +45,16 @@ case "${1:-}" in
     install_missing
     build
     ctest --test-dir "$BUILD_DIR" -j "$JOBS" --output-on-failure --timeout 600
+    # The same suite under AddressSanitizer + UndefinedBehaviorSanitizer (any report fails a
+    # test). The install/consumer chain is left to the plain build: it links the package with
+    # the system compiler.
+    SAN_DIR=${BUILD_DIR}-sanitize
+    CC=clang-14 CXX=clang++-14 cmake -S . -B "$SAN_DIR" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+      -DPROBEFORGE_SANITIZE=ON -DPROBEFORGE_FUZZ=ON -DPROBEFORGE_BUILD_BENCHMARKS=OFF
+    cmake --build "$SAN_DIR" -j "$JOBS"
+    ctest --test-dir "$SAN_DIR" -j "$JOBS" --output-on-failure --timeout 900 -E "install_package|consumer_"
+    # Fuzz every target for a fixed, short time (run the script with more seconds for more).
+    bash tests/fuzz/run_fuzzers.sh "${PROBEFORGE_FUZZ_SECONDS:-30}" "$SAN_DIR"
     ;;
   *)
     echo "usage: bash run.sh example|test" >&2
