@@ -2,6 +2,8 @@
 add_library(probeforge_runtime STATIC
   src/baked_folder.cpp
   src/octahedral_projection.cpp
+  src/probe_weights.cpp
+  src/probe_world.cpp
   src/spherical_harmonics.cpp)
 add_library(probeforge::runtime ALIAS probeforge_runtime)
 set_target_properties(probeforge_runtime PROPERTIES EXPORT_NAME runtime OUTPUT_NAME probeforge_runtime

@@ -23,8 +23,10 @@ target_compile_definitions(formats_tests PRIVATE PROBEFORGE_TEST_DATA_DIR="${CMA
 
 probeforge_test(runtime_tests
   runtime/baked_folder_test.cpp
+  runtime/probe_world_test.cpp
   runtime/spherical_harmonics_test.cpp)
-target_link_libraries(runtime_tests PRIVATE probeforge::runtime)
+# The runtime itself links formats only; its tests bake real scenes to sample.
+target_link_libraries(runtime_tests PRIVATE probeforge::runtime probeforge::bake Threads::Threads)
 
 probeforge_test(bake_tests
   bake/bake_test.cpp

@@ -1,0 +1,71 @@
+// Which probes a world position samples, and with what weights (the talk's "Probe
+// Sampling"): find the leaf cell through the chunk's cell LUT, then for each valid corner
+// probe, weight = trilinear x PCF visibility x optional direction weight, normalised.
+//
+//   trilinear  from the position's parametric coordinates in the cell (cell corners, not
+//              relocated probe positions, so weights are continuous across cells);
+//   PCF        2x2 bilinear taps of the probe's bordered 24 x 24 depth map in the direction
+//              from the probe to the biased point: a tap counts when the point is no farther
+//              than the stored mean hit distance plus depth_bias (a probe behind a wall sees
+//              the wall nearer than the point, and drops out). The point is first moved off
+//              its surface by normal_bias along the normal, so a surface point is not
+//              occluded by its own surface;
+//   direction  ((dot(to_probe, normal) + 1) / 2)^2 + 0.2 (McGuire et al. 2017), only with a
+//              normal.
+// Fallbacks: if every weight is zero (a point no probe sees), the weights are trilinear x
+// direction (status visibility_fallback); a position in no resident chunk, or in a region
+// with no cell, has no taps (status outside). A position exactly on a chunk's lower face
+// whose chunk is not resident is taken from the chunk below it, if that one is.
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+#include "probeforge/runtime/probe_world.h"
+
+namespace probeforge::runtime {
+
+struct ProbeWeightSettings {
+  bool pcf = true;
+  bool direction_weight = true;
+  float normal_bias_m = 0.1f;
+  float depth_bias_m = 0.05f;
+};
+
+enum class SampleStatus : std::uint8_t { ok, visibility_fallback, outside };
+
+struct ProbeTap {
+  const LoadedChunk* chunk = nullptr;
+  std::uint32_t probe = 0;  // index into chunk->view.probes
+  float weight = 0;         // normalised: the taps' weights sum to 1
+};
+
+struct ProbeWeights {
+  std::array<ProbeTap, 8> taps{};
+  int count = 0;
+  SampleStatus status = SampleStatus::outside;
+  const LoadedChunk* chunk = nullptr;  // where the position was found
+  std::uint32_t cell = 0;
+};
+
+struct CellLocation {
+  const LoadedChunk* chunk = nullptr;
+  std::uint32_t cell = 0;
+  std::array<float, 3> t{};  // parametric coordinates in the cell, [0, 1]
+};
+
+// The resident leaf cell containing `position` (world metres); false when there is none.
+bool locate_cell(const WorldSnapshot& world, const std::array<double, 3>& position, CellLocation& out);
+
+// World position of probe `index` of `chunk` (its lattice corner plus its relocation offset).
+std::array<double, 3> probe_position(const LoadedChunk& chunk, std::uint32_t index);
+
+// `normal` may be {0, 0, 0}: no normal bias, no direction weight.
+ProbeWeights probe_weights(const WorldSnapshot& world, const std::array<double, 3>& position,
+                           const std::array<float, 3>& normal, const ProbeWeightSettings& settings);
+
+// PCF visibility in [0, 1] of a point at `distance_m` along `direction` (unit) from a probe.
+float pcf_visibility(const formats::ProbeDepth& depth, const std::array<float, 3>& direction, float distance_m,
+                     float depth_bias_m);
+
+}  // namespace probeforge::runtime

@@ -1,0 +1,81 @@
+#include "probeforge/runtime/probe_world.h"
+
+#include <cmath>
+
+namespace probeforge::runtime {
+
+Status ProbeWorld::open(const std::filesystem::path& folder, const LoadOptions& options) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  BakedFolder f;
+  if (Status s = open_baked_folder(folder, f); !s) return s;
+  folder_ = std::move(f);
+  options_ = options;
+  auto snap = std::make_shared<WorldSnapshot>();
+  snap->lattice_depth = folder_.manifest.lattice_depth;
+  snapshot_.store(std::move(snap));
+  return Status::success();
+}
+
+void ProbeWorld::publish(std::map<ChunkKey, std::shared_ptr<const LoadedChunk>> chunks) {
+  auto snap = std::make_shared<WorldSnapshot>();
+  snap->lattice_depth = folder_.manifest.lattice_depth;
+  snap->chunks = std::move(chunks);
+  snapshot_.store(std::move(snap));
+}
+
+Status ProbeWorld::load(const ChunkKey& coord) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  const auto current = snapshot_.load();
+  if (current->find(coord)) return Status::success();
+  auto chunk = std::make_shared<LoadedChunk>();
+  if (Status s = load_chunk(folder_, coord.data(), options_, *chunk); !s) return s;
+  auto chunks = current->chunks;
+  chunks[coord] = std::move(chunk);
+  publish(std::move(chunks));
+  return Status::success();
+}
+
+void ProbeWorld::unload(const ChunkKey& coord) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  const auto current = snapshot_.load();
+  if (!current->find(coord)) return;
+  auto chunks = current->chunks;
+  chunks.erase(coord);
+  publish(std::move(chunks));
+}
+
+StreamResult ProbeWorld::stream_around(const std::array<double, 3>& position, double radius_m) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  StreamResult result;
+  const auto current = snapshot_.load();
+  std::map<ChunkKey, std::shared_ptr<const LoadedChunk>> chunks;
+  for (const formats::ManifestEntry& e : folder_.manifest.chunks) {
+    double d2 = 0;  // distance from the position to the chunk's box
+    for (int a = 0; a < 3; ++a) {
+      const double lo = 64.0 * e.coord[a], hi = lo + 64.0;
+      const double d = position[a] < lo ? lo - position[a] : (position[a] > hi ? position[a] - hi : 0.0);
+      d2 += d * d;
+    }
+    const ChunkKey key{e.coord[0], e.coord[1], e.coord[2]};
+    if (d2 > radius_m * radius_m) continue;
+    if (auto it = current->chunks.find(key); it != current->chunks.end()) {
+      chunks[key] = it->second;
+      continue;
+    }
+    auto chunk = std::make_shared<LoadedChunk>();
+    if (Status s = load_chunk(folder_, e.coord, options_, *chunk); !s) {
+      if (result.first_error.ok()) result.first_error = s;
+      ++result.failed;
+      continue;
+    }
+    chunks[key] = std::move(chunk);
+    ++result.loaded;
+  }
+  for (const auto& [key, chunk] : current->chunks)
+    if (!chunks.count(key)) ++result.unloaded;
+  result.resident = chunks.size();
+  publish(std::move(chunks));
+  return result;
+}
+
+}  // namespace probeforge::runtime

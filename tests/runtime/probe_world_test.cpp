@@ -1,0 +1,247 @@
+// Streaming, cell lookup and probe weights on real bakes of small generated scenes.
+#include "probeforge/runtime/probe_world.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <thread>
+
+#include "../support/temp_dir.h"
+#include "../support/test_scenes.h"
+#include "probeforge/bake/bake.h"
+#include "probeforge/formats/file_io.h"
+#include "probeforge/runtime/probe_weights.h"
+
+using namespace probeforge;
+using namespace probeforge::runtime;
+using probeforge::testing::TempDir;
+
+namespace {
+
+void bake_scene(const bake::GltfDocument& doc, const TempDir& dir, nlohmann::json settings = nlohmann::json::object()) {
+  bake::write_glb(doc, dir / "scene.glb");
+  settings["scene"] = (dir / "scene.glb").string();
+  if (!settings.contains("quality")) settings["quality"] = "draft";
+  std::vector<std::string> warnings;
+  bake::run_bake(bake::parse_settings(settings, "test", dir.path(), warnings), bake::BakeOptions{dir / "out", {}});
+}
+
+// Two rooms side by side, split by a wall 20 cm thick at x = [4.9, 5.1]; floor, ceiling and
+// outer walls closed.
+bake::GltfDocument two_rooms() {
+  bake::GltfDocument doc = bake::make_gltf_document();
+  std::vector<bake::Vec3f> p;
+  std::vector<std::uint32_t> idx;
+  bake::append_box(p, idx, {-0.5f, -0.5f, -0.5f}, {10.5f, 0.0f, 4.5f});   // floor
+  bake::append_box(p, idx, {-0.5f, 4.0f, -0.5f}, {10.5f, 4.5f, 4.5f});    // ceiling
+  bake::append_box(p, idx, {-0.5f, 0.0f, -0.5f}, {0.0f, 4.0f, 4.5f});     // -x
+  bake::append_box(p, idx, {10.0f, 0.0f, -0.5f}, {10.5f, 4.0f, 4.5f});    // +x
+  bake::append_box(p, idx, {0.0f, 0.0f, -0.5f}, {10.0f, 4.0f, 0.0f});     // -z
+  bake::append_box(p, idx, {0.0f, 0.0f, 4.0f}, {10.0f, 4.0f, 4.5f});      // +z
+  bake::append_box(p, idx, {4.9f, 0.0f, 0.0f}, {5.1f, 4.0f, 4.0f});       // the dividing wall
+  bake::add_node(doc, "rooms", bake::add_triangle_mesh(doc, "rooms", p, idx, bake::add_material(doc, "m", {0.5f, 0.5f, 0.5f, 1})));
+  return doc;
+}
+
+ProbeWeightSettings trilinear_only() {
+  ProbeWeightSettings s;
+  s.pcf = false;
+  s.direction_weight = false;
+  return s;
+}
+
+}  // namespace
+
+TEST(ProbeWorld, StreamsChunksAroundAPosition) {
+  TempDir dir;
+  bake_scene(probeforge::testing::box_scene({-70, 1, 1}, {70, 3, 4}), dir);  // chunks x = -2 .. 1
+  ProbeWorld world;
+  ASSERT_TRUE(world.open(dir / "out"));
+  EXPECT_EQ(world.snapshot()->chunks.size(), 0u);
+  StreamResult r = world.stream_around({32, 2, 2}, 20);  // reaches chunk 0 only
+  EXPECT_EQ(r.loaded, 1u);
+  EXPECT_EQ(r.resident, 1u);
+  EXPECT_TRUE(world.snapshot()->find({0, 0, 0}));
+  r = world.stream_around({-32, 2, 2}, 10);  // chunk -1 in, chunk 0 out
+  EXPECT_EQ(r.loaded, 1u);
+  EXPECT_EQ(r.unloaded, 1u);
+  EXPECT_TRUE(world.snapshot()->find({-1, 0, 0}));
+  EXPECT_FALSE(world.snapshot()->find({0, 0, 0}));
+  r = world.stream_around({0, 2, 2}, 1000);
+  EXPECT_EQ(r.resident, 4u);
+  world.unload({1, 0, 0});
+  EXPECT_EQ(world.snapshot()->chunks.size(), 3u);
+  EXPECT_TRUE(world.load({1, 0, 0}));
+  EXPECT_FALSE(world.load({7, 0, 0}).ok());  // not in the manifest: an error, nothing changes
+  EXPECT_EQ(world.snapshot()->chunks.size(), 4u);
+}
+
+TEST(ProbeWorld, ACorruptChunkFailsAloneAndTheRestKeepsWorking) {
+  TempDir dir;
+  bake_scene(probeforge::testing::box_scene({-70, 1, 1}, {70, 3, 4}), dir);
+  std::vector<std::byte> bytes = probeforge::testing::read_bytes(dir / "out" / "chunk_0_0_0.pfc");
+  bytes[bytes.size() / 3] ^= std::byte{8};
+  ASSERT_TRUE(formats::write_file_atomic(dir / "out" / "chunk_0_0_0.pfc", bytes));
+  ProbeWorld world;
+  ASSERT_TRUE(world.open(dir / "out"));
+  const StreamResult r = world.stream_around({0, 2, 2}, 1000);
+  EXPECT_EQ(r.failed, 1u);
+  EXPECT_EQ(r.resident, 3u);
+  EXPECT_NE(r.first_error.message.find("chunk_0_0_0.pfc"), std::string::npos) << r.first_error.message;
+  const ProbeWeights w = probe_weights(*world.snapshot(), {-10, 2, 2}, {0, 1, 0}, {});
+  EXPECT_GT(w.count, 0);
+}
+
+TEST(ProbeWeights, EveryPositionFindsTheCellThatContainsIt) {
+  TempDir dir;
+  bake_scene(probeforge::testing::box_scene({60, 1, 1}, {70, 3, 4}), dir);
+  ProbeWorld world;
+  ASSERT_TRUE(world.open(dir / "out"));
+  world.stream_around({64, 2, 2}, 100);
+  const auto snap = world.snapshot();
+  std::mt19937 rng(1);
+  std::uniform_real_distribution<double> ux(0.0, 128.0), uy(0.0, 64.0);
+  std::vector<std::array<double, 3>> points;
+  for (int i = 0; i < 3000; ++i) points.push_back({ux(rng), uy(rng), uy(rng)});
+  // Hard cases: chunk borders, cell faces and corners, probe positions, the far faces.
+  for (double x : {0.0, 1.0, 60.0, 64.0, 65.0, 127.0, 128.0})
+    for (double y : {0.0, 1.0, 2.0, 64.0}) points.push_back({x, y, 1.0});
+  for (const auto& p : points) {
+    CellLocation loc;
+    // Inside the closed box every corner probe is pruned, and so are the cells there.
+    const bool in_box = p[0] > 59 && p[0] < 71 && p[1] > 0 && p[1] < 4 && p[2] > 0 && p[2] < 5;
+    if (!locate_cell(*snap, p, loc)) {
+      EXPECT_TRUE(in_box) << p[0] << " " << p[1] << " " << p[2];
+      continue;
+    }
+    const formats::ChunkView& v = loc.chunk->view;
+    const formats::Cell& c = v.cells[loc.cell];
+    const double cell_m = 64.0 / (1 << v.info.lattice_depth), edge = cell_m * (1 << (v.info.lattice_depth - c.level));
+    for (int a = 0; a < 3; ++a) {
+      const double lo = 64.0 * v.info.coord[a] + cell_m * c.lattice_min[a];
+      EXPECT_GE(p[a], lo - 1e-9);
+      EXPECT_LE(p[a], lo + edge + 1e-9);
+    }
+    const ProbeWeights w = probe_weights(*snap, p, {0, 0, 0}, trilinear_only());
+    float sum = 0;
+    for (int i = 0; i < w.count; ++i) {
+      ASSERT_TRUE(std::isfinite(w.taps[std::size_t(i)].weight));
+      sum += w.taps[std::size_t(i)].weight;
+    }
+    EXPECT_NEAR(sum, 1.0f, 1e-5f);
+  }
+}
+
+TEST(ProbeWeights, TrilinearWeightsReproduceLinearFunctions) {
+  TempDir dir;
+  bake_scene(probeforge::testing::box_scene({60, 1, 1}, {70, 3, 4}), dir);
+  ProbeWorld world;
+  ASSERT_TRUE(world.open(dir / "out"));
+  world.stream_around({64, 2, 2}, 100);
+  const auto snap = world.snapshot();
+  std::mt19937 rng(2);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  int checked = 0;
+  for (int i = 0; i < 3000; ++i) {
+    const std::array<double, 3> p{40 + 50 * u(rng), 10 * u(rng), 10 * u(rng)};
+    const ProbeWeights w = probe_weights(*snap, p, {0, 0, 0}, trilinear_only());
+    if (w.count != 8) continue;  // linear precision needs all eight corners
+    std::array<double, 3> sum{0, 0, 0};
+    for (int k = 0; k < 8; ++k) {
+      const auto& tap = w.taps[std::size_t(k)];
+      const formats::Probe& pr = tap.chunk->view.probes[tap.probe];
+      const double cell_m = 64.0 / (1 << tap.chunk->view.info.lattice_depth);
+      for (int a = 0; a < 3; ++a) sum[std::size_t(a)] += tap.weight * cell_m * pr.lattice[a];
+    }
+    for (int a = 0; a < 3; ++a) EXPECT_NEAR(sum[std::size_t(a)], p[std::size_t(a)], 1e-4);
+    ++checked;
+  }
+  EXPECT_GT(checked, 1000);
+}
+
+TEST(ProbeWeights, PcfDropsProbesBehindAWall) {
+  TempDir dir;
+  bake_scene(two_rooms(), dir, {{"quality", "default"}});
+  ProbeWorld world;
+  ASSERT_TRUE(world.open(dir / "out"));
+  world.stream_around({5, 2, 2}, 100);
+  const auto snap = world.snapshot();
+  // Points 10 cm from the dividing wall on its +x side, on cells whose corners straddle it.
+  int straddling = 0;
+  for (double y = 0.55; y < 3.5; y += 0.5)
+    for (double z = 0.55; z < 3.5; z += 0.5) {
+      const ProbeWeights w = probe_weights(*snap, {5.2, y, z}, {1, 0, 0}, {});
+      ASSERT_GT(w.count, 0);
+      bool other_side = false;
+      for (int i = 0; i < w.count; ++i) {
+        const auto pos = probe_position(*w.taps[std::size_t(i)].chunk, w.taps[std::size_t(i)].probe);
+        if (pos[0] < 4.9) {
+          other_side = true;
+          EXPECT_LT(w.taps[std::size_t(i)].weight, 0.02f) << "a probe behind the wall at x = " << pos[0];
+        }
+      }
+      straddling += other_side;
+    }
+  EXPECT_GT(straddling, 0);
+}
+
+TEST(ProbeWeights, Fallbacks) {
+  TempDir dir;
+  bake_scene(two_rooms(), dir);
+  ProbeWorld world;
+  ASSERT_TRUE(world.open(dir / "out"));
+  world.stream_around({5, 2, 2}, 100);
+  const auto snap = world.snapshot();
+  // Deep inside the dividing wall no probe sees the point: trilinear fallback.
+  const ProbeWeights inside = probe_weights(*snap, {5.0, 2.0, 2.0}, {0, 0, 0}, {});
+  ASSERT_GT(inside.count, 0);
+  EXPECT_EQ(inside.status, SampleStatus::visibility_fallback);
+  float sum = 0;
+  for (int i = 0; i < inside.count; ++i) sum += inside.taps[std::size_t(i)].weight;
+  EXPECT_NEAR(sum, 1.0f, 1e-5f);
+  // Outside every resident chunk, and non-finite positions: no taps, no crash.
+  for (const std::array<double, 3>& p : {std::array<double, 3>{500, 2, 2}, std::array<double, 3>{-1e300, 0, 0},
+                                         std::array<double, 3>{NAN, 1, 1}, std::array<double, 3>{INFINITY, 1, 1}}) {
+    const ProbeWeights w = probe_weights(*snap, p, {0, 1, 0}, {});
+    EXPECT_EQ(w.status, SampleStatus::outside);
+    EXPECT_EQ(w.count, 0);
+  }
+  // Exactly on a probe: finite weights summing to one.
+  const ProbeWeights on = probe_weights(*snap, {2.0, 2.0, 2.0}, {0, 1, 0}, {});
+  sum = 0;
+  for (int i = 0; i < on.count; ++i) {
+    ASSERT_TRUE(std::isfinite(on.taps[std::size_t(i)].weight));
+    sum += on.taps[std::size_t(i)].weight;
+  }
+  EXPECT_NEAR(sum, 1.0f, 1e-5f);
+}
+
+TEST(ProbeWorld, SamplingWhileAnotherThreadStreams) {
+  TempDir dir;
+  bake_scene(probeforge::testing::box_scene({-70, 1, 1}, {70, 3, 4}), dir);
+  ProbeWorld world;
+  ASSERT_TRUE(world.open(dir / "out"));
+  std::atomic<bool> stop{false};
+  std::thread streamer([&] {
+    for (int i = 0; i < 200 && !stop; ++i) world.stream_around({i % 2 ? -60.0 : 60.0, 2, 2}, 30);
+    stop = true;
+  });
+  std::atomic<int> sampled{0};
+  auto sampler = [&] {
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> ux(-128, 128);
+    while (!stop) {
+      const auto snap = world.snapshot();  // held while sampling: chunks cannot vanish under us
+      const ProbeWeights w = probe_weights(*snap, {ux(rng), 2, 2}, {0, 1, 0}, {});
+      for (int i = 0; i < w.count; ++i)
+        if (!std::isfinite(w.taps[std::size_t(i)].weight)) std::abort();
+      ++sampled;
+    }
+  };
+  std::thread a(sampler), b(sampler);
+  streamer.join();
+  a.join();
+  b.join();
+  EXPECT_GT(sampled.load(), 100);
+}
