@@ -14,6 +14,7 @@ add_library(probeforge_bake STATIC
   src/octree.cpp
   src/probe_capture.cpp
   src/probe_lattice.cpp
+  src/probe_lighting.cpp
   src/probe_placement.cpp
   src/procedural_scenes.cpp
   src/scene.cpp
@@ -26,6 +27,6 @@ target_include_directories(probeforge_bake PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(probeforge_bake
-  PUBLIC probeforge::formats nlohmann_json::nlohmann_json
+  PUBLIC probeforge::formats probeforge::runtime nlohmann_json::nlohmann_json
   PRIVATE $<BUILD_INTERFACE:probeforge_warnings> embree TinyGLTF::TinyGLTF OpenMeshCore TBB::tbb
           OpenEXR::OpenEXR PNG::PNG Threads::Threads)

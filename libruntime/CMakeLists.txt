@@ -1,7 +1,9 @@
 # probeforge::runtime: what an engine links. Standard library and probeforge::formats only.
 add_library(probeforge_runtime STATIC
   src/baked_folder.cpp
+  src/irradiance_sampler.cpp
   src/octahedral_projection.cpp
+  src/probe_relight.cpp
   src/probe_weights.cpp
   src/probe_world.cpp
   src/spherical_harmonics.cpp)

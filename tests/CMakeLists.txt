@@ -35,6 +35,7 @@ probeforge_test(bake_tests
   bake/mesh_import_test.cpp
   bake/octree_test.cpp
   bake/probe_bake_test.cpp
+  bake/probe_lighting_test.cpp
   bake/settings_test.cpp)
 target_link_libraries(bake_tests PRIVATE probeforge::bake probeforge::formats TBB::tbb)
 

@@ -35,6 +35,7 @@ const char* chunk_section_name(std::uint32_t id) {
     case kSectionProbeGBuffer: return "PROBE_GBUFFER";
     case kSectionProbeDepth: return "PROBE_DEPTH";
     case kSectionPrunedProbes: return "PRUNED_PROBES";
+    case kSectionProbeSh: return "PROBE_SH";
   }
   return nullptr;
 }
@@ -94,11 +95,17 @@ Status read_chunk(std::span<const std::byte> file, const ChunkReadOptions& optio
   if (Status s = typed_section(c, kSectionProbeGBuffer, out.gbuffers); !s) return s;
   if (Status s = typed_section(c, kSectionProbeDepth, out.depths); !s) return s;
   if (Status s = typed_section(c, kSectionPrunedProbes, out.pruned); !s) return s;
+  if (c.find(kSectionProbeSh)) {
+    if (Status s = typed_section(c, kSectionProbeSh, out.sh); !s) return s;
+  }
 
   const std::uint64_t cell_count = out.cells.size();
   const std::uint64_t probe_count = out.probes.size();
   if (cell_count >= kInvalidIndex || probe_count >= kInvalidIndex)
     return Status::fail(ErrorCode::bad_section_size, "cell or probe count exceeds 2^32 - 2");
+  if (!out.sh.empty() && out.sh.size() != out.probes.size())
+    return Status::fail(ErrorCode::bad_section_size, label(kSectionProbeSh) + ": " + std::to_string(out.sh.size()) +
+                                                         " elements for " + std::to_string(out.probes.size()) + " probes");
   if (out.gbuffers.size() != probe_count || out.depths.size() != probe_count)
     return Status::fail(ErrorCode::bad_section_size,
                         "sections PROBE_GBUFFER and PROBE_DEPTH must hold one element per probe (" +

@@ -1,4 +1,5 @@
 #include <array>
+#include <vector>
 
 #include "probeforge/formats/chunk.h"
 
@@ -15,7 +16,7 @@ ChunkData make_empty_chunk(const std::int32_t coord[3], std::uint32_t lattice_de
 }
 
 std::vector<std::byte> encode_chunk(const ChunkData& chunk) {
-  const std::array<SectionData, 8> sections = {
+  std::vector<SectionData> sections = {
       section_of(kSectionChunkInfo, std::span<const ChunkInfo>(&chunk.info, 1)),
       section_of(kSectionCells, std::span<const Cell>(chunk.cells)),
       section_of(kSectionCellProbes, std::span<const CellProbes>(chunk.cell_probes)),
@@ -25,6 +26,7 @@ std::vector<std::byte> encode_chunk(const ChunkData& chunk) {
       section_of(kSectionProbeDepth, std::span<const ProbeDepth>(chunk.depths)),
       section_of(kSectionPrunedProbes, std::span<const PrunedProbe>(chunk.pruned)),
   };
+  if (!chunk.sh.empty()) sections.push_back(section_of(kSectionProbeSh, std::span<const ProbeSh>(chunk.sh)));
   return encode_container(FileKind::chunk, chunk.info.coord, chunk.channel_mask, sections);
 }
 

@@ -77,6 +77,14 @@ void validate_chunk(const ChunkView& chunk, const std::string& file, ValidationR
     }
   }
   {
+    SectionProblems p{report, file, "PROBE_SH"};
+    for (std::size_t i = 0; i < chunk.sh.size(); ++i) {
+      bool bad = false;
+      for (float c : chunk.sh[i].coeff) bad |= !std::isfinite(c);
+      if (bad) p.add("probe " + std::to_string(i), "coefficient is NaN or Inf");
+    }
+  }
+  {
     SectionProblems p{report, file, "PRUNED_PROBES"};
     for (std::size_t i = 0; i < chunk.pruned.size(); ++i) {
       const PrunedProbe& pr = chunk.pruned[i];

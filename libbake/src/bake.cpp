@@ -8,6 +8,7 @@
 #include "probeforge/bake/bake_plan.h"
 #include "probeforge/bake/chunk_assembly.h"
 #include "probeforge/bake/probe_capture.h"
+#include "probeforge/bake/probe_lighting.h"
 #include "probeforge/bake/probe_placement.h"
 #include "probeforge/bake/error.h"
 #include "probeforge/bake/mesh_import.h"
@@ -64,6 +65,8 @@ BakeResult run_bake(const BakeSettings& settings, const BakeOptions& options) {
   t = Clock::now();
   const BakePlan plan = plan_bake(scene, settings);
   passes.push_back({{"name", "plan"}, {"wall_seconds", seconds_since(t)}});
+
+  const runtime::LightSet lights = collect_lights(scene, settings);
 
   // Octree by mark and sweep, probes at its corners, kill volumes.
   report_progress(options, "octree", 0, 1);
@@ -148,9 +151,27 @@ BakeResult run_bake(const BakeSettings& settings, const BakeOptions& options) {
 
   t = Clock::now();
   AssemblyStats assembly;
-  const std::vector<formats::ChunkData> chunk_data =
+  if (!lights.locals.empty()) channel_mask |= formats::kChannelLocalLights;
+  if (has_any_light(lights) && settings.bounces > 0) channel_mask |= formats::kChannelBounces;
+  std::vector<formats::ChunkData> chunk_data =
       assemble_chunks(octree, lattice, outcomes, coords, lo, hi, channel_mask, assembly);
   passes.push_back({{"name", "prune"}, {"wall_seconds", seconds_since(t)}});
+
+  // Lighting: only when something emits light.
+  t = Clock::now();
+  LightingStats lighting;
+  if (has_any_light(lights)) {
+    report_progress(options, "lighting", 0, 1);
+    light_chunks(chunk_data, lights, settings.bounces, lighting);
+  }
+  passes.push_back({{"name", "lighting"},
+                    {"wall_seconds", seconds_since(t)},
+                    {"passes", lighting.passes},
+                    {"bounces", has_any_light(lights) ? settings.bounces : 0},
+                    {"local_lights", lights.locals.size()},
+                    {"texels_lit_by_local_lights", lighting.texels_lit_by_locals},
+                    {"local_lights_culled", lighting.lights_culled},
+                    {"gi_samples", lighting.gi_samples}});
 
   // Nothing below may fail on the input: every check happened above, so a bad scene or bad
   // settings leave the output folder untouched.
@@ -226,7 +247,11 @@ BakeResult run_bake(const BakeSettings& settings, const BakeOptions& options) {
   r["output"] = {{"folder", options.output_dir.string()},
                  {"chunks", result.chunks_written},
                  {"bytes", result.bytes_written},
-                 {"channel_mask", manifest.channel_mask}};
+                 {"channel_mask", manifest.channel_mask},
+                 // What a sampler reads per probe, and what only relighting needs.
+                 {"sampling_bytes_per_probe",
+                  sizeof(formats::Probe) + sizeof(formats::ProbeDepth) + (has_any_light(lights) ? sizeof(formats::ProbeSh) : 0)},
+                 {"relighting_bytes_per_probe", sizeof(formats::ProbeGBuffer)}};
   r["warnings"] = result.warnings;
   return result;
 }

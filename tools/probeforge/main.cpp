@@ -33,6 +33,7 @@ int main(int argc, char** argv) {
   add(add_bake_command, "bake");
   add(add_validate_command, "validate");
   add(add_inspect_command, "inspect");
+  add(add_sample_command, "sample");
   add(add_bench_command, "bench");
 
   try {

@@ -30,6 +30,7 @@ enum ChunkSectionId : std::uint32_t {
   kSectionProbeGBuffer = 6,
   kSectionProbeDepth = 7,
   kSectionPrunedProbes = 8,
+  kSectionProbeSh = 9,  // optional: present when the bake lit the probes
 };
 
 // The name FORMAT.md uses for a section id ("CHUNK_INFO"), or nullptr when unknown.
@@ -113,6 +114,14 @@ struct ProbeDepth {
 };
 static_assert(sizeof(ProbeDepth) == 1352);
 
+// PROBE_SH: per probe, L2 SH radiance coefficients (9 x RGB, coefficient-major) as float32.
+// (binary16 would save 54 bytes a probe, but its subnormals below 6e-5 break exact linearity
+// in the light: doubling every light must double every stored coefficient.)
+struct ProbeSh {
+  float coeff[27];
+};
+static_assert(sizeof(ProbeSh) == 108);
+
 // PRUNED_PROBES: diagnostics, not used at run time: the corners of this chunk's cells whose
 // probe the bake removed, and why (for pictures and reports).
 struct PrunedProbe {
@@ -134,6 +143,7 @@ struct ChunkView {
   std::span<const ProbeGBuffer> gbuffers;  // one per probe
   std::span<const ProbeDepth> depths;      // one per probe
   std::span<const PrunedProbe> pruned;
+  std::span<const ProbeSh> sh;  // empty when the chunk has no PROBE_SH section
   std::vector<SectionView> unknown_sections;  // ids this reader does not know
 };
 
@@ -159,6 +169,7 @@ struct ChunkData {
   std::vector<ProbeGBuffer> gbuffers;
   std::vector<ProbeDepth> depths;
   std::vector<PrunedProbe> pruned;
+  std::vector<ProbeSh> sh;  // written as PROBE_SH when non-empty (one per probe)
 };
 
 // A chunk with no cells and no probes: a valid file for a region nothing was baked in.

@@ -1,0 +1,40 @@
+// Lighting the captured probes at bake time: the light sources of the scene and settings as
+// a runtime::LightSet, and the bounce loop.
+//
+// Bounces (settings `bounces`, N): N counts reflections off surfaces before light reaches a
+// probe. Pass 0 is the sky seen directly (no surface is lit). Pass k = 1 .. N lights every
+// G-buffer hit with the sun, the local lights and the probes' irradiance after pass k - 1,
+// sampled at the hit with the runtime's weights (probe_weights.h) and scaled by albedo and
+// (1 - sky visibility). So bounces 1 means the probes see surfaces lit once by the sun, the
+// lights and the sky.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "probeforge/bake/scene.h"
+#include "probeforge/bake/settings.h"
+#include "probeforge/formats/chunk.h"
+#include "probeforge/runtime/probe_relight.h"
+
+namespace probeforge::bake {
+
+// Sky from settings; the sun from settings, else the scene's first directional light; every
+// point and spot light. Throws bake::Error for what is not supported yet (EXR skies).
+runtime::LightSet collect_lights(const Scene& scene, const BakeSettings& settings);
+
+bool has_any_light(const runtime::LightSet& lights);
+
+struct LightingStats {
+  int passes = 0;
+  std::uint64_t texels_lit_by_locals = 0;
+  std::uint64_t lights_culled = 0;
+  std::uint64_t gi_samples = 0;
+};
+
+// Lights every probe of `chunks` (which must hold gbuffers) and fills each chunk's `sh`.
+// Probes shared by several chunks are lit once and stored bit for bit alike.
+void light_chunks(std::vector<formats::ChunkData>& chunks, const runtime::LightSet& lights, int bounces,
+                  LightingStats& stats);
+
+}  // namespace probeforge::bake

@@ -1,0 +1,147 @@
+#include "probeforge/bake/probe_lighting.h"
+
+#include <tbb/parallel_for.h>
+
+#include <atomic>
+#include <cmath>
+#include <map>
+#include <unordered_map>
+
+#include "probeforge/bake/error.h"
+#include "probeforge/runtime/probe_weights.h"
+#include "probeforge/runtime/spherical_harmonics.h"
+
+namespace probeforge::bake {
+
+runtime::LightSet collect_lights(const Scene& scene, const BakeSettings& settings) {
+  runtime::LightSet out;
+  switch (settings.sky.kind) {
+    case SkySettings::Kind::none: break;
+    case SkySettings::Kind::constant:
+      out.sky.kind = runtime::SkyLight::Kind::constant;
+      out.sky.zenith = settings.sky.color;
+      break;
+    case SkySettings::Kind::gradient:
+      out.sky.kind = runtime::SkyLight::Kind::gradient;
+      out.sky.zenith = settings.sky.zenith;
+      out.sky.horizon = settings.sky.horizon;
+      break;
+    case SkySettings::Kind::exr:
+      throw Error(settings.sky.exr.string() + ": sky.exr: equirectangular OpenEXR skies are not supported yet; use "
+                                              "\"color\" or \"zenith\" and \"horizon\"");
+  }
+  if (settings.sun) {
+    out.sun.enabled = true;
+    for (int a = 0; a < 3; ++a) {
+      out.sun.to_sun[std::size_t(a)] = float(settings.sun->direction[std::size_t(a)]);
+      out.sun.irradiance[std::size_t(a)] = float(settings.sun->color[std::size_t(a)] * settings.sun->illuminance);
+    }
+  } else {
+    for (const Light& l : scene.lights)
+      if (l.type == LightType::directional) {
+        out.sun.enabled = true;
+        for (int a = 0; a < 3; ++a) {
+          out.sun.to_sun[std::size_t(a)] = float(-l.direction[std::size_t(a)]);
+          out.sun.irradiance[std::size_t(a)] = l.color[std::size_t(a)] * l.intensity;
+        }
+        break;
+      }
+  }
+  for (const Light& l : scene.lights) {
+    if (l.type == LightType::directional) continue;
+    runtime::LocalLight ll;
+    ll.position = l.position;
+    for (int a = 0; a < 3; ++a) {
+      ll.direction[std::size_t(a)] = float(l.direction[std::size_t(a)]);
+      ll.intensity[std::size_t(a)] = l.color[std::size_t(a)] * l.intensity;
+    }
+    ll.range_m = l.range_m;
+    ll.spot = l.type == LightType::spot;
+    ll.cos_inner = std::cos(l.inner_cone_rad);
+    ll.cos_outer = std::cos(l.outer_cone_rad);
+    out.locals.push_back(ll);
+  }
+  return out;
+}
+
+bool has_any_light(const runtime::LightSet& lights) {
+  return lights.sky.kind != runtime::SkyLight::Kind::none || lights.sun.enabled || !lights.locals.empty();
+}
+
+void light_chunks(std::vector<formats::ChunkData>& chunks, const runtime::LightSet& lights, int bounces,
+                  LightingStats& stats) {
+  // The runtime's view of these chunks, for sampling bounce light with the runtime weights.
+  runtime::WorldSnapshot world;
+  std::vector<std::shared_ptr<runtime::LoadedChunk>> loaded;
+  std::unordered_map<const runtime::LoadedChunk*, std::size_t> chunk_index;
+  for (std::size_t c = 0; c < chunks.size(); ++c) {
+    auto lc = std::make_shared<runtime::LoadedChunk>();
+    lc->bytes = formats::encode_chunk(chunks[c]);
+    if (formats::Status s = formats::read_chunk(lc->bytes, {false}, lc->view); !s)
+      throw Error("internal: a chunk the bake assembled does not parse: " + s.message);
+    world.lattice_depth = chunks[c].info.lattice_depth;
+    world.chunks[{chunks[c].info.coord[0], chunks[c].info.coord[1], chunks[c].info.coord[2]}] = lc;
+    chunk_index[lc.get()] = c;
+    loaded.push_back(lc);
+  }
+  // One lighting slot per distinct probe (lattice key), shared by every chunk storing it.
+  std::map<std::array<std::int32_t, 3>, std::uint32_t> slot_of;
+  std::vector<std::vector<std::uint32_t>> slot_in_chunk(chunks.size());
+  struct Slot {
+    const formats::ProbeGBuffer* gbuffer;
+    runtime::Vec3 position;
+  };
+  std::vector<Slot> slots;
+  for (std::size_t c = 0; c < chunks.size(); ++c) {
+    const double cell_m = 64.0 / double(1u << chunks[c].info.lattice_depth);
+    for (std::size_t i = 0; i < chunks[c].probes.size(); ++i) {
+      const formats::Probe& p = chunks[c].probes[i];
+      const std::array<std::int32_t, 3> key{p.lattice[0], p.lattice[1], p.lattice[2]};
+      auto [it, inserted] = slot_of.try_emplace(key, std::uint32_t(slots.size()));
+      if (inserted)
+        slots.push_back({&chunks[c].gbuffers[i],
+                         {cell_m * p.lattice[0] + p.offset_m[0], cell_m * p.lattice[1] + p.offset_m[1],
+                          cell_m * p.lattice[2] + p.offset_m[2]}});
+      slot_in_chunk[c].push_back(it->second);
+    }
+  }
+  runtime::LightSet sky_only;
+  sky_only.sky = lights.sky;
+  std::vector<runtime::Sh9Rgb> previous(slots.size()), current(slots.size());
+  std::atomic<std::uint64_t> lit{0}, culled{0}, gi_samples{0};
+  for (int pass = 0; pass <= bounces; ++pass) {
+    const runtime::LightSet& pass_lights = pass == 0 ? sky_only : lights;
+    runtime::GiIrradiance gi;
+    if (pass > 0)
+      gi = [&](const runtime::Vec3& x, const std::array<float, 3>& n) {
+        gi_samples.fetch_add(1, std::memory_order_relaxed);
+        const runtime::ProbeWeights w = runtime::probe_weights(world, x, n, {});
+        runtime::Rgb e{0, 0, 0};
+        for (int t = 0; t < w.count; ++t) {
+          const runtime::ProbeTap& tap = w.taps[std::size_t(t)];
+          const std::uint32_t slot = slot_in_chunk[chunk_index.at(tap.chunk)][tap.probe];
+          const auto v = runtime::sh_irradiance_unclamped(previous[slot], n);
+          for (int k = 0; k < 3; ++k) e[std::size_t(k)] += tap.weight * v[std::size_t(k)];
+        }
+        for (float& v : e) v = std::fmax(v, 0.0f);
+        return e;
+      };
+    tbb::parallel_for(std::size_t(0), slots.size(), [&](std::size_t s) {
+      runtime::RelightStats rs;
+      current[s] = runtime::relight_probe(*slots[s].gbuffer, slots[s].position, pass_lights, gi, rs);
+      lit.fetch_add(rs.texels_lit_by_locals, std::memory_order_relaxed);
+      culled.fetch_add(rs.lights_culled, std::memory_order_relaxed);
+    });
+    std::swap(previous, current);
+    stats.passes += 1;
+  }
+  for (std::size_t c = 0; c < chunks.size(); ++c) {
+    chunks[c].sh.resize(chunks[c].probes.size());
+    for (std::size_t i = 0; i < chunks[c].probes.size(); ++i) chunks[c].sh[i] = runtime::encode_sh(previous[slot_in_chunk[c][i]]);
+  }
+  stats.texels_lit_by_locals = lit;
+  stats.lights_culled = culled;
+  stats.gi_samples = gi_samples;
+}
+
+}  // namespace probeforge::bake

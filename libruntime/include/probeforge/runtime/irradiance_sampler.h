@@ -1,0 +1,27 @@
+// Sampling irradiance: the probe weights of a position (probe_weights.h) applied to the
+// probes' stored SH, evaluated for the surface normal and clamped at zero.
+#pragma once
+
+#include <array>
+#include <cstddef>
+
+#include "probeforge/runtime/probe_weights.h"
+#include "probeforge/runtime/spherical_harmonics.h"
+
+namespace probeforge::runtime {
+
+struct IrradianceSample {
+  std::array<float, 3> rgb{0, 0, 0};
+  SampleStatus status = SampleStatus::outside;
+};
+
+// Chunks without PROBE_SH count as unlit (zero).
+IrradianceSample sample_irradiance(const WorldSnapshot& world, const std::array<double, 3>& position,
+                                   const std::array<float, 3>& normal, const ProbeWeightSettings& settings = {});
+
+// Arrays in, irradiance out; bit-identical to calling sample_irradiance once per point.
+void sample_irradiance_batch(const WorldSnapshot& world, const std::array<double, 3>* positions,
+                             const std::array<float, 3>* normals, std::size_t count, IrradianceSample* out,
+                             const ProbeWeightSettings& settings = {});
+
+}  // namespace probeforge::runtime

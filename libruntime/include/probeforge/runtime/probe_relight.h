@@ -1,0 +1,84 @@
+// Relighting a probe from its stored G-buffer (the talk's "Probe Relighting"): done once per
+// bounce at bake time, and again at run time when lights change. Plain inputs, plain output.
+//
+// For G-buffer texel t (direction w, mean hit distance d, albedo a, normal n, sky fraction s,
+// sun fraction v), the hit point is x = probe + w d and the texel's radiance is
+//   L_t = (1 - s) a / pi (E_direct(x, n) + E_gi(x, n)) + s L_sky(w)
+// with E_direct = sun v max(0, n . l_sun) + sum over point/spot lights of
+//   I / r^2 * range_window(r) * spot_cone * max(0, n . l)          (unshadowed: the G-buffer
+// has no visibility for local lights; the talk's limitation "some light leaking"), where
+// range_window = clamp(1 - (r / range)^4, 0, 1)^2 (KHR_lights_punctual's recommendation,
+// 1 for range 0 = infinite) and spot_cone = smoothstep from cos(outer) to cos(inner), as
+// KHR_lights_punctual: clamp((cos - cos_outer) / (cos_inner - cos_outer), 0, 1)^2.
+// E_gi is the caller's: the probes' irradiance at x after the previous bounce (0 on the
+// first). The texel radiances are projected on L2 SH by exact texel solid angles, then
+// de-ringed (spherical_harmonics.h).
+//
+// A local light is culled for a probe when its range does not reach the box of the probe's
+// hit points; lights with range 0 are never culled.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+#include "probeforge/formats/chunk.h"
+#include "probeforge/runtime/spherical_harmonics.h"
+
+namespace probeforge::runtime {
+
+using Rgb = std::array<float, 3>;
+using Vec3 = std::array<double, 3>;
+
+struct SkyLight {
+  enum class Kind : std::uint8_t { none, constant, gradient };
+  Kind kind = Kind::none;
+  Rgb zenith{0, 0, 0};   // constant: the radiance everywhere
+  Rgb horizon{0, 0, 0};  // gradient: horizon + (zenith - horizon) * max(0, w.y)
+};
+
+struct SunLight {
+  bool enabled = false;
+  std::array<float, 3> to_sun{0, 1, 0};  // unit, from the scene toward the sun
+  Rgb irradiance{0, 0, 0};               // on a surface facing the sun, colour included
+};
+
+struct LocalLight {
+  Vec3 position{0, 0, 0};
+  std::array<float, 3> direction{0, 0, -1};  // spot: the way it shines
+  Rgb intensity{0, 0, 0};                    // radiant intensity, colour included (W/sr)
+  float range_m = 0;                         // 0: infinite
+  bool spot = false;
+  float cos_inner = 1, cos_outer = 0;
+};
+
+struct LightSet {
+  SkyLight sky;
+  SunLight sun;
+  std::vector<LocalLight> locals;
+};
+
+Rgb sky_radiance(const SkyLight& sky, const std::array<float, 3>& direction);
+
+// Irradiance at a point with normal n from the sun (times sun_visibility) and local lights.
+Rgb direct_irradiance(const LightSet& lights, const Vec3& x, const std::array<float, 3>& n, float sun_visibility,
+                      const std::vector<std::uint32_t>& local_indices);
+
+struct RelightStats {
+  std::uint64_t texels_lit_by_locals = 0;  // texel x light pairs that were evaluated
+  std::uint64_t lights_culled = 0;         // probe x light pairs culled by range
+};
+
+// E_gi(x, n) for one texel's hit point; may be empty (no bounce light).
+using GiIrradiance = std::function<Rgb(const Vec3& x, const std::array<float, 3>& n)>;
+
+// `texel_radiance` (optional) receives the 16 x 16 RGB radiances.
+Sh9Rgb relight_probe(const formats::ProbeGBuffer& gbuffer, const Vec3& probe_position, const LightSet& lights,
+                     const GiIrradiance& gi, RelightStats& stats, std::vector<float>* texel_radiance = nullptr);
+
+// Stored SH (PROBE_SH): 27 float coefficients, coefficient-major then RGB.
+formats::ProbeSh encode_sh(const Sh9Rgb& sh);
+Sh9Rgb decode_sh(const formats::ProbeSh& stored);
+
+}  // namespace probeforge::runtime

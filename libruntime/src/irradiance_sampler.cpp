@@ -1,0 +1,34 @@
+#include "probeforge/runtime/irradiance_sampler.h"
+
+#include <cmath>
+
+#include "probeforge/runtime/probe_relight.h"
+
+namespace probeforge::runtime {
+
+IrradianceSample sample_irradiance(const WorldSnapshot& world, const std::array<double, 3>& position,
+                                   const std::array<float, 3>& normal, const ProbeWeightSettings& settings) {
+  IrradianceSample out;
+  const ProbeWeights w = probe_weights(world, position, normal, settings);
+  out.status = w.status;
+  if (w.count == 0) return out;
+  const float len = std::sqrt(normal[0] * normal[0] + normal[1] * normal[1] + normal[2] * normal[2]);
+  const std::array<float, 3> n = len > 0 ? std::array<float, 3>{normal[0] / len, normal[1] / len, normal[2] / len}
+                                         : std::array<float, 3>{0, 1, 0};
+  for (int i = 0; i < w.count; ++i) {
+    const ProbeTap& tap = w.taps[std::size_t(i)];
+    if (tap.chunk->view.sh.empty()) continue;
+    const std::array<float, 3> e = sh_irradiance_unclamped(decode_sh(tap.chunk->view.sh[tap.probe]), n);
+    for (int k = 0; k < 3; ++k) out.rgb[std::size_t(k)] += tap.weight * e[std::size_t(k)];
+  }
+  for (float& v : out.rgb) v = std::fmax(v, 0.0f);
+  return out;
+}
+
+void sample_irradiance_batch(const WorldSnapshot& world, const std::array<double, 3>* positions,
+                             const std::array<float, 3>* normals, std::size_t count, IrradianceSample* out,
+                             const ProbeWeightSettings& settings) {
+  for (std::size_t i = 0; i < count; ++i) out[i] = sample_irradiance(world, positions[i], normals[i], settings);
+}
+
+}  // namespace probeforge::runtime

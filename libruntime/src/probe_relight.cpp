@@ -1,0 +1,154 @@
+#include "probeforge/runtime/probe_relight.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "probeforge/formats/half.h"
+#include "probeforge/formats/octahedral.h"
+#include "probeforge/runtime/octahedral_projection.h"
+
+namespace probeforge::runtime {
+namespace {
+
+namespace fmt = probeforge::formats;
+
+constexpr float kNoHitDepth = 65000.0f;  // G-buffer depth of a texel whose rays all escaped
+
+Rgb albedo_of(const fmt::GBufferTexel& t) {
+  return {float((t.albedo_rgb565 >> 11) & 31) / 31.0f, float((t.albedo_rgb565 >> 5) & 63) / 63.0f,
+          float(t.albedo_rgb565 & 31) / 31.0f};
+}
+
+std::array<float, 3> normal_of(const fmt::GBufferTexel& t) {
+  return fmt::octahedral_decode(
+      {float(t.normal_oct[0]) / 255.0f * 2.0f - 1.0f, float(t.normal_oct[1]) / 255.0f * 2.0f - 1.0f});
+}
+
+}  // namespace
+
+Rgb sky_radiance(const SkyLight& sky, const std::array<float, 3>& w) {
+  switch (sky.kind) {
+    case SkyLight::Kind::none: return {0, 0, 0};
+    case SkyLight::Kind::constant: return sky.zenith;
+    case SkyLight::Kind::gradient: {
+      const float t = std::fmin(1.0f, std::fmax(0.0f, w[1]));
+      return {sky.horizon[0] + (sky.zenith[0] - sky.horizon[0]) * t, sky.horizon[1] + (sky.zenith[1] - sky.horizon[1]) * t,
+              sky.horizon[2] + (sky.zenith[2] - sky.horizon[2]) * t};
+    }
+  }
+  return {0, 0, 0};
+}
+
+Rgb direct_irradiance(const LightSet& lights, const Vec3& x, const std::array<float, 3>& n, float sun_visibility,
+                      const std::vector<std::uint32_t>& local_indices) {
+  Rgb e{0, 0, 0};
+  if (lights.sun.enabled && sun_visibility > 0) {
+    const float c = n[0] * lights.sun.to_sun[0] + n[1] * lights.sun.to_sun[1] + n[2] * lights.sun.to_sun[2];
+    if (c > 0)
+      for (int k = 0; k < 3; ++k) e[std::size_t(k)] += lights.sun.irradiance[std::size_t(k)] * sun_visibility * c;
+  }
+  for (std::uint32_t li : local_indices) {
+    const LocalLight& l = lights.locals[li];
+    const double dx = l.position[0] - x[0], dy = l.position[1] - x[1], dz = l.position[2] - x[2];
+    const double r2 = dx * dx + dy * dy + dz * dz;
+    if (!(r2 > 1e-8)) continue;  // a light on the surface: no defined direction
+    const double r = std::sqrt(r2);
+    const std::array<float, 3> to_light{float(dx / r), float(dy / r), float(dz / r)};
+    const float c = n[0] * to_light[0] + n[1] * to_light[1] + n[2] * to_light[2];
+    if (c <= 0) continue;
+    float window = 1;
+    if (l.range_m > 0) {
+      const double q = r / l.range_m;
+      const double w = std::clamp(1.0 - q * q * q * q, 0.0, 1.0);
+      window = float(w * w);
+      if (window <= 0) continue;
+    }
+    float cone = 1;
+    if (l.spot) {
+      const float cd = -(to_light[0] * l.direction[0] + to_light[1] * l.direction[1] + to_light[2] * l.direction[2]);
+      const float denom = std::fmax(1e-3f, l.cos_inner - l.cos_outer);
+      const float s = std::clamp((cd - l.cos_outer) / denom, 0.0f, 1.0f);
+      cone = s * s;
+      if (cone <= 0) continue;
+    }
+    const float f = float(window * cone * c / r2);
+    for (int k = 0; k < 3; ++k) e[std::size_t(k)] += l.intensity[std::size_t(k)] * f;
+  }
+  return e;
+}
+
+Sh9Rgb relight_probe(const fmt::ProbeGBuffer& g, const Vec3& probe, const LightSet& lights, const GiIrradiance& gi,
+                     RelightStats& stats, std::vector<float>* texel_radiance) {
+  const int n = fmt::kGBufferSide;
+  // Cull local lights by the box of this probe's hit points grown by each light's range.
+  Vec3 lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
+  std::array<Vec3, 256> hit{};
+  std::array<std::array<float, 3>, 256> dirs{};
+  for (int t = 0; t < n * n; ++t) {
+    dirs[std::size_t(t)] = fmt::octahedral_decode(fmt::octahedral_coord(float(t % n) + 0.5f, float(t / n) + 0.5f, n));
+    const float d = fmt::half_to_float(g.texel[t].depth_half);
+    if (!(d < kNoHitDepth)) continue;
+    for (int a = 0; a < 3; ++a) {
+      hit[std::size_t(t)][std::size_t(a)] = probe[std::size_t(a)] + double(dirs[std::size_t(t)][std::size_t(a)]) * d;
+      lo[std::size_t(a)] = std::min(lo[std::size_t(a)], hit[std::size_t(t)][std::size_t(a)]);
+      hi[std::size_t(a)] = std::max(hi[std::size_t(a)], hit[std::size_t(t)][std::size_t(a)]);
+    }
+  }
+  std::vector<std::uint32_t> active;
+  for (std::uint32_t i = 0; i < lights.locals.size(); ++i) {
+    const LocalLight& l = lights.locals[i];
+    bool reaches = lo[0] <= hi[0];  // any hit at all
+    if (reaches && l.range_m > 0) {
+      double d2 = 0;
+      for (int a = 0; a < 3; ++a) {
+        const double p = l.position[std::size_t(a)];
+        const double d = p < lo[std::size_t(a)] ? lo[std::size_t(a)] - p : (p > hi[std::size_t(a)] ? p - hi[std::size_t(a)] : 0.0);
+        d2 += d * d;
+      }
+      reaches = d2 < double(l.range_m) * double(l.range_m);
+    }
+    if (reaches) active.push_back(i);
+    else stats.lights_culled += 1;
+  }
+  std::vector<float> local(std::size_t(n * n) * 3);
+  std::vector<float>& radiance = texel_radiance ? *texel_radiance : local;
+  radiance.assign(std::size_t(n * n) * 3, 0.0f);
+  for (int t = 0; t < n * n; ++t) {
+    const fmt::GBufferTexel& tex = g.texel[t];
+    const float sky = float(tex.sky_visibility) / 255.0f;
+    const Rgb ls = sky_radiance(lights.sky, dirs[std::size_t(t)]);
+    Rgb l{sky * ls[0], sky * ls[1], sky * ls[2]};
+    const float d = fmt::half_to_float(tex.depth_half);
+    if (sky < 1.0f && d < kNoHitDepth) {
+      const std::array<float, 3> nrm = normal_of(tex);
+      Rgb e = direct_irradiance(lights, hit[std::size_t(t)], nrm, float(tex.sun_visibility) / 255.0f, active);
+      stats.texels_lit_by_locals += active.size();
+      if (gi) {
+        const Rgb b = gi(hit[std::size_t(t)], nrm);
+        for (int k = 0; k < 3; ++k) e[std::size_t(k)] += b[std::size_t(k)];
+      }
+      const Rgb a = albedo_of(tex);
+      for (int k = 0; k < 3; ++k) l[std::size_t(k)] += (1.0f - sky) * a[std::size_t(k)] / kPi * e[std::size_t(k)];
+    }
+    for (int k = 0; k < 3; ++k) radiance[std::size_t(t * 3 + k)] = l[std::size_t(k)];
+  }
+  Sh9Rgb sh = project_texels(octahedral_projection(n), radiance.data());
+  sh_dering(sh);
+  return sh;
+}
+
+fmt::ProbeSh encode_sh(const Sh9Rgb& sh) {
+  fmt::ProbeSh out{};
+  for (int i = 0; i < kShCoefficients; ++i)
+    for (int k = 0; k < 3; ++k) out.coeff[i * 3 + k] = sh.c[std::size_t(i)][std::size_t(k)];
+  return out;
+}
+
+Sh9Rgb decode_sh(const fmt::ProbeSh& stored) {
+  Sh9Rgb sh;
+  for (int i = 0; i < kShCoefficients; ++i)
+    for (int k = 0; k < 3; ++k) sh.c[std::size_t(i)][std::size_t(k)] = stored.coeff[i * 3 + k];
+  return sh;
+}
+
+}  // namespace probeforge::runtime

@@ -1,0 +1,163 @@
+// Bake-time lighting: energy linearity, light culling by range, only the effects a scene
+// calls for, and an open sky seen from free space.
+#include "probeforge/bake/probe_lighting.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "../support/temp_dir.h"
+#include "../support/test_scenes.h"
+#include "probeforge/bake/bake.h"
+#include "probeforge/bake/error.h"
+#include "probeforge/formats/file_io.h"
+#include "probeforge/formats/half.h"
+#include "probeforge/formats/manifest.h"
+#include "probeforge/runtime/irradiance_sampler.h"
+#include "probeforge/runtime/probe_world.h"
+
+using namespace probeforge;
+using namespace probeforge::bake;
+using probeforge::testing::TempDir;
+
+namespace {
+
+BakeResult bake_in(const GltfDocument& doc, const TempDir& dir, nlohmann::json settings) {
+  write_glb(doc, dir / "scene.glb");
+  settings["scene"] = (dir / "scene.glb").string();
+  if (!settings.contains("quality")) settings["quality"] = "draft";
+  std::vector<std::string> warnings;
+  return run_bake(parse_settings(settings, "test", dir.path(), warnings), BakeOptions{dir / "out", {}});
+}
+
+const nlohmann::json& pass(const BakeResult& r, const std::string& name) {
+  for (const auto& p : r.report["passes"])
+    if (p["name"] == name) return p;
+  static const nlohmann::json none;
+  ADD_FAILURE() << "no pass " << name;
+  return none;
+}
+
+// A room open to the sky on top: floor, four walls, a box inside, and a lamp unless 0.
+GltfDocument lit_room(float lamp_intensity, float lamp_range = 0) {
+  GltfDocument doc = make_gltf_document();
+  std::vector<Vec3f> p;
+  std::vector<std::uint32_t> idx;
+  append_box(p, idx, {0, -0.5f, 0}, {8, 0, 8});
+  append_box(p, idx, {-0.5f, 0, 0}, {0, 4, 8});
+  append_box(p, idx, {8, 0, 0}, {8.5f, 4, 8});
+  append_box(p, idx, {0, 0, -0.5f}, {8, 4, 0});
+  append_box(p, idx, {0, 0, 8}, {8, 4, 8.5f});
+  append_box(p, idx, {3, 0, 3}, {4, 1, 4});
+  add_node(doc, "room", add_triangle_mesh(doc, "room", p, idx, add_material(doc, "m", {0.6f, 0.5f, 0.4f, 1})));
+  if (lamp_intensity > 0)
+    add_light(doc, "lamp", "point", {1, 0.8f, 0.6f}, lamp_intensity, {5, 2.5, 5}, {0, 0, 0, 1}, lamp_range);
+  return doc;
+}
+
+std::vector<std::vector<std::byte>> chunk_files(const TempDir& dir) {
+  std::vector<std::byte> mb;
+  EXPECT_TRUE(formats::read_file(dir / "out" / formats::kManifestFileName, mb));
+  formats::Manifest m;
+  EXPECT_TRUE(formats::read_manifest(mb, m));
+  std::vector<std::vector<std::byte>> files;
+  for (const auto& e : m.chunks) {
+    files.emplace_back();
+    EXPECT_TRUE(formats::read_file(dir / "out" / e.file_name, files.back()));
+  }
+  return files;
+}
+
+}  // namespace
+
+TEST(ProbeLighting, DoublingEveryLightDoublesEveryStoredCoefficientExactly) {
+  TempDir a, b;
+  const nlohmann::json base = {{"bounces", 2}};
+  nlohmann::json sa = base, sb = base;
+  sa["sky"] = {{"zenith", {0.3, 0.5, 1.0}}, {"horizon", {1.0, 0.9, 0.8}}};
+  sb["sky"] = {{"zenith", {0.6, 1.0, 2.0}}, {"horizon", {2.0, 1.8, 1.6}}};
+  sa["sun"] = {{"direction", {0.3, 1, 0.2}}, {"illuminance", 3.0}};
+  sb["sun"] = {{"direction", {0.3, 1, 0.2}}, {"illuminance", 6.0}};
+  bake_in(lit_room(20), a, sa);
+  bake_in(lit_room(40), b, sb);
+  const auto fa = chunk_files(a), fb = chunk_files(b);
+  ASSERT_EQ(fa.size(), fb.size());
+  std::size_t compared = 0;
+  for (std::size_t c = 0; c < fa.size(); ++c) {
+    formats::ChunkView va, vb;
+    ASSERT_TRUE(formats::read_chunk(fa[c], {true}, va));
+    ASSERT_TRUE(formats::read_chunk(fb[c], {true}, vb));
+    ASSERT_EQ(va.sh.size(), vb.sh.size());
+    ASSERT_EQ(va.sh.size(), va.probes.size());
+    for (std::size_t i = 0; i < va.sh.size(); ++i)
+      for (int k = 0; k < 27; ++k) {
+        ASSERT_EQ(2.0f * va.sh[i].coeff[k], vb.sh[i].coeff[k])
+            << "chunk " << c << " probe " << i << " coefficient " << k;
+        ++compared;
+      }
+  }
+  EXPECT_GT(compared, 1000u);
+}
+
+TEST(ProbeLighting, ALightOutOfEveryProbesRangeTouchesNoTexel) {
+  TempDir dir;
+  GltfDocument doc = lit_room(0);
+  add_light(doc, "far", "point", {1, 1, 1}, 100, {200, 2, 200}, {0, 0, 0, 1}, 5);  // 5 m range, far away
+  const BakeResult r = bake_in(doc, dir, {{"bounces", 1}, {"probes", {{"refine_near_lights", false}}},
+                                          {"bounds", {{"min", {-1, -1, -1}}, {"max", {9, 5, 9}}}}});
+  const auto& lighting = pass(r, "lighting");
+  EXPECT_EQ(lighting["local_lights"], 1);
+  EXPECT_EQ(lighting["texels_lit_by_local_lights"], 0);
+  // Culled for every probe in the one pass that lights surfaces.
+  EXPECT_EQ(lighting["local_lights_culled"].get<std::size_t>(), r.report["probes"]["kept"].get<std::size_t>());
+}
+
+TEST(ProbeLighting, ASceneWithoutLightsRunsNoLightingWork) {
+  TempDir dir;
+  const BakeResult r = bake_in(probeforge::testing::box_scene(), dir, nlohmann::json::object());
+  EXPECT_EQ(pass(r, "capture")["sun_rays"], 0);
+  EXPECT_EQ(pass(r, "lighting")["passes"], 0);
+  EXPECT_EQ(pass(r, "lighting")["gi_samples"], 0);
+  for (const auto& file : chunk_files(dir)) {
+    formats::ChunkView v;
+    ASSERT_TRUE(formats::read_chunk(file, {true}, v));
+    EXPECT_TRUE(v.sh.empty());  // no PROBE_SH section at all
+    EXPECT_EQ(v.header.channel_mask & (formats::kChannelSun | formats::kChannelWater | formats::kChannelLocalLights |
+                                       formats::kChannelBounces | formats::kChannelSky),
+              0u);
+  }
+}
+
+TEST(ProbeLighting, OpenSkySeenFromFreeSpaceGivesPiL) {
+  // A small box and a constant sky: far from the box every probe sees the sky alone, so the
+  // sampled irradiance is pi L for any normal (bounces 0: only the sky seen directly).
+  TempDir dir;
+  bake_in(probeforge::testing::box_scene({30, 30, 30}, {31, 31, 31}), dir,
+          {{"sky", {{"color", {0.5, 1.0, 2.0}}}}, {"bounces", 0}, {"bounds", {{"min", {0, 0, 0}}, {"max", {64, 64, 64}}}}});
+  runtime::ProbeWorld world;
+  ASSERT_TRUE(world.open(dir / "out"));
+  world.stream_around({32, 32, 32}, 100);
+  const auto snap = world.snapshot();
+  const float L[3] = {0.5f, 1.0f, 2.0f};
+  for (const std::array<double, 3>& p : {std::array<double, 3>{5, 5, 5}, std::array<double, 3>{60, 10, 50}})
+    for (const std::array<float, 3>& n : {std::array<float, 3>{0, 1, 0}, std::array<float, 3>{0, -1, 0},
+                                          std::array<float, 3>{0.6f, 0, 0.8f}}) {
+      const runtime::IrradianceSample s = runtime::sample_irradiance(*snap, p, n);
+      ASSERT_EQ(s.status, runtime::SampleStatus::ok);
+      for (int k = 0; k < 3; ++k) EXPECT_NEAR(s.rgb[std::size_t(k)], 3.14159265f * L[k], 0.02f * 3.14159265f * L[k]);
+    }
+}
+
+TEST(ProbeLighting, ExrSkyIsAClearErrorBeforeAnythingIsWritten) {
+  TempDir dir;
+  write_glb(probeforge::testing::box_scene(), dir / "scene.glb");
+  std::vector<std::string> warnings;
+  const BakeSettings s = parse_settings({{"scene", "scene.glb"}, {"sky", {{"exr", "sky.exr"}}}}, "t.json", dir.path(), warnings);
+  try {
+    run_bake(s, BakeOptions{dir / "out", {}});
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("sky.exr"), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir / "out"));
+}
