@@ -17,6 +17,7 @@ add_library(probeforge_bake STATIC
   src/probe_lighting.cpp
   src/probe_placement.cpp
   src/procedural_scenes.cpp
+  src/reference_irradiance.cpp
   src/scene.cpp
   src/settings.cpp
   src/triangle_box_overlap.cpp)

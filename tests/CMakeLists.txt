@@ -36,6 +36,7 @@ probeforge_test(bake_tests
   bake/octree_test.cpp
   bake/probe_bake_test.cpp
   bake/probe_lighting_test.cpp
+  bake/reference_irradiance_test.cpp
   bake/settings_test.cpp)
 target_link_libraries(bake_tests PRIVATE probeforge::bake probeforge::formats TBB::tbb)
 

@@ -88,7 +88,7 @@ BakeResult run_bake(const BakeSettings& settings, const BakeOptions& options) {
   // G-buffer capture, with relocation of probes inside geometry.
   t = Clock::now();
   CaptureOptions capture_options;
-  capture_options.quality = capture_quality(settings.quality);
+  capture_options.quality = capture_quality(settings);
   capture_options.backface_threshold = settings.probes.backface_threshold;
   if (plan.enabled(formats::kChannelSun)) {
     if (settings.sun) {

@@ -15,7 +15,7 @@ nlohmann::json benchmark_capture(const Scene& scene, const std::string& name, co
   const ProbePlacement placed = place_probes(scene, settings);
   const RayScene rays(scene);
   CaptureOptions options;
-  options.quality = capture_quality(settings.quality);
+  options.quality = capture_quality(settings);
   options.backface_threshold = settings.probes.backface_threshold;
   std::vector<CapturedProbe> out(placed.to_capture.size());
   double best_capture = 1e300, best_bare = 1e300;

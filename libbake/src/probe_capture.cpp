@@ -370,6 +370,62 @@ RayScene::~RayScene() {
 
 bool RayScene::has_water() const { return impl_->opaque != impl_->all; }
 
+RayScene::Hit RayScene::intersect(const Vec3d& origin, const Vec3f& direction) const {
+  const Impl& r = *impl_;
+  RTCIntersectContext ctx;
+  rtcInitIntersectContext(&ctx);
+  RTCRayHit rh{};
+  rh.ray.org_x = float(origin[0] - r.origin[0]);
+  rh.ray.org_y = float(origin[1] - r.origin[1]);
+  rh.ray.org_z = float(origin[2] - r.origin[2]);
+  rh.ray.dir_x = direction[0];
+  rh.ray.dir_y = direction[1];
+  rh.ray.dir_z = direction[2];
+  rh.ray.tnear = kRayNearM;
+  rh.ray.tfar = std::numeric_limits<float>::infinity();
+  rh.ray.mask = 0xFFFFFFFFu;
+  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+  rtcIntersect1(r.opaque, &ctx, &rh);
+  Hit h;
+  h.hit = rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
+  if (h.hit) {
+    h.t = rh.ray.tfar;
+    h.triangle = r.opaque_to_triangle[rh.hit.primID];
+    h.u = rh.hit.u;
+    h.v = rh.hit.v;
+  }
+  return h;
+}
+
+bool RayScene::occluded(const Vec3d& origin, const Vec3f& direction, float max_distance) const {
+  const Impl& r = *impl_;
+  RTCIntersectContext ctx;
+  rtcInitIntersectContext(&ctx);
+  RTCRay ray{};
+  ray.org_x = float(origin[0] - r.origin[0]);
+  ray.org_y = float(origin[1] - r.origin[1]);
+  ray.org_z = float(origin[2] - r.origin[2]);
+  ray.dir_x = direction[0];
+  ray.dir_y = direction[1];
+  ray.dir_z = direction[2];
+  ray.tnear = kRayNearM;
+  ray.tfar = max_distance;
+  ray.mask = 0xFFFFFFFFu;
+  rtcOccluded1(r.opaque, &ctx, &ray);
+  return ray.tfar < 0;
+}
+
+Vec3f RayScene::normal(std::uint32_t triangle) const { return impl_->normal[triangle]; }
+Vec3f RayScene::albedo(std::uint32_t triangle, float u, float v) const { return albedo_at(*impl_->scene, triangle, u, v); }
+bool RayScene::double_sided(std::uint32_t triangle) const { return bake::double_sided(*impl_->scene, triangle); }
+
+CaptureQuality capture_quality(const BakeSettings& settings) {
+  CaptureQuality q = capture_quality(settings.quality);
+  if (settings.gbuffer_rays_per_texel > 0) q.gbuffer_rays_per_texel = settings.gbuffer_rays_per_texel;
+  if (settings.depth_rays_per_texel > 0) q.depth_rays_per_texel = settings.depth_rays_per_texel;
+  return q;
+}
+
 std::uint64_t probe_seed(const LatticeCoord& key) {
   Rng r{0x70726F6265666F72ull};  // "probefor"
   for (std::int64_t k : key) {

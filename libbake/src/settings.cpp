@@ -190,6 +190,15 @@ BakeSettings parse_settings(const nlohmann::json& j, const std::string& source, 
     else if (q == "reference") s.quality = Quality::reference;
     else r.fail("quality", "must be \"draft\", \"default\", \"high\" or \"reference\", got \"" + q + "\"");
   }
+  if (r.has("capture")) {
+    Reader c(r.raw("capture"), source, "capture", warnings);
+    for (auto [key, target] : {std::pair{"gbuffer_rays_per_texel", &s.gbuffer_rays_per_texel},
+                               std::pair{"depth_rays_per_texel", &s.depth_rays_per_texel}}) {
+      *target = c.integer(key, 0, 0, 1024);
+      const int root = int(std::lround(std::sqrt(double(*target))));
+      if (root * root != *target) c.fail(key, "must be a square number (1, 4, 9, 16, ...), got " + std::to_string(*target));
+    }
+  }
   s.bounces = r.integer("bounces", s.bounces, 0, 16);
   s.sound = r.boolean("sound", s.sound);
   if (r.has("sun")) {
@@ -253,6 +262,7 @@ nlohmann::json settings_to_json(const BakeSettings& s) {
     j["kill_volumes"].push_back({{"center", b.center}, {"half_extents", b.half_extents_m}, {"rotation", b.rotation}});
   j["water_materials"] = s.water_materials;
   j["quality"] = quality_name(s.quality);
+  j["capture"] = {{"gbuffer_rays_per_texel", s.gbuffer_rays_per_texel}, {"depth_rays_per_texel", s.depth_rays_per_texel}};
   j["bounces"] = s.bounces;
   j["sound"] = s.sound;
   if (s.sun) j["sun"] = {{"direction", s.sun->direction}, {"color", s.sun->color}, {"illuminance", s.sun->illuminance}};

@@ -41,6 +41,9 @@ struct CaptureQuality {
 // draft 4/1, default 16/4, high 64/16, reference 256/64 (G-buffer/depth rays per texel).
 CaptureQuality capture_quality(Quality q);
 
+// The preset of settings.quality with settings.capture's explicit counts applied.
+CaptureQuality capture_quality(const BakeSettings& settings);
+
 // The static scene as Embree sees it: one BVH over everything and, when the scene has
 // water, a second one without the water surfaces (for the depth that passes through water).
 class RayScene {
@@ -51,6 +54,19 @@ class RayScene {
   RayScene& operator=(const RayScene&) = delete;
 
   bool has_water() const;
+
+  // Single rays, for the reference path tracer (slow and simple on purpose).
+  struct Hit {
+    bool hit = false;
+    float t = 0;
+    std::uint32_t triangle = 0;
+    float u = 0, v = 0;
+  };
+  Hit intersect(const Vec3d& origin, const Vec3f& direction) const;  // world-space origin
+  bool occluded(const Vec3d& origin, const Vec3f& direction, float max_distance) const;
+  Vec3f normal(std::uint32_t triangle) const;  // unit, counter-clockwise front
+  Vec3f albedo(std::uint32_t triangle, float u, float v) const;
+  bool double_sided(std::uint32_t triangle) const;
   struct Impl;
   const Impl& impl() const { return *impl_; }
 

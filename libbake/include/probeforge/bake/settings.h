@@ -58,6 +58,9 @@ struct BakeSettings {
   std::vector<OrientedBox> kill_volumes;
   std::vector<std::string> water_materials;  // material names baked as water
   Quality quality = Quality::standard;
+  // Explicit rays per texel (square numbers, 1 .. 1024); 0: the quality preset's.
+  int gbuffer_rays_per_texel = 0;
+  int depth_rays_per_texel = 0;
   int bounces = 2;
   std::optional<SunSettings> sun;
   SkySettings sky;
