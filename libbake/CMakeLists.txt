@@ -1,6 +1,7 @@
 # probeforge::bake: the offline side. Heavy dependencies are PRIVATE, except nlohmann-json,
 # which appears in the public headers (settings, reports, extras).
 add_library(probeforge_bake STATIC
+  src/accuracy_benchmark.cpp
   src/bake.cpp
   src/bake_pictures.cpp
   src/bake_plan.cpp

@@ -1,7 +1,14 @@
+#include <unistd.h>
+
 #include <iostream>
 
 #include "commands.h"
+#include <fstream>
+
+#include "probeforge/bake/accuracy_benchmark.h"
 #include "probeforge/bake/capture_benchmark.h"
+#include "probeforge/bake/settings.h"
+#include "probeforge/formats/file_io.h"
 #include "probeforge/bake/error.h"
 #include "probeforge/bake/mesh_import.h"
 #include "probeforge/bake/procedural_scenes.h"
@@ -16,7 +23,17 @@ struct BenchArgs {
   std::string quality = "default";
   double min_spacing_m = 1.0;
   int repetitions = 3;
+  std::string out = "bench_bake";
+  int reference_paths = 2048;
+  bool generated = true;
 };
+
+void write_text_file(const std::string& path, const std::string& text) {
+  if (formats::Status s = formats::write_file_atomic(
+          path, std::span<const std::byte>(reinterpret_cast<const std::byte*>(text.data()), text.size()));
+      !s)
+    throw bake::Error(s.message);
+}
 
 }  // namespace
 
@@ -27,8 +44,16 @@ Runner add_bench_command(CLI::App& app, const GlobalOptions& global) {
       "Suites:\n"
       "  capture   probe capture rays per second next to Embree's bare loop for the same rays,\n"
       "            on each --scene and on a generated terrain of --triangles triangles.\n"
+      "  bake      the accuracy-vs-time table: each quality preset, G-buffer rays per texel\n"
+      "            1..256 and bounces 0..3, baked and sampled at free-space points against a\n"
+      "            path-traced reference; on each --scene (settings JSON or glTF) and a generated\n"
+      "            indoor scene; writes OUT.json, OUT.csv and OUT.svg (--out).\n"
       "Results: one JSON object per measured variant with --json; a table otherwise.");
-  cmd->add_option("--suite", args->suite, "Which benchmark")->check(CLI::IsMember({"capture"}));
+  cmd->add_option("--suite", args->suite, "Which benchmark")->check(CLI::IsMember({"capture", "bake"}));
+  cmd->add_option("--out", args->out, "bake suite: prefix of the JSON, CSV and SVG files");
+  cmd->add_option("--reference-paths", args->reference_paths, "bake suite: paths per reference point")
+      ->check(CLI::Range(16, 1 << 20));
+  cmd->add_flag("!--no-generated", args->generated, "Skip the generated scene");
   cmd->add_option("--scene", args->scenes, "Scene files to measure (repeatable)");
   cmd->add_option("--triangles", args->generated_triangles, "Triangles of the generated terrain (0: none)");
   cmd->add_option("--quality", args->quality, "Capture quality preset")
@@ -36,6 +61,47 @@ Runner add_bench_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_option("--min-spacing", args->min_spacing_m, "Finest cell edge limit, metres")->check(CLI::Range(0.25, 64.0));
   cmd->add_option("--repetitions", args->repetitions, "Runs per variant; the best is reported")->check(CLI::Range(1, 100));
   return [args, &global]() {
+    if (args->suite == "bake") {
+      nlohmann::json rows = nlohmann::json::array();
+      const std::filesystem::path work = std::filesystem::temp_directory_path() / ("probeforge_bench_" + std::to_string(::getpid()));
+      std::filesystem::create_directories(work);
+      bake::AccuracyOptions options;
+      options.reference_paths = args->reference_paths;
+      options.work_dir = work;
+      options.progress = [&](const std::string& what) {
+        if (!global.quiet) std::cerr << "bench bake: " << what << "\n";
+      };
+      auto run = [&](const std::string& input, const std::string& name) {
+        std::vector<std::string> warnings;
+        const bake::BakeSettings s = std::filesystem::path(input).extension() == ".json"
+                                         ? bake::load_settings_file(input, warnings)
+                                         : bake::default_settings(input);
+        for (auto& row : bake::benchmark_bake_accuracy(s, name, options)) rows.push_back(row);
+      };
+      for (const std::string& path : args->scenes) run(path, path);
+      if (args->generated) {
+        bake::write_indoor_benchmark_scene(work / "indoor.glb", work / "indoor.json");
+        run((work / "indoor.json").string(), "generated indoor room");
+      }
+      std::error_code ec;
+      std::filesystem::remove_all(work, ec);
+      write_text_file(args->out + ".json", rows.dump(2) + "\n");
+      write_text_file(args->out + ".csv", bake::accuracy_csv(rows));
+      write_text_file(args->out + ".svg", bake::accuracy_svg(rows));
+      if (global.json) {
+        print_json(rows);
+        return kExitOk;
+      }
+      std::printf("%-28s %-24s %-9s %9s %7s %8s %8s %8s\n", "scene", "knob", "value", "seconds", "points", "median",
+                  "p95", "worst");
+      for (const auto& r : rows)
+        std::printf("%-28s %-24s %-9s %9.2f %7d %7.1f%% %7.1f%% %7.1f%%\n", r["scene"].get<std::string>().substr(0, 28).c_str(),
+                    r["knob"].get<std::string>().c_str(), r["value"].get<std::string>().c_str(),
+                    r["bake_wall_seconds"].get<double>(), r["points"].get<int>(), 100 * r["median_relative_error"].get<double>(),
+                    100 * r["p95_relative_error"].get<double>(), 100 * r["worst_relative_error"].get<double>());
+      std::printf("wrote %s.json, %s.csv, %s.svg\n", args->out.c_str(), args->out.c_str(), args->out.c_str());
+      return kExitOk;
+    }
     bake::BakeSettings settings;
     settings.probes.min_spacing_m = args->min_spacing_m;
     settings.quality = args->quality == "draft"       ? bake::Quality::draft

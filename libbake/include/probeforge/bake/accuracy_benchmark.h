@@ -1,0 +1,44 @@
+// The accuracy-vs-time table: bake a scene with each quality knob, sample the baked probes at
+// fixed free-space points through libruntime, and compare with the path-traced reference
+// (reference_irradiance.h) at the same points, so a user can pick a quality level from
+// measured seconds and errors.
+//
+// Knobs: the quality presets (at the settings' bounces); G-buffer rays per texel 1, 4, 16,
+// 64, 256 (at the default preset otherwise); bounces 0 .. 3 (at the default preset). Error
+// is relative, on luminance (0.2126 R + 0.7152 G + 0.0722 B), over the points whose reference
+// luminance is at least 1% of the brightest point's (dark points have no meaningful
+// relative error); each point is sampled with normals +Y and +X.
+#pragma once
+
+#include <filesystem>
+#include <functional>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "probeforge/bake/settings.h"
+
+namespace probeforge::bake {
+
+struct AccuracyOptions {
+  int reference_paths = 2048;
+  int max_points = 40;
+  std::filesystem::path work_dir;  // bakes go into work_dir/<variant>; removed afterwards
+  std::function<void(const std::string&)> progress;
+};
+
+// One row per variant: {"suite": "bake", "scene", "knob", "value", "bake_wall_seconds",
+// "points", "median_relative_error", "p95_relative_error", "worst_relative_error",
+// "worst_point_m"}.
+nlohmann::json benchmark_bake_accuracy(const BakeSettings& base, const std::string& scene_name,
+                                       const AccuracyOptions& options);
+
+// The generated indoor scene of the table: a 12 x 4 x 8 m room with a skylight, three boxes
+// and a point light, as glTF, and settings with a sky gradient and a sun.
+void write_indoor_benchmark_scene(const std::filesystem::path& glb, const std::filesystem::path& settings_json);
+
+// CSV and an SVG plot (median error against bake seconds, one line per knob) of the rows.
+std::string accuracy_csv(const nlohmann::json& rows);
+std::string accuracy_svg(const nlohmann::json& rows);
+
+}  // namespace probeforge::bake

@@ -1,0 +1,252 @@
+#include "probeforge/bake/accuracy_benchmark.h"
+
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include "probeforge/bake/bake.h"
+#include "probeforge/bake/bake_plan.h"
+#include "probeforge/bake/error.h"
+#include "probeforge/bake/gltf_builder.h"
+#include "probeforge/bake/mesh_import.h"
+#include "probeforge/bake/probe_capture.h"
+#include "probeforge/bake/probe_lighting.h"
+#include "probeforge/bake/reference_irradiance.h"
+#include "probeforge/runtime/irradiance_sampler.h"
+#include "probeforge/runtime/probe_world.h"
+
+namespace probeforge::bake {
+namespace {
+
+double luminance(const runtime::Rgb& c) { return 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]; }
+
+struct Point {
+  Vec3d x;
+  Vec3f n;
+};
+
+// Grid points inside the scene bounds that are in free space: 64 rays hit no back face and
+// nothing closer than 0.25 m.
+std::vector<Point> free_space_points(const RayScene& rays, const Scene& scene, int max_points) {
+  std::vector<Point> out;
+  const int nx = 9, ny = 5, nz = 9;
+  for (int k = 0; k < nz && int(out.size()) < 2 * max_points; ++k)
+    for (int j = 0; j < ny && int(out.size()) < 2 * max_points; ++j)
+      for (int i = 0; i < nx && int(out.size()) < 2 * max_points; ++i) {
+        Vec3d x;
+        const int idx[3] = {i, j, k}, n[3] = {nx, ny, nz};
+        for (int a = 0; a < 3; ++a)
+          x[a] = scene.bounds_min[a] + (scene.bounds_max[a] - scene.bounds_min[a]) * (idx[a] + 0.5) / n[a] + 0.0137 * (a + 1);
+        bool free = true;
+        for (int r = 0; r < 64 && free; ++r) {
+          const double z = 1 - 2 * (r + 0.5) / 64, phi = r * 2.399963229728653;  // Fibonacci sphere
+          const double s = std::sqrt(1 - z * z);
+          const Vec3f d{float(s * std::cos(phi)), float(z), float(s * std::sin(phi))};
+          const RayScene::Hit h = rays.intersect(x, d);
+          if (!h.hit) continue;
+          const Vec3f nn = rays.normal(h.triangle);
+          free = h.t > 0.25f && !(nn[0] * d[0] + nn[1] * d[1] + nn[2] * d[2] > 0 && !rays.double_sided(h.triangle));
+        }
+        if (!free) continue;
+        out.push_back({x, {0, 1, 0}});
+        out.push_back({x, {1, 0, 0}});
+      }
+  return out;
+}
+
+double percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  const double pos = q * double(v.size() - 1);
+  const std::size_t lo = std::size_t(std::floor(pos)), hi = std::min(v.size() - 1, lo + 1);
+  return v[lo] + (v[hi] - v[lo]) * (pos - double(lo));
+}
+
+}  // namespace
+
+nlohmann::json benchmark_bake_accuracy(const BakeSettings& base, const std::string& scene_name,
+                                       const AccuracyOptions& options) {
+  Scene scene = import_scene_file(base.scene);
+  (void)plan_bake(scene, base);
+  const runtime::LightSet lights = collect_lights(scene, base);
+  const RayScene rays(scene);
+  const std::vector<Point> points = free_space_points(rays, scene, options.max_points);
+  if (points.empty()) throw Error(base.scene.string() + ": no free-space points to measure at");
+
+  std::map<int, std::vector<runtime::Rgb>> reference;  // by bounces
+  auto reference_for = [&](int bounces) -> const std::vector<runtime::Rgb>& {
+    auto& ref = reference[bounces];
+    if (ref.empty()) {
+      if (options.progress) options.progress("reference, bounces " + std::to_string(bounces));
+      ref.resize(points.size());
+      tbb::parallel_for(std::size_t(0), points.size(), [&](std::size_t i) {
+        ReferenceOptions ro;
+        ro.paths = options.reference_paths;
+        ro.bounces = bounces;
+        ro.seed = 1000 + i;
+        ref[i] = reference_irradiance(rays, lights, points[i].x, points[i].n, ro);
+      });
+    }
+    return ref;
+  };
+
+  struct Variant {
+    std::string knob, value;
+    BakeSettings settings;
+  };
+  std::vector<Variant> variants;
+  for (Quality q : {Quality::draft, Quality::standard, Quality::high, Quality::reference}) {
+    BakeSettings s = base;
+    s.quality = q;
+    s.gbuffer_rays_per_texel = s.depth_rays_per_texel = 0;
+    variants.push_back({"quality", quality_name(q), s});
+  }
+  for (int rays_per_texel : {1, 4, 16, 64, 256}) {
+    BakeSettings s = base;
+    s.quality = Quality::standard;
+    s.gbuffer_rays_per_texel = rays_per_texel;
+    s.depth_rays_per_texel = 0;
+    variants.push_back({"gbuffer_rays_per_texel", std::to_string(rays_per_texel), s});
+  }
+  for (int b : {0, 1, 2, 3}) {
+    BakeSettings s = base;
+    s.quality = Quality::standard;
+    s.gbuffer_rays_per_texel = s.depth_rays_per_texel = 0;
+    s.bounces = b;
+    variants.push_back({"bounces", std::to_string(b), s});
+  }
+
+  nlohmann::json rows = nlohmann::json::array();
+  for (std::size_t v = 0; v < variants.size(); ++v) {
+    const Variant& var = variants[v];
+    const std::vector<runtime::Rgb>& ref = reference_for(var.settings.bounces);
+    if (options.progress) options.progress(var.knob + " = " + var.value);
+    const std::filesystem::path out = options.work_dir / ("variant_" + std::to_string(v));
+    const auto start = std::chrono::steady_clock::now();
+    run_bake(var.settings, BakeOptions{out, {}});
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    runtime::ProbeWorld world;
+    if (formats::Status s = world.open(out); !s) throw Error(s.message);
+    world.stream_around({0, 0, 0}, 1e12);
+    const auto snap = world.snapshot();
+    double brightest = 0;
+    for (const runtime::Rgb& r : ref) brightest = std::max(brightest, luminance(r));
+    std::vector<double> errors;
+    double worst = -1;
+    Vec3d worst_point{0, 0, 0};
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      const double lr = luminance(ref[i]);
+      if (!(lr >= 0.01 * brightest) || !(lr > 0)) continue;
+      const runtime::IrradianceSample s = runtime::sample_irradiance(*snap, points[i].x, points[i].n);
+      if (s.status == runtime::SampleStatus::outside) continue;
+      const double e = std::fabs(luminance(s.rgb) - lr) / lr;
+      errors.push_back(e);
+      if (e > worst) worst = e, worst_point = points[i].x;
+    }
+    std::error_code ec;
+    std::filesystem::remove_all(out, ec);
+    rows.push_back({{"suite", "bake"},
+                    {"scene", scene_name},
+                    {"knob", var.knob},
+                    {"value", var.value},
+                    {"bounces", var.settings.bounces},
+                    {"bake_wall_seconds", seconds},
+                    {"points", errors.size()},
+                    {"reference_paths", options.reference_paths},
+                    {"median_relative_error", percentile(errors, 0.5)},
+                    {"p95_relative_error", percentile(errors, 0.95)},
+                    {"worst_relative_error", std::max(0.0, worst)},
+                    {"worst_point_m", worst_point}});
+  }
+  return rows;
+}
+
+void write_indoor_benchmark_scene(const std::filesystem::path& glb, const std::filesystem::path& settings_json) {
+  GltfDocument doc = make_gltf_document();
+  std::vector<Vec3f> p;
+  std::vector<std::uint32_t> idx;
+  append_box(p, idx, {0, -0.3f, 0}, {12, 0, 8});      // floor
+  append_box(p, idx, {-0.3f, 0, 0}, {0, 4, 8});       // walls
+  append_box(p, idx, {12, 0, 0}, {12.3f, 4, 8});
+  append_box(p, idx, {0, 0, -0.3f}, {12, 4, 0});
+  append_box(p, idx, {0, 0, 8}, {12, 4, 8.3f});
+  append_box(p, idx, {0, 4, 0}, {4, 4.3f, 8});        // ceiling, with a 4 x 4 m skylight
+  append_box(p, idx, {8, 4, 0}, {12, 4.3f, 8});
+  append_box(p, idx, {4, 4, 0}, {8, 4.3f, 2});
+  append_box(p, idx, {4, 4, 6}, {8, 4.3f, 8});
+  append_box(p, idx, {2, 0, 2}, {3, 1, 3});           // boxes
+  append_box(p, idx, {9, 0, 5}, {10.5f, 2, 6});
+  append_box(p, idx, {5, 0, 6}, {6, 0.5f, 7});
+  add_node(doc, "room", add_triangle_mesh(doc, "room", p, idx, add_material(doc, "plaster", {0.7f, 0.65f, 0.6f, 1})));
+  add_light(doc, "lamp", "point", {1, 0.9f, 0.7f}, 15, {10, 3, 2});
+  write_glb(doc, glb);
+  const nlohmann::json s = {{"scene", glb.filename().string()},
+                            {"sky", {{"zenith", {0.3, 0.5, 1.0}}, {"horizon", {1.0, 0.9, 0.8}}}},
+                            {"sun", {{"direction", {0.3, 1.0, 0.4}}, {"illuminance", 5.0}}},
+                            {"bounces", 2}};
+  std::ofstream(settings_json) << s.dump(2) << "\n";
+}
+
+std::string accuracy_csv(const nlohmann::json& rows) {
+  std::ostringstream out;
+  out << "scene,knob,value,bounces,bake_wall_seconds,points,median_relative_error,p95_relative_error,"
+         "worst_relative_error\n";
+  for (const auto& r : rows)
+    out << '"' << r["scene"].get<std::string>() << "\"," << r["knob"].get<std::string>() << ','
+        << r["value"].get<std::string>() << ',' << r["bounces"] << ',' << r["bake_wall_seconds"] << ',' << r["points"]
+        << ',' << r["median_relative_error"] << ',' << r["p95_relative_error"] << ',' << r["worst_relative_error"] << '\n';
+  return out.str();
+}
+
+std::string accuracy_svg(const nlohmann::json& rows) {
+  // Median error (log) against bake seconds (log), a polyline per scene and knob.
+  const double w = 720, h = 440, left = 70, right = 190, top = 30, bottom = 50;
+  double t0 = 1e9, t1 = 0, e0 = 1e9, e1 = 0;
+  for (const auto& r : rows) {
+    t0 = std::min(t0, r["bake_wall_seconds"].get<double>());
+    t1 = std::max(t1, r["bake_wall_seconds"].get<double>());
+    e0 = std::min(e0, std::max(1e-4, r["median_relative_error"].get<double>()));
+    e1 = std::max(e1, std::max(1e-4, r["median_relative_error"].get<double>()));
+  }
+  const double lt0 = std::log10(t0 * 0.8), lt1 = std::log10(t1 * 1.25), le0 = std::log10(e0 * 0.8), le1 = std::log10(e1 * 1.25);
+  auto px = [&](double t) { return left + (std::log10(t) - lt0) / std::max(1e-9, lt1 - lt0) * (w - left - right); };
+  auto py = [&](double e) { return h - bottom - (std::log10(std::max(1e-4, e)) - le0) / std::max(1e-9, le1 - le0) * (h - top - bottom); };
+  std::ostringstream s;
+  s << "<svg xmlns='http://www.w3.org/2000/svg' width='" << w << "' height='" << h << "' font-family='sans-serif' font-size='11'>\n"
+    << "<rect width='100%' height='100%' fill='white'/>\n"
+    << "<text x='" << left << "' y='18' font-size='13'>median relative irradiance error vs bake time (log-log)</text>\n"
+    << "<line x1='" << left << "' y1='" << h - bottom << "' x2='" << w - right << "' y2='" << h - bottom << "' stroke='black'/>\n"
+    << "<line x1='" << left << "' y1='" << top << "' x2='" << left << "' y2='" << h - bottom << "' stroke='black'/>\n"
+    << "<text x='" << (w - right + left) / 2 - 40 << "' y='" << h - 12 << "'>bake wall seconds</text>\n";
+  for (double t = std::pow(10.0, std::floor(lt0)); t <= std::pow(10.0, lt1); t *= 10)
+    if (std::log10(t) >= lt0)
+      s << "<text x='" << px(t) - 10 << "' y='" << h - bottom + 15 << "'>" << t << "</text>\n";
+  for (double e = std::pow(10.0, std::floor(le0)); e <= std::pow(10.0, le1); e *= 10)
+    if (std::log10(e) >= le0)
+      s << "<text x='5' y='" << py(e) + 4 << "'>" << e * 100 << "%</text>\n";
+  static const char* colours[] = {"#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b"};
+  std::map<std::string, std::vector<const nlohmann::json*>> lines;
+  for (const auto& r : rows) lines[r["scene"].get<std::string>() + ": " + r["knob"].get<std::string>()].push_back(&r);
+  int c = 0;
+  for (const auto& [name, pts] : lines) {
+    const char* col = colours[c % 6];
+    s << "<polyline fill='none' stroke='" << col << "' stroke-width='1.5' points='";
+    for (const auto* r : pts) s << px((*r)["bake_wall_seconds"].get<double>()) << ',' << py((*r)["median_relative_error"].get<double>()) << ' ';
+    s << "'/>\n";
+    for (const auto* r : pts)
+      s << "<circle cx='" << px((*r)["bake_wall_seconds"].get<double>()) << "' cy='" << py((*r)["median_relative_error"].get<double>())
+        << "' r='3' fill='" << col << "'/><text x='" << px((*r)["bake_wall_seconds"].get<double>()) + 4 << "' y='"
+        << py((*r)["median_relative_error"].get<double>()) - 4 << "' font-size='9'>" << (*r)["value"].get<std::string>() << "</text>\n";
+    s << "<text x='" << w - right + 10 << "' y='" << top + 16 * (c + 1) << "' fill='" << col << "'>" << name << "</text>\n";
+    ++c;
+  }
+  s << "</svg>\n";
+  return s.str();
+}
+
+}  // namespace probeforge::bake
