@@ -76,6 +76,22 @@ struct RayHit {
   bool hit = false;
 };
 
+// Lane k of a packet: an unbounded ray from org along dir.
+void set_packet_ray(RTCRay16& r, std::size_t k, const Vec3f& org, const Vec3f& dir) {
+  r.org_x[k] = org[0];
+  r.org_y[k] = org[1];
+  r.org_z[k] = org[2];
+  r.dir_x[k] = dir[0];
+  r.dir_y[k] = dir[1];
+  r.dir_z[k] = dir[2];
+  r.tnear[k] = kRayNearM;
+  r.tfar[k] = std::numeric_limits<float>::infinity();
+  r.time[k] = 0;
+  r.mask[k] = 0xFFFFFFFFu;
+  r.id[k] = unsigned(k);
+  r.flags[k] = 0;
+}
+
 // Traces dirs from one origin in packets of 16.
 void trace(RTCScene scene, const std::vector<std::uint32_t>* prim_map, const Vec3f& org, const Vec3f* dirs,
            std::size_t count, RayHit* out) {
@@ -88,19 +104,7 @@ void trace(RTCScene scene, const std::vector<std::uint32_t>* prim_map, const Vec
     for (std::size_t k = 0; k < 16; ++k) {
       const bool on = k < n;
       valid[k] = on ? -1 : 0;
-      const Vec3f d = on ? dirs[base + k] : Vec3f{0, 1, 0};
-      rh.ray.org_x[k] = org[0];
-      rh.ray.org_y[k] = org[1];
-      rh.ray.org_z[k] = org[2];
-      rh.ray.dir_x[k] = d[0];
-      rh.ray.dir_y[k] = d[1];
-      rh.ray.dir_z[k] = d[2];
-      rh.ray.tnear[k] = kRayNearM;
-      rh.ray.tfar[k] = std::numeric_limits<float>::infinity();
-      rh.ray.time[k] = 0;
-      rh.ray.mask[k] = 0xFFFFFFFFu;
-      rh.ray.id[k] = unsigned(k);
-      rh.ray.flags[k] = 0;
+      set_packet_ray(rh.ray, k, org, on ? dirs[base + k] : Vec3f{0, 1, 0});
       rh.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
       rh.hit.primID[k] = RTC_INVALID_GEOMETRY_ID;
     }
@@ -128,19 +132,7 @@ void occluded(RTCScene scene, const Vec3f* orgs, std::size_t count, const Vec3f&
     for (std::size_t k = 0; k < 16; ++k) {
       const bool on = k < n;
       valid[k] = on ? -1 : 0;
-      const Vec3f o = on ? orgs[base + k] : Vec3f{0, 0, 0};
-      r.org_x[k] = o[0];
-      r.org_y[k] = o[1];
-      r.org_z[k] = o[2];
-      r.dir_x[k] = dir[0];
-      r.dir_y[k] = dir[1];
-      r.dir_z[k] = dir[2];
-      r.tnear[k] = kRayNearM;
-      r.tfar[k] = std::numeric_limits<float>::infinity();
-      r.time[k] = 0;
-      r.mask[k] = 0xFFFFFFFFu;
-      r.id[k] = unsigned(k);
-      r.flags[k] = 0;
+      set_packet_ray(r, k, on ? orgs[base + k] : Vec3f{0, 0, 0}, dir);
     }
     rtcOccluded16(valid, scene, &ctx, &r);
     for (std::size_t k = 0; k < n; ++k) visible[base + k] = r.tfar[k] >= 0.0f;  // -inf when occluded

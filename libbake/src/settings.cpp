@@ -135,6 +135,15 @@ const char* quality_name(Quality q) {
   return "default";
 }
 
+bool parse_quality(const std::string& name, Quality& out) {
+  for (Quality q : {Quality::draft, Quality::standard, Quality::high, Quality::reference})
+    if (name == quality_name(q)) {
+      out = q;
+      return true;
+    }
+  return false;
+}
+
 BakeSettings default_settings(const std::filesystem::path& scene) {
   BakeSettings s;
   s.scene = scene;
@@ -184,11 +193,8 @@ BakeSettings parse_settings(const nlohmann::json& j, const std::string& source, 
   }
   if (r.has("quality")) {
     const std::string q = r.string("quality", "default");
-    if (q == "draft") s.quality = Quality::draft;
-    else if (q == "default") s.quality = Quality::standard;
-    else if (q == "high") s.quality = Quality::high;
-    else if (q == "reference") s.quality = Quality::reference;
-    else r.fail("quality", "must be \"draft\", \"default\", \"high\" or \"reference\", got \"" + q + "\"");
+    if (!parse_quality(q, s.quality))
+      r.fail("quality", "must be \"draft\", \"default\", \"high\" or \"reference\", got \"" + q + "\"");
   }
   if (r.has("capture")) {
     Reader c(r.raw("capture"), source, "capture", warnings);

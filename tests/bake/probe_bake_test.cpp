@@ -6,6 +6,7 @@
 #include <map>
 #include <set>
 
+#include "../support/bake_report.h"
 #include "../support/temp_dir.h"
 #include "../support/test_scenes.h"
 #include "probeforge/bake/bake.h"
@@ -51,11 +52,7 @@ Baked bake_doc(const GltfDocument& doc, const TempDir& dir, nlohmann::json setti
 }
 
 const nlohmann::json& pass(const BakeResult& r, const std::string& name) {
-  for (const auto& p : r.report["passes"])
-    if (p["name"] == name) return p;
-  static const nlohmann::json none;
-  ADD_FAILURE() << "no pass " << name;
-  return none;
+  return probeforge::testing::report_pass(r, name);
 }
 
 Vec3d probe_world(const formats::ChunkView& c, const formats::Probe& p) {

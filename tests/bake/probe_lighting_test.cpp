@@ -6,6 +6,7 @@
 
 #include <cmath>
 
+#include "../support/bake_report.h"
 #include "../support/temp_dir.h"
 #include "../support/test_scenes.h"
 #include "probeforge/bake/bake.h"
@@ -31,11 +32,7 @@ BakeResult bake_in(const GltfDocument& doc, const TempDir& dir, nlohmann::json s
 }
 
 const nlohmann::json& pass(const BakeResult& r, const std::string& name) {
-  for (const auto& p : r.report["passes"])
-    if (p["name"] == name) return p;
-  static const nlohmann::json none;
-  ADD_FAILURE() << "no pass " << name;
-  return none;
+  return probeforge::testing::report_pass(r, name);
 }
 
 // A room open to the sky on top: floor, four walls, a box inside, and a lamp unless 0.

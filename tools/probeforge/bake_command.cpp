@@ -36,10 +36,7 @@ Runner add_bake_command(CLI::App& app, const GlobalOptions& global) {
     const std::filesystem::path input(args->input);
     bake::BakeSettings settings = input.extension() == ".json" ? bake::load_settings_file(input, warnings)
                                                                : bake::default_settings(input);
-    if (args->quality == "draft") settings.quality = bake::Quality::draft;
-    else if (args->quality == "default") settings.quality = bake::Quality::standard;
-    else if (args->quality == "high") settings.quality = bake::Quality::high;
-    else if (args->quality == "reference") settings.quality = bake::Quality::reference;
+    if (!args->quality.empty()) bake::parse_quality(args->quality, settings.quality);  // CLI11 checked the name
     for (const std::string& w : warnings) print_warning(global, w);
 
     Progress progress(global);

@@ -104,10 +104,7 @@ Runner add_bench_command(CLI::App& app, const GlobalOptions& global) {
     }
     bake::BakeSettings settings;
     settings.probes.min_spacing_m = args->min_spacing_m;
-    settings.quality = args->quality == "draft"       ? bake::Quality::draft
-                       : args->quality == "high"      ? bake::Quality::high
-                       : args->quality == "reference" ? bake::Quality::reference
-                                                      : bake::Quality::standard;
+    bake::parse_quality(args->quality, settings.quality);  // CLI11 checked the name
     nlohmann::json rows = nlohmann::json::array();
     auto run = [&](const bake::Scene& scene, const std::string& name) {
       if (!global.quiet) std::cerr << "bench capture: " << name << "...\n";

@@ -20,6 +20,7 @@ namespace probeforge::bake {
 
 enum class Quality { draft, standard, high, reference };
 const char* quality_name(Quality q);  // "draft", "default", "high", "reference"
+bool parse_quality(const std::string& name, Quality& out);  // false for any other name
 
 struct ProbeSettings {
   double min_spacing_m = 1.0;       // finest cell edge is the largest 64 m / 2^k >= this
