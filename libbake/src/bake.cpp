@@ -171,7 +171,8 @@ BakeResult run_bake(const BakeSettings& settings, const BakeOptions& options) {
                     {"local_lights", lights.locals.size()},
                     {"texels_lit_by_local_lights", lighting.texels_lit_by_locals},
                     {"local_lights_culled", lighting.lights_culled},
-                    {"gi_samples", lighting.gi_samples}});
+                    {"gi_samples", lighting.gi_samples},
+                    {"hanging_probes", lighting.hanging_probes}});
 
   // Nothing below may fail on the input: every check happened above, so a bad scene or bad
   // settings leave the output folder untouched.

@@ -9,6 +9,7 @@
 
 #include "probeforge/bake/error.h"
 #include "probeforge/runtime/probe_weights.h"
+#include "probeforge/runtime/probe_world.h"
 #include "probeforge/runtime/spherical_harmonics.h"
 
 namespace probeforge::bake {
@@ -105,6 +106,71 @@ void light_chunks(std::vector<formats::ChunkData>& chunks, const runtime::LightS
       slot_in_chunk[c].push_back(it->second);
     }
   }
+  // Hanging probes: a corner of a fine cell on a face or edge of a coarser neighbour. The
+  // coarse side interpolates its own corners there, so the hanging probe takes exactly that
+  // interpolation (the mean of the coarse cell's valid corners on that face or edge: with
+  // 2:1 balance it sits at their midpoint), and irradiance is continuous across the level
+  // transition. Found by looking up the cells just around each probe, in every chunk.
+  struct Constraint {
+    std::uint32_t slot;
+    std::vector<std::uint32_t> from;
+  };
+  std::vector<Constraint> constraints;
+  {
+    std::map<std::array<std::int32_t, 3>, const runtime::LoadedChunk*> any_chunk_of;
+    for (std::size_t c = 0; c < chunks.size(); ++c)
+      for (const formats::Probe& p : chunks[c].probes) any_chunk_of.try_emplace({p.lattice[0], p.lattice[1], p.lattice[2]}, loaded[c].get());
+    const std::uint32_t depth = world.lattice_depth;
+    const double cell_m = 64.0 / double(1u << depth);
+    for (const auto& [key, slot] : slot_of) {
+      std::map<std::pair<const runtime::LoadedChunk*, std::uint32_t>, bool> seen;
+      Constraint con{slot, {}};
+      for (int corner = 0; corner < 8 && con.from.empty(); ++corner) {
+        const runtime::Vec3 probe_point{(key[0] + ((corner & 1) ? 0.25 : -0.25)) * cell_m,
+                                        (key[1] + ((corner & 2) ? 0.25 : -0.25)) * cell_m,
+                                        (key[2] + ((corner & 4) ? 0.25 : -0.25)) * cell_m};
+        runtime::CellLocation loc;
+        if (!runtime::locate_cell(world, probe_point, loc)) continue;
+        if (!seen.emplace(std::pair{loc.chunk, loc.cell}, true).second) continue;
+        const formats::ChunkView& v = loc.chunk->view;
+        const formats::Cell& cell = v.cells[loc.cell];
+        const std::int64_t edge = std::int64_t(1) << (depth - cell.level);
+        std::int64_t lo[3];
+        bool is_corner = true;
+        for (int a = 0; a < 3; ++a) {
+          lo[a] = std::int64_t(v.info.coord[a]) * (std::int64_t(1) << depth) + cell.lattice_min[a];
+          is_corner = is_corner && (key[std::size_t(a)] == lo[a] || key[std::size_t(a)] == lo[a] + edge);
+        }
+        if (is_corner) continue;
+        // The corners of `cell` on the smallest face or edge that holds the probe.
+        const std::size_t ci = chunk_index.at(loc.chunk);
+        for (int k = 0; k < 8; ++k) {
+          bool on = true;
+          for (int a = 0; a < 3; ++a) {
+            const bool high = (k >> a) & 1;
+            if (key[std::size_t(a)] == lo[a] && high) on = false;
+            if (key[std::size_t(a)] == lo[a] + edge && !high) on = false;
+          }
+          const std::uint32_t p = v.cell_probes[loc.cell].probe[k];
+          if (on && p != formats::kInvalidIndex) con.from.push_back(slot_in_chunk[ci][p]);
+        }
+      }
+      if (!con.from.empty()) constraints.push_back(std::move(con));
+    }
+  }
+  stats.hanging_probes = constraints.size();
+  auto apply_constraints = [&](std::vector<runtime::Sh9Rgb>& sh) {
+    // Coarse corners may hang on coarser cells in turn: a few rounds settle the chain.
+    for (int round = 0; round < 4; ++round)
+      for (const Constraint& con : constraints) {
+        runtime::Sh9Rgb mean;
+        for (std::uint32_t f : con.from)
+          for (int i = 0; i < runtime::kShCoefficients; ++i)
+            for (int k = 0; k < 3; ++k) mean.c[std::size_t(i)][std::size_t(k)] += sh[f].c[std::size_t(i)][std::size_t(k)] / float(con.from.size());
+        sh[con.slot] = mean;
+      }
+  };
+
   runtime::LightSet sky_only;
   sky_only.sky = lights.sky;
   std::vector<runtime::Sh9Rgb> previous(slots.size()), current(slots.size());
@@ -132,6 +198,7 @@ void light_chunks(std::vector<formats::ChunkData>& chunks, const runtime::LightS
       lit.fetch_add(rs.texels_lit_by_locals, std::memory_order_relaxed);
       culled.fetch_add(rs.lights_culled, std::memory_order_relaxed);
     });
+    apply_constraints(current);
     std::swap(previous, current);
     stats.passes += 1;
   }

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <set>
 
 #include "../support/bake_report.h"
 #include "../support/temp_dir.h"
@@ -15,6 +16,7 @@
 #include "probeforge/formats/half.h"
 #include "probeforge/formats/manifest.h"
 #include "probeforge/runtime/irradiance_sampler.h"
+#include "probeforge/runtime/probe_weights.h"
 #include "probeforge/runtime/probe_world.h"
 
 using namespace probeforge;
@@ -157,4 +159,51 @@ TEST(ProbeLighting, ExrSkyIsAClearErrorBeforeAnythingIsWritten) {
     EXPECT_NE(std::string(e.what()).find("sky.exr"), std::string::npos) << e.what();
   }
   EXPECT_FALSE(std::filesystem::exists(dir / "out"));
+}
+
+TEST(ProbeLighting, IrradianceIsContinuousAcrossLevelTransitionsAndChunkBorders) {
+  // A small box on the chunk border at x = 64, in open air: cells refine around it and
+  // coarsen away from it (2:1 steps), on both sides of the border. Walking a point across in
+  // 1 mm steps, through every transition, irradiance never jumps by more than 1%.
+  TempDir dir;
+  GltfDocument doc = make_gltf_document();
+  std::vector<Vec3f> p;
+  std::vector<std::uint32_t> idx;
+  append_box(p, idx, {63, 0, 63}, {65, 1, 65});
+  add_node(doc, "ground", add_triangle_mesh(doc, "ground", p, idx, add_material(doc, "g", {0.5f, 0.5f, 0.5f, 1})));
+  const BakeResult r = bake_in(doc, dir,
+                               {{"sky", {{"zenith", {0.4, 0.6, 1.0}}, {"horizon", {1.0, 0.9, 0.8}}}},
+                                {"sun", {{"direction", {0.4, 1.0, 0.3}}, {"illuminance", 4.0}}},
+                                {"bounces", 1},
+                                {"bounds", {{"min", {40, -1, 40}}, {"max", {90, 20, 90}}}}});
+  EXPECT_GT(pass(r, "lighting")["hanging_probes"].get<int>(), 0);
+  runtime::ProbeWorld world;
+  ASSERT_TRUE(world.open(dir / "out"));
+  world.stream_around({64, 5, 64}, 200);
+  const auto snap = world.snapshot();
+  for (const std::array<double, 2>& yz : {std::array<double, 2>{1.5, 64.2}, std::array<double, 2>{2.7, 64.9},
+                                          std::array<double, 2>{1.3, 66.3}}) {
+    double previous = -1, worst = 0;
+    std::set<const void*> chunks_crossed;
+    std::set<int> levels_crossed;
+    for (int step = 0; step <= 36000; ++step) {
+      const std::array<double, 3> x{46.0 + step * 0.001, yz[0], yz[1]};
+      runtime::ProbeWeightSettings no_visibility;  // free space: PCF would not change a thing
+      no_visibility.pcf = false;
+      no_visibility.direction_weight = false;
+      const runtime::IrradianceSample s = runtime::sample_irradiance(*snap, x, {0, 1, 0}, no_visibility);
+      ASSERT_EQ(s.status, runtime::SampleStatus::ok) << x[0];
+      if (step % 50 == 0) {
+        const runtime::ProbeWeights w = runtime::probe_weights(*snap, x, {0, 0, 0}, no_visibility);
+        chunks_crossed.insert(w.chunk);
+        levels_crossed.insert(w.chunk->view.cells[w.cell].level);
+      }
+      const double e = 0.2126 * s.rgb[0] + 0.7152 * s.rgb[1] + 0.0722 * s.rgb[2];
+      if (previous > 0) worst = std::max(worst, std::fabs(e - previous) / previous);
+      previous = e;
+    }
+    EXPECT_EQ(chunks_crossed.size(), 2u);  // the walk crossed the chunk border...
+    EXPECT_GE(levels_crossed.size(), 2u);  // ...and cells of different sizes
+    EXPECT_LT(worst, 0.01) << "at height " << yz[0];
+  }
 }

@@ -7,6 +7,12 @@
 // sampled at the hit with the runtime's weights (probe_weights.h) and scaled by albedo and
 // (1 - sky visibility). So bounces 1 means the probes see surfaces lit once by the sun, the
 // lights and the sky.
+//
+// Seam-free level transitions: after every pass, a hanging probe (a corner of a fine cell on
+// a face or edge of a coarser neighbour, in the same chunk or the next) takes the mean of the
+// coarse cell's valid corners on that face or edge, which is what the coarse side
+// interpolates there; so irradiance is continuous across every 2:1 transition and chunk
+// border.
 #pragma once
 
 #include <cstdint>
@@ -30,6 +36,7 @@ struct LightingStats {
   std::uint64_t texels_lit_by_locals = 0;
   std::uint64_t lights_culled = 0;
   std::uint64_t gi_samples = 0;
+  std::size_t hanging_probes = 0;  // probes given their coarse neighbour's interpolation
 };
 
 // Lights every probe of `chunks` (which must hold gbuffers) and fills each chunk's `sh`.
