@@ -36,6 +36,8 @@ const char* chunk_section_name(std::uint32_t id) {
     case kSectionProbeDepth: return "PROBE_DEPTH";
     case kSectionPrunedProbes: return "PRUNED_PROBES";
     case kSectionProbeSh: return "PROBE_SH";
+    case kSectionProbeIrradiance: return "PROBE_IRRADIANCE";
+    case kSectionProbeDominantLight: return "PROBE_DOMINANT_LIGHT";
   }
   return nullptr;
 }
@@ -98,6 +100,17 @@ Status read_chunk(std::span<const std::byte> file, const ChunkReadOptions& optio
   if (c.find(kSectionProbeSh)) {
     if (Status s = typed_section(c, kSectionProbeSh, out.sh); !s) return s;
   }
+  if (c.find(kSectionProbeIrradiance)) {
+    if (Status s = typed_section(c, kSectionProbeIrradiance, out.irradiance); !s) return s;
+  }
+  if (c.find(kSectionProbeDominantLight)) {
+    if (Status s = typed_section(c, kSectionProbeDominantLight, out.dominant_light); !s) return s;
+  }
+  for (auto [count, id] : {std::pair{out.irradiance.size(), kSectionProbeIrradiance},
+                           std::pair{out.dominant_light.size(), kSectionProbeDominantLight}})
+    if (count != 0 && count != out.probes.size())
+      return Status::fail(ErrorCode::bad_section_size, label(id) + ": " + std::to_string(count) + " elements for " +
+                                                           std::to_string(out.probes.size()) + " probes");
 
   const std::uint64_t cell_count = out.cells.size();
   const std::uint64_t probe_count = out.probes.size();

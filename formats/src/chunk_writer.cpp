@@ -27,6 +27,10 @@ std::vector<std::byte> encode_chunk(const ChunkData& chunk) {
       section_of(kSectionPrunedProbes, std::span<const PrunedProbe>(chunk.pruned)),
   };
   if (!chunk.sh.empty()) sections.push_back(section_of(kSectionProbeSh, std::span<const ProbeSh>(chunk.sh)));
+  if (!chunk.irradiance.empty())
+    sections.push_back(section_of(kSectionProbeIrradiance, std::span<const ProbeIrradiance>(chunk.irradiance)));
+  if (!chunk.dominant_light.empty())
+    sections.push_back(section_of(kSectionProbeDominantLight, std::span<const ProbeDominantLight>(chunk.dominant_light)));
   return encode_container(FileKind::chunk, chunk.info.coord, chunk.channel_mask, sections);
 }
 

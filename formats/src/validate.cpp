@@ -85,6 +85,21 @@ void validate_chunk(const ChunkView& chunk, const std::string& file, ValidationR
     }
   }
   {
+    SectionProblems p{report, file, "PROBE_IRRADIANCE"};
+    for (std::size_t i = 0; i < chunk.irradiance.size(); ++i) {
+      bool bad = false;
+      for (std::uint16_t h : chunk.irradiance[i].rgb_half) bad |= !(half_to_float(h) >= 0.0f) || !std::isfinite(half_to_float(h));
+      if (bad) p.add("probe " + std::to_string(i), "irradiance is negative, NaN or Inf");
+    }
+  }
+  {
+    SectionProblems p{report, file, "PROBE_DOMINANT_LIGHT"};
+    for (std::size_t i = 0; i < chunk.dominant_light.size(); ++i) {
+      const ProbeDominantLight& d = chunk.dominant_light[i];
+      if (!finite3(d.direction) || !finite3(d.rgb)) p.add("probe " + std::to_string(i), "NaN or Inf");
+    }
+  }
+  {
     SectionProblems p{report, file, "PRUNED_PROBES"};
     for (std::size_t i = 0; i < chunk.pruned.size(); ++i) {
       const PrunedProbe& pr = chunk.pruned[i];

@@ -153,6 +153,8 @@ BakeResult run_bake(const BakeSettings& settings, const BakeOptions& options) {
   AssemblyStats assembly;
   if (!lights.locals.empty()) channel_mask |= formats::kChannelLocalLights;
   if (has_any_light(lights) && settings.bounces > 0) channel_mask |= formats::kChannelBounces;
+  if (has_any_light(lights) && settings.irradiance_map) channel_mask |= formats::kChannelIrradianceMap;
+  if (has_any_light(lights) && settings.dominant_light) channel_mask |= formats::kChannelDominantLight;
   std::vector<formats::ChunkData> chunk_data =
       assemble_chunks(octree, lattice, outcomes, coords, lo, hi, channel_mask, assembly);
   passes.push_back({{"name", "prune"}, {"wall_seconds", seconds_since(t)}});
@@ -162,7 +164,7 @@ BakeResult run_bake(const BakeSettings& settings, const BakeOptions& options) {
   LightingStats lighting;
   if (has_any_light(lights)) {
     report_progress(options, "lighting", 0, 1);
-    light_chunks(chunk_data, lights, settings.bounces, lighting);
+    light_chunks(chunk_data, lights, settings.bounces, settings.irradiance_map, settings.dominant_light, lighting);
   }
   passes.push_back({{"name", "lighting"},
                     {"wall_seconds", seconds_since(t)},

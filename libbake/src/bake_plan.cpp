@@ -64,8 +64,10 @@ BakePlan plan_bake(Scene& scene, const BakeSettings& settings) {
   add(kChannelSound, settings.sound, settings.sound ? "sound set in the settings" : "sound not requested");
   add(kChannelDisplacement, displaced > 0,
       displaced > 0 ? count_of(displaced, "displaced material") : "no material has displacement extras");
-  add(kChannelIrradianceMap, false, "not requested");
-  add(kChannelDominantLight, false, "not requested");
+  add(kChannelIrradianceMap, settings.irradiance_map && any_light,
+      !settings.irradiance_map ? "not requested" : any_light ? "irradiance_map set in the settings" : "nothing emits light");
+  add(kChannelDominantLight, settings.dominant_light && any_light,
+      !settings.dominant_light ? "not requested" : any_light ? "dominant_light set in the settings" : "nothing emits light");
   return plan;
 }
 

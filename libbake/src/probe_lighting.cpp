@@ -8,6 +8,8 @@
 #include <unordered_map>
 
 #include "probeforge/bake/error.h"
+#include "probeforge/formats/half.h"
+#include "probeforge/formats/octahedral.h"
 #include "probeforge/runtime/probe_weights.h"
 #include "probeforge/runtime/probe_world.h"
 #include "probeforge/runtime/spherical_harmonics.h"
@@ -70,7 +72,7 @@ bool has_any_light(const runtime::LightSet& lights) {
 }
 
 void light_chunks(std::vector<formats::ChunkData>& chunks, const runtime::LightSet& lights, int bounces,
-                  LightingStats& stats) {
+                  bool irradiance_map, bool dominant_light, LightingStats& stats) {
   // The runtime's view of these chunks, for sampling bounce light with the runtime weights.
   runtime::WorldSnapshot world;
   std::vector<std::shared_ptr<runtime::LoadedChunk>> loaded;
@@ -203,8 +205,28 @@ void light_chunks(std::vector<formats::ChunkData>& chunks, const runtime::LightS
     stats.passes += 1;
   }
   for (std::size_t c = 0; c < chunks.size(); ++c) {
-    chunks[c].sh.resize(chunks[c].probes.size());
-    for (std::size_t i = 0; i < chunks[c].probes.size(); ++i) chunks[c].sh[i] = runtime::encode_sh(previous[slot_in_chunk[c][i]]);
+    const std::size_t n = chunks[c].probes.size();
+    chunks[c].sh.resize(n);
+    if (irradiance_map) chunks[c].irradiance.resize(n);
+    if (dominant_light) chunks[c].dominant_light.resize(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      const runtime::Sh9Rgb& sh = previous[slot_in_chunk[c][i]];
+      chunks[c].sh[i] = runtime::encode_sh(sh);
+      if (irradiance_map)
+        for (int t = 0; t < 256; ++t) {
+          const auto d = formats::octahedral_decode(formats::octahedral_coord(float(t % 16) + 0.5f, float(t / 16) + 0.5f, 16));
+          const auto e = runtime::sh_irradiance(sh, d);
+          for (int k = 0; k < 3; ++k) chunks[c].irradiance[i].rgb_half[t * 3 + k] = formats::float_to_half(e[std::size_t(k)]);
+        }
+      if (dominant_light) {
+        std::array<float, 3> dir, rgb;
+        runtime::sh_dominant_light(sh, dir, rgb);
+        for (int k = 0; k < 3; ++k) {
+          chunks[c].dominant_light[i].direction[k] = dir[std::size_t(k)];
+          chunks[c].dominant_light[i].rgb[k] = rgb[std::size_t(k)];
+        }
+      }
+    }
   }
   stats.texels_lit_by_locals = lit;
   stats.lights_culled = culled;

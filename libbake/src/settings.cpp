@@ -207,6 +207,8 @@ BakeSettings parse_settings(const nlohmann::json& j, const std::string& source, 
   }
   s.bounces = r.integer("bounces", s.bounces, 0, 16);
   s.sound = r.boolean("sound", s.sound);
+  s.irradiance_map = r.boolean("irradiance_map", s.irradiance_map);
+  s.dominant_light = r.boolean("dominant_light", s.dominant_light);
   if (r.has("sun")) {
     Reader sun(r.raw("sun"), source, "sun", warnings);
     SunSettings out;
@@ -271,6 +273,8 @@ nlohmann::json settings_to_json(const BakeSettings& s) {
   j["capture"] = {{"gbuffer_rays_per_texel", s.gbuffer_rays_per_texel}, {"depth_rays_per_texel", s.depth_rays_per_texel}};
   j["bounces"] = s.bounces;
   j["sound"] = s.sound;
+  j["irradiance_map"] = s.irradiance_map;
+  j["dominant_light"] = s.dominant_light;
   if (s.sun) j["sun"] = {{"direction", s.sun->direction}, {"color", s.sun->color}, {"illuminance", s.sun->illuminance}};
   switch (s.sky.kind) {
     case SkySettings::Kind::none: break;

@@ -14,6 +14,7 @@
 #include "probeforge/bake/error.h"
 #include "probeforge/formats/file_io.h"
 #include "probeforge/formats/half.h"
+#include "probeforge/formats/octahedral.h"
 #include "probeforge/formats/manifest.h"
 #include "probeforge/runtime/irradiance_sampler.h"
 #include "probeforge/runtime/probe_weights.h"
@@ -205,5 +206,40 @@ TEST(ProbeLighting, IrradianceIsContinuousAcrossLevelTransitionsAndChunkBorders)
     EXPECT_EQ(chunks_crossed.size(), 2u);  // the walk crossed the chunk border...
     EXPECT_GE(levels_crossed.size(), 2u);  // ...and cells of different sizes
     EXPECT_LT(worst, 0.01) << "at height " << yz[0];
+  }
+}
+
+TEST(ProbeLighting, IrradianceMapAndDominantLightOnlyWhenAskedFor) {
+  for (bool asked : {false, true}) {
+    TempDir dir;
+    nlohmann::json s = {{"sky", {{"color", {0.2, 0.3, 0.4}}}}, {"sun", {{"direction", {0.2, 1, 0.1}}, {"illuminance", 3}}}};
+    if (asked) {
+      s["irradiance_map"] = true;
+      s["dominant_light"] = true;
+    }
+    bake_in(lit_room(10), dir, s);
+    std::size_t checked = 0;
+    for (const auto& file : chunk_files(dir)) {
+      formats::ChunkView v;
+      ASSERT_TRUE(formats::read_chunk(file, {true}, v));
+      EXPECT_EQ(v.irradiance.size(), asked ? v.probes.size() : 0u);
+      EXPECT_EQ(v.dominant_light.size(), asked ? v.probes.size() : 0u);
+      EXPECT_EQ((v.header.channel_mask & formats::kChannelIrradianceMap) != 0, asked);
+      EXPECT_EQ((v.header.channel_mask & formats::kChannelDominantLight) != 0, asked);
+      for (std::size_t i = 0; i < v.irradiance.size(); i += 7) {
+        const runtime::Sh9Rgb sh = runtime::decode_sh(v.sh[i]);
+        for (int t = 0; t < 256; t += 13) {
+          const auto d = formats::octahedral_decode(formats::octahedral_coord(float(t % 16) + 0.5f, float(t / 16) + 0.5f, 16));
+          const auto e = runtime::sh_irradiance(sh, d);
+          for (int k = 0; k < 3; ++k)
+            EXPECT_NEAR(formats::half_to_float(v.irradiance[i].rgb_half[t * 3 + k]), e[std::size_t(k)],
+                        1e-3f * e[std::size_t(k)] + 1e-6f);
+          ++checked;
+        }
+        const auto& dl = v.dominant_light[i];
+        EXPECT_NEAR(dl.direction[0] * dl.direction[0] + dl.direction[1] * dl.direction[1] + dl.direction[2] * dl.direction[2], 1.0f, 1e-4f);
+      }
+    }
+    if (asked) EXPECT_GT(checked, 0u);
   }
 }

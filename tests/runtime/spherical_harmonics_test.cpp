@@ -226,3 +226,21 @@ TEST(ShLighting, DoublingTheLightDoublesEveryCoefficientExactly) {
   for (int i = 0; i < kShCoefficients; ++i)
     for (int k = 0; k < 3; ++k) EXPECT_EQ(sb.c[std::size_t(i)][std::size_t(k)], 2 * sa.c[std::size_t(i)][std::size_t(k)]);
 }
+
+TEST(ShLighting, DominantLightOfALoneDirectionalLightIsItself) {
+  Sh9Rgb sh;
+  const std::array<float, 3> d{-0.36f, 0.48f, 0.8f};  // unit
+  sh_add_directional(sh, d, {2.0f, 1.0f, 0.5f});
+  std::array<float, 3> dir, rgb;
+  sh_dominant_light(sh, dir, rgb);
+  for (int k = 0; k < 3; ++k) EXPECT_NEAR(dir[std::size_t(k)], d[std::size_t(k)], 1e-5f);
+  EXPECT_NEAR(rgb[0], 2.0f, 1e-5f);
+  EXPECT_NEAR(rgb[1], 1.0f, 1e-5f);
+  EXPECT_NEAR(rgb[2], 0.5f, 1e-5f);
+  // A uniform sky has no direction: +Y by convention, finite colour.
+  Sh9Rgb sky;
+  sky.c[0] = {1, 1, 1};
+  sh_dominant_light(sky, dir, rgb);
+  EXPECT_EQ(dir, (std::array<float, 3>{0, 1, 0}));
+  for (float v : rgb) EXPECT_TRUE(std::isfinite(v));
+}

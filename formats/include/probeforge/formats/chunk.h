@@ -31,6 +31,8 @@ enum ChunkSectionId : std::uint32_t {
   kSectionProbeDepth = 7,
   kSectionPrunedProbes = 8,
   kSectionProbeSh = 9,  // optional: present when the bake lit the probes
+  kSectionProbeIrradiance = 10,     // optional: settings "irradiance_map"
+  kSectionProbeDominantLight = 11,  // optional: settings "dominant_light"
 };
 
 // The name FORMAT.md uses for a section id ("CHUNK_INFO"), or nullptr when unknown.
@@ -122,6 +124,22 @@ struct ProbeSh {
 };
 static_assert(sizeof(ProbeSh) == 108);
 
+// PROBE_IRRADIANCE: per probe, a 16 x 16 octahedral map of cosine-convolved irradiance
+// (the SH evaluated at each texel centre, clamped at zero), binary16 RGB per texel.
+struct ProbeIrradiance {
+  std::uint16_t rgb_half[16 * 16 * 3];
+};
+static_assert(sizeof(ProbeIrradiance) == 1536);
+
+// PROBE_DOMINANT_LIGHT: per probe, the direction the L1 band points to (unit; luminance
+// weighted) and the colour of the directional light along it that best fits all 9
+// coefficients in the least-squares sense.
+struct ProbeDominantLight {
+  float direction[3];
+  float rgb[3];
+};
+static_assert(sizeof(ProbeDominantLight) == 24);
+
 // PRUNED_PROBES: diagnostics, not used at run time: the corners of this chunk's cells whose
 // probe the bake removed, and why (for pictures and reports).
 struct PrunedProbe {
@@ -144,6 +162,8 @@ struct ChunkView {
   std::span<const ProbeDepth> depths;      // one per probe
   std::span<const PrunedProbe> pruned;
   std::span<const ProbeSh> sh;  // empty when the chunk has no PROBE_SH section
+  std::span<const ProbeIrradiance> irradiance;        // empty unless baked
+  std::span<const ProbeDominantLight> dominant_light;  // empty unless baked
   std::vector<SectionView> unknown_sections;  // ids this reader does not know
 };
 
@@ -170,6 +190,8 @@ struct ChunkData {
   std::vector<ProbeDepth> depths;
   std::vector<PrunedProbe> pruned;
   std::vector<ProbeSh> sh;  // written as PROBE_SH when non-empty (one per probe)
+  std::vector<ProbeIrradiance> irradiance;        // likewise PROBE_IRRADIANCE
+  std::vector<ProbeDominantLight> dominant_light;  // likewise PROBE_DOMINANT_LIGHT
 };
 
 // A chunk with no cells and no probes: a valid file for a region nothing was baked in.

@@ -41,7 +41,8 @@ struct LightingStats {
 
 // Lights every probe of `chunks` (which must hold gbuffers) and fills each chunk's `sh`.
 // Probes shared by several chunks are lit once and stored bit for bit alike.
+// With irradiance_map / dominant_light, also fills those per-probe sections.
 void light_chunks(std::vector<formats::ChunkData>& chunks, const runtime::LightSet& lights, int bounces,
-                  LightingStats& stats);
+                  bool irradiance_map, bool dominant_light, LightingStats& stats);
 
 }  // namespace probeforge::bake

@@ -66,6 +66,8 @@ struct BakeSettings {
   std::optional<SunSettings> sun;
   SkySettings sky;
   bool sound = false;  // bake the data for sound occlusion queries
+  bool irradiance_map = false;  // store PROBE_IRRADIANCE
+  bool dominant_light = false;  // store PROBE_DOMINANT_LIGHT
 };
 
 // Smallest finest-cell edge a bake accepts: 64 m / 2^8, the deepest cell LUT format v1

@@ -72,6 +72,10 @@ inline void sh_add_directional(Sh9Rgb& sh, const std::array<float, 3>& d, const 
     for (int k = 0; k < 3; ++k) sh.c[i][k] += e[k] * y[i];
 }
 
+// The dominant light of a probe (FORMAT.md, PROBE_DOMINANT_LIGHT): the luminance-weighted
+// L1 direction, and the least-squares colour of a directional source along it.
+void sh_dominant_light(const Sh9Rgb& sh, std::array<float, 3>& direction, std::array<float, 3>& rgb);
+
 // De-ringing: scales bands 1 and 2 of each channel by (1 - t) and (1 - t)^2 with the
 // smallest t in {0, 1/16, ..., 1} that leaves the irradiance non-negative in every direction
 // of a 32 x 32 octahedral grid (t = 1 leaves the constant band, which is never negative for
