@@ -1,6 +1,7 @@
 # probeforge::runtime: what an engine links. Standard library and probeforge::formats only.
 add_library(probeforge_runtime STATIC
   src/baked_folder.cpp
+  src/c_api.cpp
   src/irradiance_sampler.cpp
   src/octahedral_projection.cpp
   src/probe_relight.cpp

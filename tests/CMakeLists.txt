@@ -45,6 +45,17 @@ target_link_libraries(cli_tests PRIVATE probeforge::bake probeforge::runtime nlo
 target_compile_definitions(cli_tests PRIVATE PROBEFORGE_EXE="$<TARGET_FILE:probeforge>")
 add_dependencies(cli_tests probeforge)
 
+# The C interface, compiled as C99 against a bake of the example scene.
+add_executable(c_api_test runtime/c_api_test.c)
+set_target_properties(c_api_test PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF LINKER_LANGUAGE CXX)
+target_compile_options(c_api_test PRIVATE -Wall -Wextra -pedantic)
+target_link_libraries(c_api_test PRIVATE probeforge::runtime m)
+add_test(NAME c_api_bake_example COMMAND probeforge bake -q ${PROJECT_SOURCE_DIR}/examples/room.json
+         -o ${CMAKE_CURRENT_BINARY_DIR}/c_api_bake)
+set_tests_properties(c_api_bake_example PROPERTIES FIXTURES_SETUP c_api_baked)
+add_test(NAME c_api COMMAND c_api_test ${CMAKE_CURRENT_BINARY_DIR}/c_api_bake)
+set_tests_properties(c_api PROPERTIES FIXTURES_REQUIRED c_api_baked PASS_REGULAR_EXPRESSION "c api: ok")
+
 # The layer rule holds for the tree (the same script also runs at configure time)...
 add_test(NAME layering COMMAND ${CMAKE_COMMAND} -DPROBEFORGE_ROOT=${PROJECT_SOURCE_DIR}
          -P ${PROJECT_SOURCE_DIR}/cmake/check_layering.cmake)
