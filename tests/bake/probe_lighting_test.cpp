@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <set>
 
 #include "../support/bake_report.h"
@@ -241,5 +242,44 @@ TEST(ProbeLighting, IrradianceMapAndDominantLightOnlyWhenAskedFor) {
       }
     }
     if (asked) EXPECT_GT(checked, 0u);
+  }
+}
+
+TEST(ProbeLighting, FurnaceBouncesConvergeAsAGeometricSeries) {
+  // A closed room (inner faces towards the room) of albedo a with a small skylight: light
+  // enters once, then every bounce returns about a times the previous one (minus what leaves
+  // through the skylight). So the increments E(N) - E(N - 1) shrink by a factor close to a.
+  const float a = 0.5f;
+  std::vector<double> e;
+  for (int bounces = 0; bounces <= 4; ++bounces) {
+    TempDir dir;
+    GltfDocument doc = make_gltf_document();
+    std::vector<Vec3f> p;
+    std::vector<std::uint32_t> idx;
+    append_box(p, idx, {-1, -1, -1}, {9, 0, 9});   // floor
+    append_box(p, idx, {-1, 8, -1}, {3.5f, 9, 9}); // ceiling around a 1 x 1 m skylight
+    append_box(p, idx, {4.5f, 8, -1}, {9, 9, 9});
+    append_box(p, idx, {3.5f, 8, -1}, {4.5f, 9, 3.5f});
+    append_box(p, idx, {3.5f, 8, 4.5f}, {4.5f, 9, 9});
+    append_box(p, idx, {-1, 0, -1}, {0, 8, 9});    // walls
+    append_box(p, idx, {8, 0, -1}, {9, 8, 9});
+    append_box(p, idx, {0, 0, -1}, {8, 8, 0});
+    append_box(p, idx, {0, 0, 8}, {8, 8, 9});
+    add_node(doc, "room", add_triangle_mesh(doc, "room", p, idx, add_material(doc, "grey", {a, a, a, 1})));
+    bake_in(doc, dir, {{"sky", {{"color", {1, 1, 1}}}}, {"bounces", bounces}, {"quality", "default"}});
+    runtime::ProbeWorld world;
+    ASSERT_TRUE(world.open(dir / "out"));
+    world.stream_around({4, 4, 4}, 100);
+    // Irradiance on the floor's upward side near a corner, away from the skylight's direct view.
+    const runtime::IrradianceSample s = runtime::sample_irradiance(*world.snapshot(), {1.5, 0.3, 1.5}, {1, 0, 0});
+    ASSERT_NE(s.status, runtime::SampleStatus::outside);
+    e.push_back(0.2126 * s.rgb[0] + 0.7152 * s.rgb[1] + 0.0722 * s.rgb[2]);
+  }
+  for (std::size_t k = 1; k < e.size(); ++k) EXPECT_GT(e[k], e[k - 1]) << "bounce " << k;
+  for (std::size_t k = 0; k < e.size(); ++k) std::printf("furnace: bounces %zu irradiance %.5f\n", k, e[k]);
+  for (std::size_t k = 2; k < e.size(); ++k) {
+    const double ratio = (e[k] - e[k - 1]) / (e[k - 1] - e[k - 2]);
+    EXPECT_GT(ratio, 0.5 * a) << "bounce " << k;
+    EXPECT_LT(ratio, 1.1 * a) << "bounce " << k;
   }
 }
