@@ -49,7 +49,7 @@ case "${1:-}" in
     # test). The install/consumer chain is left to the plain build: it links the package with
     # the system compiler.
     SAN_DIR=${BUILD_DIR}-sanitize
-    CC=clang-14 CXX=clang++-14 cmake -S . -B "$SAN_DIR" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+    CC=clang-14 CXX=clang++-14 cmake -S . -B "$SAN_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release \
       -DPROBEFORGE_SANITIZE=ON -DPROBEFORGE_FUZZ=ON -DPROBEFORGE_BUILD_BENCHMARKS=OFF
     cmake --build "$SAN_DIR" -j "$JOBS"
     ctest --test-dir "$SAN_DIR" -j "$JOBS" --output-on-failure --timeout 900 -E "install_package|consumer_"

@@ -2,7 +2,9 @@
 # report. PROBEFORGE_FUZZ: also instrument for libFuzzer's coverage (clang only); the fuzz
 # targets themselves link -fsanitize=fuzzer (tests/fuzz/CMakeLists.txt).
 if(PROBEFORGE_SANITIZE OR PROBEFORGE_FUZZ)
-  set(probeforge_sanitize_flags -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer -g)
+  # Line tables only: reports still name file and line, and the build is faster than -g.
+  set(probeforge_sanitize_flags -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
+      $<IF:$<CXX_COMPILER_ID:Clang>,-gline-tables-only,-g1>)
   if(PROBEFORGE_FUZZ)
     if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
       message(FATAL_ERROR "PROBEFORGE_FUZZ needs clang (CXX=clang++)")

@@ -9,7 +9,7 @@ SECONDS_EACH=${1:-30}
 BUILD=${2:-build-sanitize}
 JOBS=${PROBEFORGE_JOBS:-2}
 mkdir -p "$BUILD"
-CC=clang-14 CXX=clang++-14 cmake -S . -B "$BUILD" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+CC=clang-14 CXX=clang++-14 cmake -S . -B "$BUILD" -G Ninja -DCMAKE_BUILD_TYPE=Release \
   -DPROBEFORGE_SANITIZE=ON -DPROBEFORGE_FUZZ=ON -DPROBEFORGE_BUILD_BENCHMARKS=OFF > "$BUILD/configure.log"
 cmake --build "$BUILD" -j "$JOBS" --target chunk_reader_fuzz manifest_reader_fuzz gltf_import_fuzz settings_fuzz \
   make_fuzz_corpus
