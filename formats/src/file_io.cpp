@@ -86,4 +86,8 @@ Status write_file_atomic(const std::filesystem::path& path, std::span<const std:
   return Status::success();
 }
 
+Status write_text_atomic(const std::filesystem::path& path, std::string_view text) {
+  return write_file_atomic(path, std::span<const std::byte>(reinterpret_cast<const std::byte*>(text.data()), text.size()));
+}
+
 }  // namespace probeforge::formats

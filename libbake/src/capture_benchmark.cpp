@@ -33,28 +33,22 @@ nlohmann::json benchmark_capture(const Scene& scene, const std::string& name, co
   }
   const double cores = double(tbb::info::default_concurrency());
   const double capture_rate = double(capture_rays) / best_capture, bare_rate = double(bare_rays) / best_bare;
+  auto row = [&](const char* variant, std::uint64_t rays_cast, double seconds, double rate) {
+    return nlohmann::json{{"suite", "capture"},
+                          {"scene", name},
+                          {"triangles", scene.triangles.size()},
+                          {"variant", variant},
+                          {"quality", quality_name(settings.quality)},
+                          {"probes", placed.to_capture.size()},
+                          {"rays", rays_cast},
+                          {"wall_seconds", seconds},
+                          {"rays_per_s", rate},
+                          {"rays_per_s_per_core", rate / cores}};
+  };
   nlohmann::json rows = nlohmann::json::array();
-  rows.push_back({{"suite", "capture"},
-                  {"scene", name},
-                  {"triangles", scene.triangles.size()},
-                  {"variant", "capture"},
-                  {"quality", quality_name(settings.quality)},
-                  {"probes", placed.to_capture.size()},
-                  {"rays", capture_rays},
-                  {"wall_seconds", best_capture},
-                  {"rays_per_s", capture_rate},
-                  {"rays_per_s_per_core", capture_rate / cores},
-                  {"ratio_to_bare_loop", capture_rate / bare_rate}});
-  rows.push_back({{"suite", "capture"},
-                  {"scene", name},
-                  {"triangles", scene.triangles.size()},
-                  {"variant", "embree_bare_loop"},
-                  {"quality", quality_name(settings.quality)},
-                  {"probes", placed.to_capture.size()},
-                  {"rays", bare_rays},
-                  {"wall_seconds", best_bare},
-                  {"rays_per_s", bare_rate},
-                  {"rays_per_s_per_core", bare_rate / cores}});
+  rows.push_back(row("capture", capture_rays, best_capture, capture_rate));
+  rows.back()["ratio_to_bare_loop"] = capture_rate / bare_rate;
+  rows.push_back(row("embree_bare_loop", bare_rays, best_bare, bare_rate));
   return rows;
 }
 

@@ -39,9 +39,7 @@ json with_buffer(const GltfDocument& doc, const json& buffer) {
 }
 
 void write_bytes(const std::filesystem::path& path, const std::string& bytes) {
-  const auto* p = reinterpret_cast<const std::byte*>(bytes.data());
-  if (formats::Status s = formats::write_file_atomic(path, std::span<const std::byte>(p, bytes.size())); !s)
-    throw Error(s.message);
+  if (formats::Status s = formats::write_text_atomic(path, bytes); !s) throw Error(s.message);
 }
 
 }  // namespace

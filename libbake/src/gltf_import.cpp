@@ -527,8 +527,6 @@ Scene import_gltf(const std::filesystem::path& path) {
   tinygltf::TinyGLTF loader;
   tinygltf::Model model;
   std::string err, warn;
-  std::string ext = path.extension().string();
-  for (char& ch : ext) ch = char(std::tolower(static_cast<unsigned char>(ch)));
   bool ok = false;
   // Decide by content, not name: a .gltf that is really binary still loads.
   char magic[4] = {};

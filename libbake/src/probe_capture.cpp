@@ -454,7 +454,6 @@ std::uint64_t cast_capture_rays_bare(const RayScene& rays, std::span<const Probe
 void capture_probes(const RayScene& rays, const Scene& scene, std::span<const ProbeToCapture> probes,
                     const CaptureOptions& options, std::span<CapturedProbe> out, CaptureStats& stats,
                     const std::function<void(std::size_t)>& progress) {
-  (void)scene;
   const RayScene::Impl& rs = rays.impl();
   std::atomic<std::size_t> done{0};
   tbb::parallel_for(std::size_t(0), probes.size(), [&](std::size_t i) {

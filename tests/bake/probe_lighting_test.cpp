@@ -241,7 +241,9 @@ TEST(ProbeLighting, IrradianceMapAndDominantLightOnlyWhenAskedFor) {
         EXPECT_NEAR(dl.direction[0] * dl.direction[0] + dl.direction[1] * dl.direction[1] + dl.direction[2] * dl.direction[2], 1.0f, 1e-4f);
       }
     }
-    if (asked) EXPECT_GT(checked, 0u);
+    if (asked) {
+      EXPECT_GT(checked, 0u);
+    }
   }
 }
 

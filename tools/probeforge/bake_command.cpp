@@ -51,10 +51,7 @@ Runner add_bake_command(CLI::App& app, const GlobalOptions& global) {
     for (const std::string& w : result.warnings) print_warning(global, w);
     if (!args->report.empty()) {
       const std::string text = result.report.dump(2) + "\n";
-      if (formats::Status s = formats::write_file_atomic(
-              args->report, std::span<const std::byte>(reinterpret_cast<const std::byte*>(text.data()), text.size()));
-          !s)
-        throw bake::Error(s.message);
+      if (formats::Status s = formats::write_text_atomic(args->report, text); !s) throw bake::Error(s.message);
     }
     if (global.json) {
       print_json(result.report);

@@ -29,10 +29,7 @@ struct BenchArgs {
 };
 
 void write_text_file(const std::string& path, const std::string& text) {
-  if (formats::Status s = formats::write_file_atomic(
-          path, std::span<const std::byte>(reinterpret_cast<const std::byte*>(text.data()), text.size()));
-      !s)
-    throw bake::Error(s.message);
+  if (formats::Status s = formats::write_text_atomic(path, text); !s) throw bake::Error(s.message);
 }
 
 }  // namespace

@@ -4,6 +4,7 @@
 #include <cstddef>
 #include <filesystem>
 #include <span>
+#include <string_view>
 #include <vector>
 
 #include "probeforge/formats/status.h"
@@ -18,5 +19,8 @@ Status read_file(const std::filesystem::path& path, std::vector<std::byte>& out)
 // never a mix: write to a temporary file in the same folder, fsync it, rename it over
 // `path`, fsync the folder. On failure the temporary file is removed and `path` untouched.
 Status write_file_atomic(const std::filesystem::path& path, std::span<const std::byte> bytes);
+
+// The same for text (reports, CSV, SVG, glTF JSON).
+Status write_text_atomic(const std::filesystem::path& path, std::string_view text);
 
 }  // namespace probeforge::formats
