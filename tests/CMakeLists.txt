@@ -23,6 +23,7 @@ target_compile_definitions(formats_tests PRIVATE PROBEFORGE_TEST_DATA_DIR="${CMA
 
 probeforge_test(runtime_tests
   runtime/baked_folder_test.cpp
+  runtime/depth_map_shadow_test.cpp
   runtime/probe_world_test.cpp
   runtime/spherical_harmonics_test.cpp)
 # The runtime itself links formats only; its tests bake real scenes to sample.

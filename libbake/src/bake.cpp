@@ -173,6 +173,7 @@ BakeResult run_bake(const BakeSettings& settings, const BakeOptions& options) {
                     {"local_lights", lights.locals.size()},
                     {"texels_lit_by_local_lights", lighting.texels_lit_by_locals},
                     {"local_lights_culled", lighting.lights_culled},
+                    {"texels_shadowed_from_local_lights", lighting.texels_shadowed},
                     {"gi_samples", lighting.gi_samples},
                     {"hanging_probes", lighting.hanging_probes}});
 

@@ -64,6 +64,7 @@ runtime::LightSet collect_lights(const Scene& scene, const BakeSettings& setting
     ll.cos_outer = std::cos(l.outer_cone_rad);
     out.locals.push_back(ll);
   }
+  out.local_light_shadows = settings.local_light_shadows;
   return out;
 }
 
@@ -176,7 +177,7 @@ void light_chunks(std::vector<formats::ChunkData>& chunks, const runtime::LightS
   runtime::LightSet sky_only;
   sky_only.sky = lights.sky;
   std::vector<runtime::Sh9Rgb> previous(slots.size()), current(slots.size());
-  std::atomic<std::uint64_t> lit{0}, culled{0}, gi_samples{0};
+  std::atomic<std::uint64_t> lit{0}, culled{0}, shadowed{0}, gi_samples{0};
   for (int pass = 0; pass <= bounces; ++pass) {
     const runtime::LightSet& pass_lights = pass == 0 ? sky_only : lights;
     runtime::GiIrradiance gi;
@@ -199,6 +200,7 @@ void light_chunks(std::vector<formats::ChunkData>& chunks, const runtime::LightS
       current[s] = runtime::relight_probe(*slots[s].gbuffer, slots[s].position, pass_lights, gi, rs);
       lit.fetch_add(rs.texels_lit_by_locals, std::memory_order_relaxed);
       culled.fetch_add(rs.lights_culled, std::memory_order_relaxed);
+      shadowed.fetch_add(rs.texels_shadowed, std::memory_order_relaxed);
     });
     apply_constraints(current);
     std::swap(previous, current);
@@ -230,6 +232,7 @@ void light_chunks(std::vector<formats::ChunkData>& chunks, const runtime::LightS
   }
   stats.texels_lit_by_locals = lit;
   stats.lights_culled = culled;
+  stats.texels_shadowed = shadowed;
   stats.gi_samples = gi_samples;
 }
 

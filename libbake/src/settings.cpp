@@ -209,6 +209,7 @@ BakeSettings parse_settings(const nlohmann::json& j, const std::string& source, 
   s.sound = r.boolean("sound", s.sound);
   s.irradiance_map = r.boolean("irradiance_map", s.irradiance_map);
   s.dominant_light = r.boolean("dominant_light", s.dominant_light);
+  s.local_light_shadows = r.boolean("local_light_shadows", s.local_light_shadows);
   if (r.has("sun")) {
     Reader sun(r.raw("sun"), source, "sun", warnings);
     SunSettings out;
@@ -275,6 +276,7 @@ nlohmann::json settings_to_json(const BakeSettings& s) {
   j["sound"] = s.sound;
   j["irradiance_map"] = s.irradiance_map;
   j["dominant_light"] = s.dominant_light;
+  j["local_light_shadows"] = s.local_light_shadows;
   if (s.sun) j["sun"] = {{"direction", s.sun->direction}, {"color", s.sun->color}, {"illuminance", s.sun->illuminance}};
   switch (s.sky.kind) {
     case SkySettings::Kind::none: break;

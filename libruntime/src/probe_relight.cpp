@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "probeforge/formats/half.h"
+#include "probeforge/runtime/depth_map_shadow.h"
 #include "probeforge/formats/octahedral.h"
 #include "probeforge/runtime/octahedral_projection.h"
 
@@ -113,6 +114,10 @@ Sh9Rgb relight_probe(const fmt::ProbeGBuffer& g, const Vec3& probe, const LightS
   std::vector<float> local(std::size_t(n * n) * 3);
   std::vector<float>& radiance = texel_radiance ? *texel_radiance : local;
   radiance.assign(std::size_t(n * n) * 3, 0.0f);
+  const bool shadows = lights.local_light_shadows && !active.empty();
+  const ProbeDepthField field = shadows ? make_depth_field(g, probe) : ProbeDepthField{};
+  std::vector<std::uint32_t> reaching;
+  reaching.reserve(active.size());
   for (int t = 0; t < n * n; ++t) {
     const fmt::GBufferTexel& tex = g.texel[t];
     const float sky = float(tex.sky_visibility) / 255.0f;
@@ -121,7 +126,15 @@ Sh9Rgb relight_probe(const fmt::ProbeGBuffer& g, const Vec3& probe, const LightS
     const float d = fmt::half_to_float(tex.depth_half);
     if (sky < 1.0f && d < kNoHitDepth) {
       const std::array<float, 3> nrm = normal_of(tex);
-      Rgb e = direct_irradiance(lights, hit[std::size_t(t)], nrm, float(tex.sun_visibility) / 255.0f, active);
+      const std::vector<std::uint32_t>* lit_by = &active;
+      if (shadows) {
+        reaching.clear();
+        for (std::uint32_t li : active)
+          if (light_reaches(field, hit[std::size_t(t)], lights.locals[li].position)) reaching.push_back(li);
+        stats.texels_shadowed += active.size() - reaching.size();
+        lit_by = &reaching;
+      }
+      Rgb e = direct_irradiance(lights, hit[std::size_t(t)], nrm, float(tex.sun_visibility) / 255.0f, *lit_by);
       stats.texels_lit_by_locals += active.size();
       if (gi) {
         const Rgb b = gi(hit[std::size_t(t)], nrm);

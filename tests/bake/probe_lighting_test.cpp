@@ -285,3 +285,46 @@ TEST(ProbeLighting, FurnaceBouncesConvergeAsAGeometricSeries) {
     EXPECT_LT(ratio, 1.1 * a) << "bounce " << k;
   }
 }
+
+TEST(ProbeLighting, LightDoesNotLeakThroughAFiveCentimetreWall) {
+  // A closed 10 x 3 x 6 m room split at x = 5 by a 5 cm wall, a lamp in the -X half. Ten
+  // centimetres from the wall on the dark side, with every normal (the wall-facing one
+  // included), irradiance stays under 5% of the lit side's at the mirror point. Without the
+  // probe-depth shadows the lamp lights the dark room's walls and the test fails (checked).
+  GltfDocument doc = make_gltf_document();
+  std::vector<Vec3f> p;
+  std::vector<std::uint32_t> idx;
+  append_box(p, idx, {-0.2f, -0.2f, -0.2f}, {10.2f, 0, 6.2f});  // floor
+  append_box(p, idx, {-0.2f, 3, -0.2f}, {10.2f, 3.2f, 6.2f});   // ceiling
+  append_box(p, idx, {-0.2f, 0, -0.2f}, {0, 3, 6.2f});
+  append_box(p, idx, {10, 0, -0.2f}, {10.2f, 3, 6.2f});
+  append_box(p, idx, {0, 0, -0.2f}, {10, 3, 0});
+  append_box(p, idx, {0, 0, 6}, {10, 3, 6.2f});
+  append_box(p, idx, {5, 0, 0}, {5.05f, 3, 6});  // the thin wall
+  add_node(doc, "rooms", add_triangle_mesh(doc, "rooms", p, idx, add_material(doc, "m", {0.7f, 0.7f, 0.7f, 1})));
+  add_light(doc, "lamp", "point", {1, 1, 1}, 40.0f, {2, 2.5, 3});
+  auto dark_over_lit = [&](bool shadows) {
+    TempDir dir;
+    const BakeResult r = bake_in(doc, dir, {{"bounces", 2}, {"local_light_shadows", shadows}});
+    EXPECT_EQ(pass(r, "lighting")["texels_shadowed_from_local_lights"].get<std::uint64_t>() > 0, shadows);
+    runtime::ProbeWorld world;
+    EXPECT_TRUE(world.open(dir / "out"));
+    world.stream_around({5, 1.5, 3}, 100);
+    const auto snap = world.snapshot();
+    double worst = 0;
+    for (double y : {0.5, 1.5, 2.5})
+      for (double z : {1.0, 3.0, 5.0})
+        for (const std::array<float, 3>& n : {std::array<float, 3>{-1, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, -1, 0},
+                                               {0, 0, 1}, {0, 0, -1}}) {
+          const auto lit = runtime::sample_irradiance(*snap, {4.9, y, z}, n);
+          const auto dark = runtime::sample_irradiance(*snap, {5.15, y, z}, n);
+          const double l = lit.rgb[0] + lit.rgb[1] + lit.rgb[2], d = dark.rgb[0] + dark.rgb[1] + dark.rgb[2];
+          EXPECT_GT(l, 0) << y << " " << z;
+          if (l > 0) worst = std::max(worst, d / l);
+        }
+    return worst;
+  };
+  const double with = dark_over_lit(true), without = dark_over_lit(false);
+  EXPECT_LT(with, 0.05);
+  EXPECT_GT(without, 0.05);
+}

@@ -68,6 +68,7 @@ struct BakeSettings {
   bool sound = false;  // bake the data for sound occlusion queries
   bool irradiance_map = false;  // store PROBE_IRRADIANCE
   bool dominant_light = false;  // store PROBE_DOMINANT_LIGHT
+  bool local_light_shadows = true;  // shadow point and spot lights by the probes' depths
 };
 
 // Smallest finest-cell edge a bake accepts: 64 m / 2^8, the deepest cell LUT format v1

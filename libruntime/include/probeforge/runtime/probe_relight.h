@@ -4,9 +4,10 @@
 // For G-buffer texel t (direction w, mean hit distance d, albedo a, normal n, sky fraction s,
 // sun fraction v), the hit point is x = probe + w d and the texel's radiance is
 //   L_t = (1 - s) a / pi (E_direct(x, n) + E_gi(x, n)) + s L_sky(w)
-// with E_direct = sun v max(0, n . l_sun) + sum over point/spot lights of
-//   I / r^2 * range_window(r) * spot_cone * max(0, n . l)          (unshadowed: the G-buffer
-// has no visibility for local lights; the talk's limitation "some light leaking"), where
+// with E_direct = sun v max(0, n . l_sun) + sum over the point/spot lights that reach x of
+//   I / r^2 * range_window(r) * spot_cone * max(0, n . l)
+// where "reach" is the probe-depth shadow test of depth_map_shadow.h (LightSet::
+// local_light_shadows; off, local lights are unshadowed as in the talk), and
 // range_window = clamp(1 - (r / range)^4, 0, 1)^2 (KHR_lights_punctual's recommendation,
 // 1 for range 0 = infinite) and spot_cone = smoothstep from cos(outer) to cos(inner), as
 // KHR_lights_punctual: clamp((cos - cos_outer) / (cos_inner - cos_outer), 0, 1)^2.
@@ -57,6 +58,7 @@ struct LightSet {
   SkyLight sky;
   SunLight sun;
   std::vector<LocalLight> locals;
+  bool local_light_shadows = true;  // shadow local lights by the probe's depths (depth_map_shadow.h)
 };
 
 Rgb sky_radiance(const SkyLight& sky, const std::array<float, 3>& direction);
@@ -68,6 +70,7 @@ Rgb direct_irradiance(const LightSet& lights, const Vec3& x, const std::array<fl
 struct RelightStats {
   std::uint64_t texels_lit_by_locals = 0;  // texel x light pairs that were evaluated
   std::uint64_t lights_culled = 0;         // probe x light pairs culled by range
+  std::uint64_t texels_shadowed = 0;       // texel x light pairs the depth shadow test rejected
 };
 
 // E_gi(x, n) for one texel's hit point; may be empty (no bounce light).

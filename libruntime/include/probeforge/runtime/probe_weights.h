@@ -28,8 +28,8 @@ namespace probeforge::runtime {
 struct ProbeWeightSettings {
   bool pcf = true;
   bool direction_weight = true;
-  float normal_bias_m = 0.1f;
-  float depth_bias_m = 0.05f;
+  float normal_bias_m = 0.05f;
+  float depth_bias_m = 0.02f;
 };
 
 enum class SampleStatus : std::uint8_t { ok, visibility_fallback, outside };
