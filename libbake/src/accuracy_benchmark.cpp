@@ -137,6 +137,7 @@ nlohmann::json benchmark_bake_accuracy(const BakeSettings& base, const std::stri
     double brightest = 0;
     for (const runtime::Rgb& r : ref) brightest = std::max(brightest, luminance(r));
     std::vector<double> errors;
+    nlohmann::json per_point = nlohmann::json::array();
     double worst = -1;
     Vec3d worst_point{0, 0, 0};
     for (std::size_t i = 0; i < points.size(); ++i) {
@@ -146,6 +147,11 @@ nlohmann::json benchmark_bake_accuracy(const BakeSettings& base, const std::stri
       if (s.status == runtime::SampleStatus::outside) continue;
       const double e = std::fabs(luminance(s.rgb) - lr) / lr;
       errors.push_back(e);
+      per_point.push_back({{"position_m", points[i].x},
+                           {"normal", points[i].n},
+                           {"reference_luminance", lr},
+                           {"baked_luminance", luminance(s.rgb)},
+                           {"relative_error", e}});
       if (e > worst) worst = e, worst_point = points[i].x;
     }
     std::error_code ec;
@@ -161,7 +167,8 @@ nlohmann::json benchmark_bake_accuracy(const BakeSettings& base, const std::stri
                     {"median_relative_error", percentile(errors, 0.5)},
                     {"p95_relative_error", percentile(errors, 0.95)},
                     {"worst_relative_error", std::max(0.0, worst)},
-                    {"worst_point_m", worst_point}});
+                    {"worst_point_m", worst_point},
+                    {"per_point", per_point}});
   }
   return rows;
 }

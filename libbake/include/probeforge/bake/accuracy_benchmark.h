@@ -29,7 +29,8 @@ struct AccuracyOptions {
 
 // One row per variant: {"suite": "bake", "scene", "knob", "value", "bake_wall_seconds",
 // "points", "median_relative_error", "p95_relative_error", "worst_relative_error",
-// "worst_point_m"}.
+// "worst_point_m", "per_point": [{"position_m", "normal", "reference_luminance",
+// "baked_luminance", "relative_error"}]}.
 nlohmann::json benchmark_bake_accuracy(const BakeSettings& base, const std::string& scene_name,
                                        const AccuracyOptions& options);
 
