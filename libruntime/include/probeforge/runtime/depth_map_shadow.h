@@ -33,8 +33,8 @@ struct ProbeDepthField {
 inline constexpr float kRelativeMargin = 0.05f;
 inline constexpr float kAbsoluteMarginM = 0.05f;
 inline constexpr int kSegmentSteps = 24;
-inline constexpr float kStartSkipM = 0.3f;
-inline constexpr float kStartSkipRelative = 0.1f;
+inline constexpr float kStartSkipM = 0.1f;
+inline constexpr float kStartSkipRelative = 0.05f;
 
 ProbeDepthField make_depth_field(const formats::ProbeGBuffer& gbuffer, const std::array<double, 3>& probe);
 
