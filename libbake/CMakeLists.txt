@@ -8,6 +8,7 @@ add_library(probeforge_bake STATIC
   src/capture_benchmark.cpp
   src/chunk_assembly.cpp
   src/chunk_grid.cpp
+  src/environment_import.cpp
   src/gltf_builder.cpp
   src/gltf_import.cpp
   src/kill_volumes.cpp

@@ -3,6 +3,7 @@ add_library(probeforge_runtime STATIC
   src/baked_folder.cpp
   src/c_api.cpp
   src/depth_map_shadow.cpp
+  src/environment_sky.cpp
   src/irradiance_sampler.cpp
   src/octahedral_projection.cpp
   src/probe_relight.cpp

@@ -24,6 +24,7 @@ target_compile_definitions(formats_tests PRIVATE PROBEFORGE_TEST_DATA_DIR="${CMA
 probeforge_test(runtime_tests
   runtime/baked_folder_test.cpp
   runtime/depth_map_shadow_test.cpp
+  runtime/environment_sky_test.cpp
   runtime/probe_world_test.cpp
   runtime/spherical_harmonics_test.cpp)
 # The runtime itself links formats only; its tests bake real scenes to sample.
@@ -39,7 +40,7 @@ probeforge_test(bake_tests
   bake/probe_lighting_test.cpp
   bake/reference_irradiance_test.cpp
   bake/settings_test.cpp)
-target_link_libraries(bake_tests PRIVATE probeforge::bake probeforge::formats TBB::tbb)
+target_link_libraries(bake_tests PRIVATE probeforge::bake probeforge::formats TBB::tbb OpenEXR::OpenEXR)
 
 probeforge_test(cli_tests tools/cli_test.cpp)
 target_link_libraries(cli_tests PRIVATE probeforge::bake probeforge::runtime nlohmann_json::nlohmann_json OpenEXR::OpenEXR)

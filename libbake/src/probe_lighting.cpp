@@ -7,6 +7,7 @@
 #include <map>
 #include <unordered_map>
 
+#include "probeforge/bake/environment_import.h"
 #include "probeforge/bake/error.h"
 #include "probeforge/formats/half.h"
 #include "probeforge/formats/octahedral.h"
@@ -30,8 +31,9 @@ runtime::LightSet collect_lights(const Scene& scene, const BakeSettings& setting
       out.sky.horizon = settings.sky.horizon;
       break;
     case SkySettings::Kind::exr:
-      throw Error(settings.sky.exr.string() + ": sky.exr: equirectangular OpenEXR skies are not supported yet; use "
-                                              "\"color\" or \"zenith\" and \"horizon\"");
+      out.sky.kind = runtime::SkyLight::Kind::environment;
+      out.sky.environment = std::make_shared<const runtime::EnvironmentMap>(load_environment_exr(settings.sky.exr));
+      break;
   }
   if (settings.sun) {
     out.sun.enabled = true;

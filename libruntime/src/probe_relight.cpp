@@ -31,6 +31,7 @@ Rgb sky_radiance(const SkyLight& sky, const std::array<float, 3>& w) {
   switch (sky.kind) {
     case SkyLight::Kind::none: return {0, 0, 0};
     case SkyLight::Kind::constant: return sky.zenith;
+    case SkyLight::Kind::environment: return sky.environment ? environment_radiance(*sky.environment, w) : Rgb{0, 0, 0};
     case SkyLight::Kind::gradient: {
       const float t = std::fmin(1.0f, std::fmax(0.0f, w[1]));
       return {sky.horizon[0] + (sky.zenith[0] - sky.horizon[0]) * t, sky.horizon[1] + (sky.zenith[1] - sky.horizon[1]) * t,
@@ -121,7 +122,9 @@ Sh9Rgb relight_probe(const fmt::ProbeGBuffer& g, const Vec3& probe, const LightS
   for (int t = 0; t < n * n; ++t) {
     const fmt::GBufferTexel& tex = g.texel[t];
     const float sky = float(tex.sky_visibility) / 255.0f;
-    const Rgb ls = sky_radiance(lights.sky, dirs[std::size_t(t)]);
+    const Rgb ls = lights.sky.kind == SkyLight::Kind::environment && lights.sky.environment
+                       ? lights.sky.environment->texel_mean[std::size_t(t)]
+                       : sky_radiance(lights.sky, dirs[std::size_t(t)]);
     Rgb l{sky * ls[0], sky * ls[1], sky * ls[2]};
     const float d = fmt::half_to_float(tex.depth_half);
     if (sky < 1.0f && d < kNoHitDepth) {

@@ -69,8 +69,9 @@ TEST(Octree, GeometryIsRefinedToTheFinestLevel) {
     const double cell = 1.0, e = double(leaf_edge(6, l.level)) * cell;
     const Vec3d lo{double(l.min[0]), double(l.min[1]), double(l.min[2])};
     const auto& t = s.triangles[0];
-    if (triangle_overlaps_box(s.positions[t[0]], s.positions[t[1]], s.positions[t[2]], lo, {lo[0] + e, lo[1] + e, lo[2] + e}))
+    if (triangle_overlaps_box(s.positions[t[0]], s.positions[t[1]], s.positions[t[2]], lo, {lo[0] + e, lo[1] + e, lo[2] + e})) {
       EXPECT_EQ(l.level, 6) << "a leaf touching geometry was left coarse";
+    }
   }
   EXPECT_EQ(count_balance_violations(o), 0u);
   EXPECT_GT(o.leaves_per_level[6], 0u);

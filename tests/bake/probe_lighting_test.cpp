@@ -2,8 +2,13 @@
 // calls for, and an open sky seen from free space.
 #include "probeforge/bake/probe_lighting.h"
 
+#include <ImfChannelList.h>
+#include <ImfFrameBuffer.h>
+#include <ImfHeader.h>
+#include <ImfOutputFile.h>
 #include <gtest/gtest.h>
 
+#include <limits>
 #include <cmath>
 #include <cstdio>
 #include <set>
@@ -13,6 +18,7 @@
 #include "../support/test_scenes.h"
 #include "probeforge/bake/bake.h"
 #include "probeforge/bake/error.h"
+#include "probeforge/formats/chunk.h"
 #include "probeforge/formats/file_io.h"
 #include "probeforge/formats/half.h"
 #include "probeforge/formats/octahedral.h"
@@ -149,18 +155,64 @@ TEST(ProbeLighting, OpenSkySeenFromFreeSpaceGivesPiL) {
     }
 }
 
-TEST(ProbeLighting, ExrSkyIsAClearErrorBeforeAnythingIsWritten) {
+// An equirectangular OpenEXR sky, written with OpenEXR the way an artist's tool would.
+void write_sky_exr(const std::filesystem::path& path, int w, int h, const std::array<float, 3>& rgb, float bad = 1) {
+  std::vector<float> r(std::size_t(w * h), rgb[0]), g(std::size_t(w * h), rgb[1]), b(std::size_t(w * h), rgb[2]);
+  r[std::size_t(w * h / 2 + 3)] *= bad;
+  Imf::Header header(w, h);
+  for (const char* c : {"R", "G", "B"}) header.channels().insert(c, Imf::Channel(Imf::FLOAT));
+  Imf::FrameBuffer fb;
+  for (auto [name, v] : {std::pair{"R", &r}, std::pair{"G", &g}, std::pair{"B", &b}})
+    fb.insert(name, Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(v->data()), sizeof(float), sizeof(float) * std::size_t(w)));
+  Imf::OutputFile file(path.c_str(), header);
+  file.setFrameBuffer(fb);
+  file.writePixels(h);
+}
+
+TEST(ProbeLighting, ExrSkyOfOneColourBakesLikeThatConstantSky) {
+  TempDir a, b;
+  write_sky_exr(b / "sky.exr", 64, 32, {0.4f, 0.6f, 1.0f});
+  const GltfDocument doc = lit_room(0);
+  bake_in(doc, a, {{"sky", {{"color", {0.4, 0.6, 1.0}}}}, {"bounces", 1}});
+  bake_in(doc, b, {{"sky", {{"exr", "sky.exr"}}}, {"bounces", 1}});
+  const auto fa = chunk_files(a), fb = chunk_files(b);
+  ASSERT_EQ(fa.size(), fb.size());
+  for (std::size_t c = 0; c < fa.size(); ++c) {
+    formats::ChunkView va, vb;
+    ASSERT_TRUE(formats::read_chunk(fa[c], {}, va));
+    ASSERT_TRUE(formats::read_chunk(fb[c], {}, vb));
+    ASSERT_EQ(va.sh.size(), vb.sh.size());
+    ASSERT_GT(va.sh.size(), 0u);
+    double worst = 0;
+    for (std::size_t i = 0; i < va.sh.size(); ++i)
+      for (int k = 0; k < 27; ++k)
+        worst = std::max(worst, double(std::fabs(va.sh[i].coeff[k] - vb.sh[i].coeff[k])) /
+                                    (1e-3 + std::fabs(va.sh[i].coeff[k % 3])));
+    EXPECT_LT(worst, 2e-4);
+  }
+}
+
+TEST(ProbeLighting, BadExrSkiesAreClearErrorsBeforeAnythingIsWritten) {
   TempDir dir;
   write_glb(probeforge::testing::box_scene(), dir / "scene.glb");
-  std::vector<std::string> warnings;
-  const BakeSettings s = parse_settings({{"scene", "scene.glb"}, {"sky", {{"exr", "sky.exr"}}}}, "t.json", dir.path(), warnings);
-  try {
-    run_bake(s, BakeOptions{dir / "out", {}});
-    FAIL();
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("sky.exr"), std::string::npos) << e.what();
+  write_sky_exr(dir / "nan.exr", 16, 8, {1, 1, 1}, std::numeric_limits<float>::quiet_NaN());
+  write_sky_exr(dir / "negative.exr", 16, 8, {1, 1, 1}, -1);
+  formats::write_text_atomic(dir / "text.exr", "not an image\n");
+  for (auto [file, message] : {std::pair{"missing.exr", "missing.exr: sky.exr: no such file"},
+                               std::pair{"nan.exr", "nan.exr: sky.exr: pixel (3, 4) is not finite"},
+                               std::pair{"negative.exr", "negative.exr: sky.exr: pixel (3, 4) is negative"},
+                               std::pair{"text.exr", "text.exr: sky.exr: not a readable OpenEXR file"}}) {
+    std::vector<std::string> warnings;
+    const BakeSettings s =
+        parse_settings({{"scene", "scene.glb"}, {"sky", {{"exr", file}}}}, "t.json", dir.path(), warnings);
+    try {
+      run_bake(s, BakeOptions{dir / "out", {}});
+      ADD_FAILURE() << file;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(message), std::string::npos) << e.what();
+    }
+    EXPECT_FALSE(std::filesystem::exists(dir / "out"));
   }
-  EXPECT_FALSE(std::filesystem::exists(dir / "out"));
 }
 
 TEST(ProbeLighting, IrradianceIsContinuousAcrossLevelTransitionsAndChunkBorders) {

@@ -22,9 +22,11 @@
 #include <array>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <vector>
 
 #include "probeforge/formats/chunk.h"
+#include "probeforge/runtime/environment_sky.h"
 #include "probeforge/runtime/spherical_harmonics.h"
 
 namespace probeforge::runtime {
@@ -33,10 +35,13 @@ using Rgb = std::array<float, 3>;
 using Vec3 = std::array<double, 3>;
 
 struct SkyLight {
-  enum class Kind : std::uint8_t { none, constant, gradient };
+  enum class Kind : std::uint8_t { none, constant, gradient, environment };
   Kind kind = Kind::none;
   Rgb zenith{0, 0, 0};   // constant: the radiance everywhere
   Rgb horizon{0, 0, 0};  // gradient: horizon + (zenith - horizon) * max(0, w.y)
+  // environment: an equirectangular map; G-buffer texels take its mean over their solid
+  // angle (environment_sky.h), single directions a bilinear lookup.
+  std::shared_ptr<const EnvironmentMap> environment;
 };
 
 struct SunLight {
