@@ -1,5 +1,6 @@
 # probeforge::runtime: what an engine links. Standard library and probeforge::formats only.
 add_library(probeforge_runtime STATIC
+  src/area_light_sh.cpp
   src/baked_folder.cpp
   src/c_api.cpp
   src/depth_map_shadow.cpp

@@ -22,6 +22,7 @@ target_link_libraries(formats_tests PRIVATE probeforge::formats)
 target_compile_definitions(formats_tests PRIVATE PROBEFORGE_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/formats/data")
 
 probeforge_test(runtime_tests
+  runtime/area_and_box_lights_test.cpp
   runtime/baked_folder_test.cpp
   runtime/depth_map_shadow_test.cpp
   runtime/environment_sky_test.cpp

@@ -39,6 +39,9 @@ BakePlan plan_bake(Scene& scene, const BakeSettings& settings) {
 
   std::size_t directional = 0, local = 0, water = 0, displaced = 0;
   for (const Light& l : scene.lights) (l.type == LightType::directional ? directional : local) += 1;
+  std::size_t boxes = 0;
+  for (const NodeInfo& n : scene.nodes) boxes += n.extras.is_object() && n.extras.contains("box_light");
+  const std::size_t areas = settings.area_lights.size();
   for (const Material& m : scene.materials) {
     water += m.water ? 1 : 0;
     displaced += (m.extras.is_object() && m.extras.contains("displacement")) ? 1 : 0;
@@ -54,8 +57,12 @@ BakePlan plan_bake(Scene& scene, const BakeSettings& settings) {
   else if (settings.sun) add(kChannelSun, true, "sun set in the settings");
   else add(kChannelSun, false, "no directional light in the scene and no sun in the settings");
   add(kChannelWater, water > 0, water > 0 ? count_of(water, "water material") : "no water material");
-  add(kChannelLocalLights, local > 0,
-      local > 0 ? count_of(local, "point or spot light") + " in the scene" : "no point or spot light in the scene");
+  std::string locals_why;
+  if (local > 0) locals_why = count_of(local, "point or spot light") + " in the scene";
+  if (boxes > 0) locals_why += (locals_why.empty() ? "" : ", ") + count_of(boxes, "box light") + " in the scene";
+  if (areas > 0) locals_why += (locals_why.empty() ? "" : ", ") + count_of(areas, "GI-only area light") + " in the settings";
+  add(kChannelLocalLights, local + boxes + areas > 0,
+      locals_why.empty() ? "no point, spot, box or area light in the scene or settings" : locals_why);
   const bool any_light = plan.enabled(kChannelSky) || plan.enabled(kChannelSun) || plan.enabled(kChannelLocalLights);
   add(kChannelBounces, settings.bounces > 0 && any_light,
       settings.bounces == 0 ? "bounces is 0"

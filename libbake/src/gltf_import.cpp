@@ -317,10 +317,12 @@ class Importer {
     info.name = n.name;
     info.world_from_node = world;
     info.extras = to_json(n.extras);
-    // A kill-volume node marks a box for probe pruning; its mesh is a proxy, not geometry.
+    // A kill-volume node marks a box for probe pruning, a box-light node the box a light
+    // fills; the mesh of either is a proxy, not geometry.
     const bool kill_volume = info.extras.is_object() && info.extras.contains("kill_volume") &&
                              info.extras["kill_volume"] == true;
-    if (n.mesh >= 0 && !kill_volume) {
+    const bool box_light = info.extras.is_object() && info.extras.contains("box_light");
+    if (n.mesh >= 0 && !kill_volume && !box_light) {
       if (std::size_t(n.mesh) >= m_.meshes.size())
         fail(file_, where, "names mesh " + std::to_string(n.mesh) + ", which does not exist");
       const tinygltf::Mesh& mesh = m_.meshes[n.mesh];

@@ -66,12 +66,66 @@ runtime::LightSet collect_lights(const Scene& scene, const BakeSettings& setting
     ll.cos_outer = std::cos(l.outer_cone_rad);
     out.locals.push_back(ll);
   }
+  // Box lights: nodes whose extras hold {"box_light": {"color": [r, g, b], "irradiance": E}};
+  // the box is the node's world transform applied to [-1, 1]^3, the light travels along
+  // the node's -Z, as glTF lights do.
+  for (const NodeInfo& n : scene.nodes) {
+    if (!n.extras.is_object() || !n.extras.contains("box_light")) continue;
+    const std::string at = scene.source + ": node " + std::to_string(n.index) + (n.name.empty() ? "" : " '" + n.name + "'") +
+                           ": extras.box_light";
+    const nlohmann::json& b = n.extras["box_light"];
+    if (!b.is_object() || !b.contains("irradiance") || !b["irradiance"].is_number())
+      throw Error(at + ": needs a number \"irradiance\" (and optional \"color\": [r, g, b])");
+    const double e = b["irradiance"].get<double>();
+    if (!std::isfinite(e) || e < 0 || e > 1e9) throw Error(at + ": irradiance must be a number from 0 to 1e9");
+    std::array<double, 3> color{1, 1, 1};
+    if (b.contains("color")) {
+      const nlohmann::json& c = b["color"];
+      if (!c.is_array() || c.size() != 3) throw Error(at + ": color must be an array of 3 non-negative numbers");
+      for (int k = 0; k < 3; ++k) {
+        if (!c[std::size_t(k)].is_number() || !std::isfinite(c[std::size_t(k)].get<double>()) || c[std::size_t(k)].get<double>() < 0)
+          throw Error(at + ": color must be an array of 3 non-negative numbers");
+        color[std::size_t(k)] = c[std::size_t(k)].get<double>();
+      }
+    }
+    runtime::BoxLight box;
+    const std::array<double, 16>& m = n.world_from_node;
+    box.center = {m[12], m[13], m[14]};
+    for (int a = 0; a < 3; ++a) {
+      const double len = std::sqrt(m[a * 4] * m[a * 4] + m[a * 4 + 1] * m[a * 4 + 1] + m[a * 4 + 2] * m[a * 4 + 2]);
+      if (!(len > 1e-9) || !std::isfinite(len)) throw Error(at + ": the node's transform flattens the box");
+      box.half_extents_m[std::size_t(a)] = float(len);
+      for (int k = 0; k < 3; ++k) box.axis[std::size_t(a)][std::size_t(k)] = float(m[a * 4 + k] / len);
+    }
+    box.to_light = box.axis[2];
+    for (int k = 0; k < 3; ++k) box.irradiance[std::size_t(k)] = float(color[std::size_t(k)] * e);
+    out.boxes.push_back(box);
+  }
+  for (const AreaLightSettings& a : settings.area_lights) {
+    runtime::AreaLight l;
+    l.center = a.center;
+    const double* q = a.rotation.data();
+    // Columns of the rotation matrix of unit quaternion (x, y, z, w).
+    const double x = q[0], y = q[1], z = q[2], w = q[3];
+    const std::array<double, 3> cx{1 - 2 * (y * y + z * z), 2 * (x * y + z * w), 2 * (x * z - y * w)};
+    const std::array<double, 3> cy{2 * (x * y - z * w), 1 - 2 * (x * x + z * z), 2 * (y * z + x * w)};
+    const std::array<double, 3> cz{2 * (x * z + y * w), 2 * (y * z - x * w), 1 - 2 * (x * x + y * y)};
+    for (int k = 0; k < 3; ++k) {
+      l.axis_u[std::size_t(k)] = float(cx[std::size_t(k)]);
+      l.axis_v[std::size_t(k)] = float(cy[std::size_t(k)]);
+      l.emit[std::size_t(k)] = float(-cz[std::size_t(k)]);
+    }
+    l.half_size_m = {float(a.size_m[0] / 2), float(a.size_m[1] / 2)};
+    l.radiance = a.radiance;
+    out.areas.push_back(l);
+  }
   out.local_light_shadows = settings.local_light_shadows;
   return out;
 }
 
 bool has_any_light(const runtime::LightSet& lights) {
-  return lights.sky.kind != runtime::SkyLight::Kind::none || lights.sun.enabled || !lights.locals.empty();
+  return lights.sky.kind != runtime::SkyLight::Kind::none || lights.sun.enabled || !lights.locals.empty() ||
+         !lights.boxes.empty() || !lights.areas.empty();
 }
 
 void light_chunks(std::vector<formats::ChunkData>& chunks, const runtime::LightSet& lights, int bounces,
@@ -176,12 +230,15 @@ void light_chunks(std::vector<formats::ChunkData>& chunks, const runtime::LightS
       }
   };
 
-  runtime::LightSet sky_only;
-  sky_only.sky = lights.sky;
+  // Pass 0 is what the probes see directly: the sky, and GI-only area lights.
+  runtime::LightSet seen_directly;
+  seen_directly.sky = lights.sky;
+  seen_directly.areas = lights.areas;
+  seen_directly.local_light_shadows = lights.local_light_shadows;
   std::vector<runtime::Sh9Rgb> previous(slots.size()), current(slots.size());
   std::atomic<std::uint64_t> lit{0}, culled{0}, shadowed{0}, gi_samples{0};
   for (int pass = 0; pass <= bounces; ++pass) {
-    const runtime::LightSet& pass_lights = pass == 0 ? sky_only : lights;
+    const runtime::LightSet& pass_lights = pass == 0 ? seen_directly : lights;
     runtime::GiIrradiance gi;
     if (pass > 0)
       gi = [&](const runtime::Vec3& x, const std::array<float, 3>& n) {

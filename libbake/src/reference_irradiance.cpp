@@ -50,12 +50,37 @@ runtime::Rgb direct(const RayScene& rays, const runtime::LightSet& lights, const
     const runtime::Rgb li = runtime::direct_irradiance(lights, off, n, 0.0f, one);
     for (int k = 0; k < 3; ++k) e[std::size_t(k)] += li[std::size_t(k)];
   }
+  for (const runtime::BoxLight& b : lights.boxes) {
+    const runtime::Rgb eb = runtime::box_light_irradiance(b, off, n);
+    if (!(eb[0] > 0 || eb[1] > 0 || eb[2] > 0)) continue;
+    const float exit = float(runtime::box_light_exit_distance(b, off));
+    if (exit > 0 && rays.occluded(off, {b.to_light[0], b.to_light[1], b.to_light[2]}, exit)) continue;
+    for (int k = 0; k < 3; ++k) e[std::size_t(k)] += eb[std::size_t(k)];
+  }
   return e;
+}
+
+// The nearest GI-only area light a ray meets from its lit side before distance t_max.
+const runtime::AreaLight* area_light_hit(const runtime::LightSet& lights, const Vec3d& x, const Vec3f& w, double t_max) {
+  const runtime::AreaLight* best = nullptr;
+  for (const runtime::AreaLight& a : lights.areas) {
+    const double facing = -(w[0] * a.emit[0] + w[1] * a.emit[1] + w[2] * a.emit[2]);
+    if (!(facing > 1e-9)) continue;
+    const double t = ((x[0] - a.center[0]) * a.emit[0] + (x[1] - a.center[1]) * a.emit[1] + (x[2] - a.center[2]) * a.emit[2]) / facing;
+    if (!(t > 0 && t < t_max)) continue;
+    const double p[3] = {x[0] + w[0] * t - a.center[0], x[1] + w[1] * t - a.center[1], x[2] + w[2] * t - a.center[2]};
+    if (std::fabs(p[0] * a.axis_u[0] + p[1] * a.axis_u[1] + p[2] * a.axis_u[2]) > a.half_size_m[0]) continue;
+    if (std::fabs(p[0] * a.axis_v[0] + p[1] * a.axis_v[1] + p[2] * a.axis_v[2]) > a.half_size_m[1]) continue;
+    best = &a;
+    t_max = t;
+  }
+  return best;
 }
 
 runtime::Rgb incoming(const RayScene& rays, const runtime::LightSet& lights, const Vec3d& x, const Vec3f& w, int left,
                       Rng& rng) {
   const RayScene::Hit h = rays.intersect(x, w);
+  if (const runtime::AreaLight* a = area_light_hit(lights, x, w, h.hit ? double(h.t) : 1e300)) return a->radiance;
   if (!h.hit) return runtime::sky_radiance(lights.sky, w);
   if (left == 0) return {0, 0, 0};
   Vec3f n = rays.normal(h.triangle);

@@ -210,6 +210,26 @@ BakeSettings parse_settings(const nlohmann::json& j, const std::string& source, 
   s.irradiance_map = r.boolean("irradiance_map", s.irradiance_map);
   s.dominant_light = r.boolean("dominant_light", s.dominant_light);
   s.local_light_shadows = r.boolean("local_light_shadows", s.local_light_shadows);
+  if (r.has("area_lights")) {
+    const json& list = r.raw("area_lights");
+    if (!list.is_array()) r.fail("area_lights", "must be an array of rectangles");
+    for (std::size_t i = 0; i < list.size(); ++i) {
+      Reader a(list[i], source, "area_lights[" + std::to_string(i) + "]", warnings);
+      AreaLightSettings out;
+      if (!a.has("center") || !a.has("size") || !a.has("radiance"))
+        a.fail_at("area_lights[" + std::to_string(i) + "]", "needs \"center\", \"size\" and \"radiance\" (and optional \"rotation\")");
+      out.center = a.vec<double, 3>("center", out.center);
+      out.size_m = a.vec<double, 2>("size", out.size_m, true);
+      if (!(out.size_m[0] > 0 && out.size_m[1] > 0)) a.fail("size", "must be two positive numbers");
+      out.radiance = a.vec<float, 3>("radiance", out.radiance, true);
+      out.rotation = a.vec<double, 4>("rotation", out.rotation);
+      const double len2 = out.rotation[0] * out.rotation[0] + out.rotation[1] * out.rotation[1] +
+                          out.rotation[2] * out.rotation[2] + out.rotation[3] * out.rotation[3];
+      if (!(len2 > 1e-12)) a.fail("rotation", "must be a non-zero quaternion [x, y, z, w]");
+      for (double& q : out.rotation) q /= std::sqrt(len2);
+      s.area_lights.push_back(out);
+    }
+  }
   if (r.has("sun")) {
     Reader sun(r.raw("sun"), source, "sun", warnings);
     SunSettings out;
@@ -277,6 +297,9 @@ nlohmann::json settings_to_json(const BakeSettings& s) {
   j["irradiance_map"] = s.irradiance_map;
   j["dominant_light"] = s.dominant_light;
   j["local_light_shadows"] = s.local_light_shadows;
+  j["area_lights"] = nlohmann::json::array();
+  for (const AreaLightSettings& a : s.area_lights)
+    j["area_lights"].push_back({{"center", a.center}, {"size", a.size_m}, {"rotation", a.rotation}, {"radiance", a.radiance}});
   if (s.sun) j["sun"] = {{"direction", s.sun->direction}, {"color", s.sun->color}, {"illuminance", s.sun->illuminance}};
   switch (s.sky.kind) {
     case SkySettings::Kind::none: break;

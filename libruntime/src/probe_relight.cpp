@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "probeforge/formats/half.h"
+#include "probeforge/runtime/area_light_sh.h"
 #include "probeforge/runtime/depth_map_shadow.h"
 #include "probeforge/formats/octahedral.h"
 #include "probeforge/runtime/octahedral_projection.h"
@@ -79,6 +80,41 @@ Rgb direct_irradiance(const LightSet& lights, const Vec3& x, const std::array<fl
   return e;
 }
 
+namespace {
+
+double box_coordinate(const BoxLight& b, const Vec3& x, int a) {
+  return (x[0] - b.center[0]) * b.axis[std::size_t(a)][0] + (x[1] - b.center[1]) * b.axis[std::size_t(a)][1] +
+         (x[2] - b.center[2]) * b.axis[std::size_t(a)][2];
+}
+
+bool inside_box(const BoxLight& b, const Vec3& x) {
+  for (int a = 0; a < 3; ++a)
+    if (!(std::fabs(box_coordinate(b, x, a)) <= double(b.half_extents_m[std::size_t(a)]) * (1 + 1e-9))) return false;
+  return true;
+}
+
+}  // namespace
+
+Rgb box_light_irradiance(const BoxLight& b, const Vec3& x, const std::array<float, 3>& n) {
+  if (!inside_box(b, x)) return {0, 0, 0};
+  const float c = n[0] * b.to_light[0] + n[1] * b.to_light[1] + n[2] * b.to_light[2];
+  if (!(c > 0)) return {0, 0, 0};
+  return {b.irradiance[0] * c, b.irradiance[1] * c, b.irradiance[2] * c};
+}
+
+double box_light_exit_distance(const BoxLight& b, const Vec3& x) {
+  if (!inside_box(b, x)) return 0;
+  double t = 1e300;
+  for (int a = 0; a < 3; ++a) {
+    const double along = double(b.to_light[0]) * b.axis[std::size_t(a)][0] + double(b.to_light[1]) * b.axis[std::size_t(a)][1] +
+                         double(b.to_light[2]) * b.axis[std::size_t(a)][2];
+    if (std::fabs(along) < 1e-12) continue;
+    const double s = box_coordinate(b, x, a), h = b.half_extents_m[std::size_t(a)];
+    t = std::min(t, std::max(0.0, ((along > 0 ? h : -h) - s) / along));
+  }
+  return t < 1e300 ? t : 0;
+}
+
 Sh9Rgb relight_probe(const fmt::ProbeGBuffer& g, const Vec3& probe, const LightSet& lights, const GiIrradiance& gi,
                      RelightStats& stats, std::vector<float>* texel_radiance) {
   const int n = fmt::kGBufferSide;
@@ -112,10 +148,22 @@ Sh9Rgb relight_probe(const fmt::ProbeGBuffer& g, const Vec3& probe, const LightS
     if (reaches) active.push_back(i);
     else stats.lights_culled += 1;
   }
+  std::vector<std::uint32_t> active_boxes;
+  for (std::uint32_t i = 0; i < lights.boxes.size(); ++i) {
+    const BoxLight& b = lights.boxes[i];
+    bool overlaps = lo[0] <= hi[0];
+    for (int a = 0; a < 3 && overlaps; ++a) {
+      double reach = 0;  // the box's half extent along world axis a
+      for (int k = 0; k < 3; ++k) reach += std::fabs(double(b.axis[std::size_t(k)][std::size_t(a)])) * b.half_extents_m[std::size_t(k)];
+      overlaps = b.center[std::size_t(a)] + reach >= lo[std::size_t(a)] && b.center[std::size_t(a)] - reach <= hi[std::size_t(a)];
+    }
+    if (overlaps) active_boxes.push_back(i);
+    else stats.lights_culled += 1;
+  }
   std::vector<float> local(std::size_t(n * n) * 3);
   std::vector<float>& radiance = texel_radiance ? *texel_radiance : local;
   radiance.assign(std::size_t(n * n) * 3, 0.0f);
-  const bool shadows = lights.local_light_shadows && !active.empty();
+  const bool shadows = lights.local_light_shadows && (!active.empty() || !active_boxes.empty() || !lights.areas.empty());
   const ProbeDepthField field = shadows ? make_depth_field(g, probe) : ProbeDepthField{};
   std::vector<std::uint32_t> reaching;
   reaching.reserve(active.size());
@@ -138,7 +186,21 @@ Sh9Rgb relight_probe(const fmt::ProbeGBuffer& g, const Vec3& probe, const LightS
         lit_by = &reaching;
       }
       Rgb e = direct_irradiance(lights, hit[std::size_t(t)], nrm, float(tex.sun_visibility) / 255.0f, *lit_by);
-      stats.texels_lit_by_locals += active.size();
+      stats.texels_lit_by_locals += active.size() + active_boxes.size();
+      for (std::uint32_t bi : active_boxes) {
+        const BoxLight& b = lights.boxes[bi];
+        const Rgb eb = box_light_irradiance(b, hit[std::size_t(t)], nrm);
+        if (!(eb[0] > 0 || eb[1] > 0 || eb[2] > 0)) continue;
+        if (shadows) {
+          const double exit = box_light_exit_distance(b, hit[std::size_t(t)]);
+          const Vec3& x = hit[std::size_t(t)];
+          if (!light_reaches(field, x, {x[0] + b.to_light[0] * exit, x[1] + b.to_light[1] * exit, x[2] + b.to_light[2] * exit})) {
+            stats.texels_shadowed += 1;
+            continue;
+          }
+        }
+        for (int k = 0; k < 3; ++k) e[std::size_t(k)] += eb[std::size_t(k)];
+      }
       if (gi) {
         const Rgb b = gi(hit[std::size_t(t)], nrm);
         for (int k = 0; k < 3; ++k) e[std::size_t(k)] += b[std::size_t(k)];
@@ -149,6 +211,7 @@ Sh9Rgb relight_probe(const fmt::ProbeGBuffer& g, const Vec3& probe, const LightS
     for (int k = 0; k < 3; ++k) radiance[std::size_t(t * 3 + k)] = l[std::size_t(k)];
   }
   Sh9Rgb sh = project_texels(octahedral_projection(n), radiance.data());
+  for (const AreaLight& a : lights.areas) add_area_light(sh, a, probe, shadows ? &field : nullptr);
   sh_dering(sh);
   return sh;
 }

@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include <limits>
+#include <map>
 #include <cmath>
 #include <cstdio>
 #include <set>
@@ -25,7 +26,9 @@
 #include "probeforge/formats/manifest.h"
 #include "probeforge/runtime/irradiance_sampler.h"
 #include "probeforge/runtime/probe_weights.h"
+#include "probeforge/runtime/probe_relight.h"
 #include "probeforge/runtime/probe_world.h"
+#include "probeforge/runtime/spherical_harmonics.h"
 
 using namespace probeforge;
 using namespace probeforge::bake;
@@ -379,4 +382,153 @@ TEST(ProbeLighting, LightDoesNotLeakThroughAFiveCentimetreWall) {
   const double with = dark_over_lit(true), without = dark_over_lit(false);
   EXPECT_LT(with, 0.05);
   EXPECT_GT(without, 0.05);
+}
+
+namespace {
+
+// A 24 x 24 m floor in the open, nothing above it.
+GltfDocument open_floor() {
+  GltfDocument doc = make_gltf_document();
+  std::vector<Vec3f> p;
+  std::vector<std::uint32_t> idx;
+  append_box(p, idx, {-12, -0.5f, -12}, {12, 0, 12});
+  add_node(doc, "floor", add_triangle_mesh(doc, "floor", p, idx, add_material(doc, "m", {0.5f, 0.5f, 0.5f, 1})));
+  return doc;
+}
+
+// A box-light node: [-1, 1]^3 scaled by `half`, at `center`, light travelling along -Z
+// turned to straight down (a quarter turn about X), with a proxy mesh that must not be baked.
+int add_box_light(GltfDocument& doc, const Vec3d& center, const Vec3d& half, const nlohmann::json& box_light) {
+  std::vector<Vec3f> p;
+  std::vector<std::uint32_t> idx;
+  append_box(p, idx, {-1, -1, -1}, {1, 1, 1});
+  const int node = add_node(doc, "box_light", add_triangle_mesh(doc, "proxy", p, idx), center, -1,
+                            {{"box_light", box_light}});
+  const double s = std::sqrt(0.5);
+  doc.json["nodes"][std::size_t(node)]["rotation"] = {-s, 0, 0, s};  // -Z -> -Y
+  doc.json["nodes"][std::size_t(node)]["scale"] = {half[0], half[2], half[1]};  // local Z becomes world Y
+  return node;
+}
+
+}  // namespace
+
+TEST(ProbeLighting, ABoxLightOverTheWholeSceneBakesLikeTheSameSun) {
+  // On an open floor nothing shadows anything: a box light filling the scene, shining
+  // straight down with irradiance 3, gives the probes what a sun overhead of 3 gives.
+  TempDir a, b;
+  const GltfDocument sun_doc = open_floor();
+  GltfDocument box_doc = open_floor();
+  add_box_light(box_doc, {0, 5, 0}, {30, 30, 30}, {{"irradiance", 3.0}, {"color", {1.0, 0.5, 0.25}}});
+  const BakeResult rs = bake_in(sun_doc, a, {{"sun", {{"direction", {0, 1, 0}}, {"illuminance", 3.0}, {"color", {1.0, 0.5, 0.25}}}},
+                                             {"bounces", 1}});
+  const BakeResult rb = bake_in(box_doc, b, {{"bounces", 1}});
+  // The proxy cube was not baked: both scenes have the floor's 12 triangles only.
+  EXPECT_EQ(rs.report["scene"]["triangles"], rb.report["scene"]["triangles"]);
+  const auto fa = chunk_files(a), fb = chunk_files(b);
+  ASSERT_EQ(fa.size(), fb.size());
+  for (std::size_t c = 0; c < fa.size(); ++c) {
+    formats::ChunkView va, vb;
+    ASSERT_TRUE(formats::read_chunk(fa[c], {}, va));
+    ASSERT_TRUE(formats::read_chunk(fb[c], {}, vb));
+    ASSERT_EQ(va.sh.size(), vb.sh.size());
+    for (std::size_t i = 0; i < va.sh.size(); ++i)
+      for (int k = 0; k < 27; ++k)
+        ASSERT_NEAR(vb.sh[i].coeff[k], va.sh[i].coeff[k], 1e-4 + 1e-4 * std::fabs(va.sh[i].coeff[k % 3])) << i << " " << k;
+  }
+  EXPECT_GT(pass(rb, "lighting")["texels_lit_by_local_lights"].get<std::uint64_t>(), 0u);
+}
+
+TEST(ProbeLighting, BadBoxLightExtrasNameTheNode) {
+  for (const auto& [extras, message] :
+       {std::pair{nlohmann::json{{"color", {1, 1, 1}}}, "node 1 'box_light': extras.box_light: needs a number \"irradiance\""},
+        std::pair{nlohmann::json{{"irradiance", -2}}, "node 1 'box_light': extras.box_light: irradiance must be a number"},
+        std::pair{nlohmann::json{{"irradiance", 1}, {"color", {1, "red", 1}}}, "node 1 'box_light': extras.box_light: color must be"}}) {
+    TempDir dir;
+    GltfDocument doc = open_floor();
+    add_box_light(doc, {0, 5, 0}, {3, 3, 3}, extras);
+    try {
+      bake_in(doc, dir, {});
+      ADD_FAILURE() << message;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(message), std::string::npos) << e.what();
+    }
+    EXPECT_FALSE(std::filesystem::exists(dir / "out"));
+  }
+}
+
+TEST(ProbeLighting, AGiOnlyAreaLightReachesTheProbesButNoSurfaceDirectly) {
+  // A 4 x 4 m ceiling panel at y = 6 over the open floor, facing down. With bounces 0 the
+  // probes under its centre hold the panel's SH as a dense quadrature gives it (then de-ringed, as
+  // every probe is): within 2% facing up. No surface is lit by the panel directly, so
+  // facing down the probes see only the panel's own L2 tail; with bounces 1 the floor is
+  // lit through the probes and they see it.
+  auto bake_with = [&](int bounces, TempDir& dir) {
+    return bake_in(open_floor(), dir,
+                   {{"bounces", bounces},
+                    {"bounds", {{"min", {-12, -1, -12}}, {"max", {12, 8, 12}}}},
+                    {"area_lights", {{{"center", {0, 6, 0}}, {"size", {4, 4}}, {"radiance", {5, 5, 5}},
+                                      {"rotation", {-std::sqrt(0.5), 0, 0, std::sqrt(0.5)}}}}}});
+  };
+  auto quadrature_sh = [](const std::array<double, 3>& x) {
+    runtime::Sh9Rgb sh;
+    const int n = 256;
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i) {
+        const double d[3] = {-2 + 4.0 * (i + 0.5) / n - x[0], 6 - x[1], -2 + 4.0 * (j + 0.5) / n - x[2]};
+        const double r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2], r = std::sqrt(r2);
+        const float e = float(5.0 * (16.0 / (n * n)) * (d[1] / r) / r2);
+        runtime::sh_add_directional(sh, {float(d[0] / r), float(d[1] / r), float(d[2] / r)}, {e, e, e});
+      }
+    runtime::sh_dering(sh);
+    return sh;
+  };
+  TempDir d0, d1;
+  const BakeResult r0 = bake_with(0, d0);
+  bake_with(1, d1);
+  EXPECT_NE(r0.report["plan"].dump().find("1 GI-only area light in the settings"), std::string::npos);
+  std::map<std::array<std::int32_t, 3>, double> down0;
+  for (TempDir* dir : {&d0, &d1}) {
+    int checked = 0;
+    for (const auto& file : chunk_files(*dir)) {
+      formats::ChunkView v;
+      ASSERT_TRUE(formats::read_chunk(file, {}, v));
+      const double cell_m = 64.0 / double(1u << v.info.lattice_depth);
+      for (std::size_t i = 0; i < v.probes.size(); ++i) {
+        const formats::Probe& p = v.probes[i];
+        const std::array<double, 3> x{cell_m * p.lattice[0] + p.offset_m[0], cell_m * p.lattice[1] + p.offset_m[1],
+                                      cell_m * p.lattice[2] + p.offset_m[2]};
+        // The column under the panel's centre: off it, a probe on the face of a coarser cell
+        // takes the mean of that face's corners (the seam-free constraint), not its own light.
+        if (std::fabs(x[0]) > 1e-3 || std::fabs(x[2]) > 1e-3 || x[1] < 0.5 || x[1] > 5) continue;
+        const runtime::Sh9Rgb sh = runtime::decode_sh(v.sh[i]);
+        const double down = runtime::sh_irradiance(sh, {0, -1, 0})[0];
+        if (dir == &d0) {
+          const double expect = runtime::sh_irradiance(quadrature_sh(x), {0, 1, 0})[0];
+          EXPECT_NEAR(runtime::sh_irradiance(sh, {0, 1, 0})[0], expect, 0.02 * expect) << x[0] << "," << x[1] << "," << x[2];
+          down0[{p.lattice[0], p.lattice[1], p.lattice[2]}] = down;
+        } else {
+          EXPECT_GT(down, 3 * down0.at({p.lattice[0], p.lattice[1], p.lattice[2]}) + 0.1);
+        }
+        ++checked;
+      }
+    }
+    EXPECT_GT(checked, 2);
+  }
+}
+
+TEST(ProbeLighting, AreaLightSettingsAreChecked) {
+  TempDir dir;
+  std::vector<std::string> warnings;
+  for (const auto& [v, message] :
+       {std::pair{nlohmann::json::array({{{"center", {0, 1, 0}}, {"size", {1, 1}}}}), "area_lights[0]: needs \"center\", \"size\" and \"radiance\""},
+        std::pair{nlohmann::json::array({{{"center", {0, 1, 0}}, {"size", {0, 1}}, {"radiance", {1, 1, 1}}}}), "area_lights[0].size: must be two positive numbers"},
+        std::pair{nlohmann::json::array({{{"center", {0, 1, 0}}, {"size", {1, 1}}, {"radiance", {1, -1, 1}}}}), "area_lights[0].radiance: must be an array of 3 non-negative"},
+        std::pair{nlohmann::json{{"center", {0, 1, 0}}}, "area_lights: must be an array"}}) {
+    try {
+      parse_settings({{"scene", "s.glb"}, {"area_lights", v}}, "t.json", dir.path(), warnings);
+      ADD_FAILURE() << message;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(message), std::string::npos) << e.what();
+    }
+  }
 }

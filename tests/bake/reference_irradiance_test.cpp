@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "../support/scene_builder.h"
 
 using namespace probeforge;
@@ -68,4 +70,50 @@ TEST(ReferenceIrradiance, ShadowedSunAndPointLight) {
   const double e = reference_irradiance(rays, lamp, {50, 0.01, 50}, {0, -1, 0}, o)[0];
   EXPECT_GT(e, 0.5);
   EXPECT_LT(e, 1.0 + 1e-3);
+}
+
+TEST(ReferenceIrradiance, AreaLightSeenWholeMatchesLambertsFormula) {
+  // A 2 x 2 m panel of radiance 3 facing down, 1 m above a point facing up, nothing else:
+  // Lambert's formula for a square of half side 1 at height 1 seen from below its centre is
+  // E = L * 4 * (1 / sqrt(2)) * atan(1 / sqrt(2)) (= 2.0 L * 1.3063...).
+  const Scene s = ground(0.0f);
+  const RayScene rays(s);
+  runtime::LightSet lights;
+  runtime::AreaLight a;
+  a.center = {0, 2, 0};
+  a.axis_u = {1, 0, 0};
+  a.axis_v = {0, 0, 1};
+  a.emit = {0, -1, 0};
+  a.half_size_m = {1, 1};
+  a.radiance = {3, 3, 3};
+  lights.areas.push_back(a);
+  ReferenceOptions o;
+  o.paths = 40000;
+  o.bounces = 1;
+  const double exact = 3.0 * 4 * (1 / std::sqrt(2.0)) * std::atan(1 / std::sqrt(2.0));
+  EXPECT_NEAR(reference_irradiance(rays, lights, {0, 1, 0}, {0, 1, 0}, o)[0], exact, 0.02 * exact);
+  // Above the panel (its unlit side) nothing.
+  EXPECT_EQ(reference_irradiance(rays, lights, {0, 3, 0}, {0, -1, 0}, o)[0], 0.0f);
+}
+
+TEST(ReferenceIrradiance, BoxLightLightsOnlyInsideItsBoxAndIsShadowed) {
+  Scene s = ground(1.0f);
+  probeforge::testing::add_box(s, {-5, 2, -5}, {5, 2.5, 5});  // a roof over the origin
+  const RayScene rays(s);
+  runtime::LightSet lights;
+  runtime::BoxLight b;
+  b.center = {100, 5, 100};
+  b.half_extents_m = {20, 10, 20};
+  b.to_light = {0, 1, 0};
+  b.irradiance = {2, 2, 2};
+  lights.boxes.push_back(b);
+  b.center = {0, 5, 0};  // a second box over the roof: the ground under it is in shadow
+  lights.boxes.push_back(b);
+  ReferenceOptions o;
+  o.paths = 4000;
+  o.bounces = 1;
+  // Ground lit with 2 inside the first box reflects 2 / pi: a downward point sees 2.
+  EXPECT_NEAR(reference_irradiance(rays, lights, {100, 0.5, 100}, {0, -1, 0}, o)[0], 2.0, 0.02);
+  EXPECT_LT(reference_irradiance(rays, lights, {0, 0.05, 0}, {0, -1, 0}, o)[0], 0.02);
+  EXPECT_LT(reference_irradiance(rays, lights, {200, 0.5, 200}, {0, -1, 0}, o)[0], 1e-6);  // outside both
 }

@@ -43,6 +43,16 @@ struct SunSettings {
   double illuminance = 1.0;  // irradiance on a surface facing the sun
 };
 
+// A GI-only area light: a rectangle of size[0] x size[1] m in its local XY plane, centred
+// on `center`, turned by `rotation`, emitting `radiance` from the side its local -Z faces
+// (glTF's light axis). Its light reaches the probes, never a G-buffer texel directly.
+struct AreaLightSettings {
+  Vec3d center{0, 0, 0};
+  std::array<double, 2> size_m{1, 1};
+  std::array<double, 4> rotation{0, 0, 0, 1};
+  Vec3f radiance{0, 0, 0};
+};
+
 struct SkySettings {
   enum class Kind { none, constant, gradient, exr };
   Kind kind = Kind::none;
@@ -68,7 +78,8 @@ struct BakeSettings {
   bool sound = false;  // bake the data for sound occlusion queries
   bool irradiance_map = false;  // store PROBE_IRRADIANCE
   bool dominant_light = false;  // store PROBE_DOMINANT_LIGHT
-  bool local_light_shadows = true;  // shadow point and spot lights by the probes' depths
+  bool local_light_shadows = true;
+  std::vector<AreaLightSettings> area_lights;  // shadow point and spot lights by the probes' depths
 };
 
 // Smallest finest-cell edge a bake accepts: 64 m / 2^8, the deepest cell LUT format v1

@@ -59,10 +59,34 @@ struct LocalLight {
   float cos_inner = 1, cos_outer = 0;
 };
 
+// A box light: a directional light confined to an oriented box (a shaft of light through a
+// window, a stage light). A point x inside the box (faces included) with normal n receives
+// irradiance * max(0, n . to_light), shadowed like a local light (depth_map_shadow.h) along
+// the segment from x to where the ray x + t to_light leaves the box.
+struct BoxLight {
+  Vec3 center{0, 0, 0};
+  std::array<std::array<float, 3>, 3> axis{{{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}};  // unit, orthogonal
+  std::array<float, 3> half_extents_m{0, 0, 0};
+  std::array<float, 3> to_light{0, 1, 0};  // unit: against the way the light travels
+  Rgb irradiance{0, 0, 0};                 // on a surface facing the light, colour included
+};
+
+// A GI-only area light: a one-sided rectangle of constant radiance, added to the probes' SH
+// by area_light_sh.h and never to a G-buffer texel (surfaces are not lit by it directly).
+struct AreaLight {
+  Vec3 center{0, 0, 0};
+  std::array<float, 3> axis_u{1, 0, 0}, axis_v{0, 1, 0};  // unit, orthogonal: the rectangle's sides
+  std::array<float, 2> half_size_m{0.5f, 0.5f};
+  std::array<float, 3> emit{0, 0, -1};  // unit normal of the lit side
+  Rgb radiance{0, 0, 0};
+};
+
 struct LightSet {
   SkyLight sky;
   SunLight sun;
   std::vector<LocalLight> locals;
+  std::vector<BoxLight> boxes;
+  std::vector<AreaLight> areas;
   bool local_light_shadows = true;  // shadow local lights by the probe's depths (depth_map_shadow.h)
 };
 
@@ -71,6 +95,11 @@ Rgb sky_radiance(const SkyLight& sky, const std::array<float, 3>& direction);
 // Irradiance at a point with normal n from the sun (times sun_visibility) and local lights.
 Rgb direct_irradiance(const LightSet& lights, const Vec3& x, const std::array<float, 3>& n, float sun_visibility,
                       const std::vector<std::uint32_t>& local_indices);
+
+// A box light at x with normal n, unshadowed (0 outside the box).
+Rgb box_light_irradiance(const BoxLight& box, const Vec3& x, const std::array<float, 3>& n);
+// How far x + t to_light stays in the box (0 when x is outside it).
+double box_light_exit_distance(const BoxLight& box, const Vec3& x);
 
 struct RelightStats {
   std::uint64_t texels_lit_by_locals = 0;  // texel x light pairs that were evaluated
