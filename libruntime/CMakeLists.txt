@@ -3,6 +3,7 @@ add_library(probeforge_runtime STATIC
   src/area_light_sh.cpp
   src/baked_folder.cpp
   src/c_api.cpp
+  src/cone_visibility.cpp
   src/depth_map_shadow.cpp
   src/environment_sky.cpp
   src/irradiance_sampler.cpp
