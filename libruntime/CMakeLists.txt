@@ -11,6 +11,7 @@ add_library(probeforge_runtime STATIC
   src/probe_relight.cpp
   src/probe_weights.cpp
   src/probe_world.cpp
+  src/sound_occlusion.cpp
   src/spherical_harmonics.cpp)
 add_library(probeforge::runtime ALIAS probeforge_runtime)
 set_target_properties(probeforge_runtime PROPERTIES EXPORT_NAME runtime OUTPUT_NAME probeforge_runtime

@@ -28,6 +28,7 @@ probeforge_test(runtime_tests
   runtime/depth_map_shadow_test.cpp
   runtime/environment_sky_test.cpp
   runtime/probe_world_test.cpp
+  runtime/sound_occlusion_test.cpp
   runtime/spherical_harmonics_test.cpp)
 # The runtime itself links formats only; its tests bake real scenes to sample.
 target_link_libraries(runtime_tests PRIVATE probeforge::runtime probeforge::bake Threads::Threads)

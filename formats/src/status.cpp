@@ -17,6 +17,8 @@ const char* error_code_name(ErrorCode code) {
     case ErrorCode::bad_section_size: return "bad_section_size";
     case ErrorCode::bad_value: return "bad_value";
     case ErrorCode::bad_name: return "bad_name";
+    case ErrorCode::missing_channel: return "missing_channel";
+    case ErrorCode::not_resident: return "not_resident";
   }
   return "unknown";
 }

@@ -151,7 +151,8 @@ BakeResult run_bake(const BakeSettings& settings, const BakeOptions& options) {
 
   t = Clock::now();
   AssemblyStats assembly;
-  if (!lights.locals.empty()) channel_mask |= formats::kChannelLocalLights;
+  if (!lights.locals.empty() || !lights.boxes.empty() || !lights.areas.empty()) channel_mask |= formats::kChannelLocalLights;
+  if (plan.enabled(formats::kChannelSound)) channel_mask |= formats::kChannelSound;
   if (has_any_light(lights) && settings.bounces > 0) channel_mask |= formats::kChannelBounces;
   if (has_any_light(lights) && settings.irradiance_map) channel_mask |= formats::kChannelIrradianceMap;
   if (has_any_light(lights) && settings.dominant_light) channel_mask |= formats::kChannelDominantLight;

@@ -21,6 +21,8 @@ enum class ErrorCode {
   bad_section_size,     // element size or count disagree with the spec
   bad_value,            // a value inside a section breaks an invariant (index, NaN, ...)
   bad_name,             // a manifest names a file that would leave its folder
+  missing_channel,      // a query needs data the bake did not store (e.g. sound)
+  not_resident,         // a query at a position no resident chunk covers
 };
 
 const char* error_code_name(ErrorCode code);
