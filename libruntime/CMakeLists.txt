@@ -9,6 +9,7 @@ add_library(probeforge_runtime STATIC
   src/irradiance_sampler.cpp
   src/octahedral_projection.cpp
   src/probe_relight.cpp
+  src/probe_slots.cpp
   src/probe_weights.cpp
   src/probe_world.cpp
   src/sound_occlusion.cpp

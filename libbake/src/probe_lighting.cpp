@@ -11,6 +11,7 @@
 #include "probeforge/bake/error.h"
 #include "probeforge/formats/half.h"
 #include "probeforge/formats/octahedral.h"
+#include "probeforge/runtime/probe_slots.h"
 #include "probeforge/runtime/probe_weights.h"
 #include "probeforge/runtime/probe_world.h"
 #include "probeforge/runtime/spherical_harmonics.h"
@@ -132,136 +133,38 @@ void light_chunks(std::vector<formats::ChunkData>& chunks, const runtime::LightS
                   bool irradiance_map, bool dominant_light, LightingStats& stats) {
   // The runtime's view of these chunks, for sampling bounce light with the runtime weights.
   runtime::WorldSnapshot world;
-  std::vector<std::shared_ptr<runtime::LoadedChunk>> loaded;
-  std::unordered_map<const runtime::LoadedChunk*, std::size_t> chunk_index;
+  std::vector<const runtime::LoadedChunk*> loaded;
   for (std::size_t c = 0; c < chunks.size(); ++c) {
     auto lc = std::make_shared<runtime::LoadedChunk>();
     lc->bytes = formats::encode_chunk(chunks[c]);
     if (formats::Status s = formats::read_chunk(lc->bytes, {false}, lc->view); !s)
       throw Error("internal: a chunk the bake assembled does not parse: " + s.message);
     world.lattice_depth = chunks[c].info.lattice_depth;
-    world.chunks[{chunks[c].info.coord[0], chunks[c].info.coord[1], chunks[c].info.coord[2]}] = lc;
-    chunk_index[lc.get()] = c;
-    loaded.push_back(lc);
+    loaded.push_back(lc.get());
+    world.chunks[{chunks[c].info.coord[0], chunks[c].info.coord[1], chunks[c].info.coord[2]}] = std::move(lc);
   }
-  // One lighting slot per distinct probe (lattice key), shared by every chunk storing it.
-  std::map<std::array<std::int32_t, 3>, std::uint32_t> slot_of;
-  std::vector<std::vector<std::uint32_t>> slot_in_chunk(chunks.size());
-  struct Slot {
-    const formats::ProbeGBuffer* gbuffer;
-    runtime::Vec3 position;
-  };
-  std::vector<Slot> slots;
-  for (std::size_t c = 0; c < chunks.size(); ++c) {
-    const double cell_m = 64.0 / double(1u << chunks[c].info.lattice_depth);
-    for (std::size_t i = 0; i < chunks[c].probes.size(); ++i) {
-      const formats::Probe& p = chunks[c].probes[i];
-      const std::array<std::int32_t, 3> key{p.lattice[0], p.lattice[1], p.lattice[2]};
-      auto [it, inserted] = slot_of.try_emplace(key, std::uint32_t(slots.size()));
-      if (inserted)
-        slots.push_back({&chunks[c].gbuffers[i],
-                         {cell_m * p.lattice[0] + p.offset_m[0], cell_m * p.lattice[1] + p.offset_m[1],
-                          cell_m * p.lattice[2] + p.offset_m[2]}});
-      slot_in_chunk[c].push_back(it->second);
-    }
-  }
-  // Hanging probes: a corner of a fine cell on a face or edge of a coarser neighbour. The
-  // coarse side interpolates its own corners there, so the hanging probe takes exactly that
-  // interpolation (the mean of the coarse cell's valid corners on that face or edge: with
-  // 2:1 balance it sits at their midpoint), and irradiance is continuous across the level
-  // transition. Found by looking up the cells just around each probe, in every chunk.
-  struct Constraint {
-    std::uint32_t slot;
-    std::vector<std::uint32_t> from;
-  };
-  std::vector<Constraint> constraints;
-  {
-    std::map<std::array<std::int32_t, 3>, const runtime::LoadedChunk*> any_chunk_of;
-    for (std::size_t c = 0; c < chunks.size(); ++c)
-      for (const formats::Probe& p : chunks[c].probes) any_chunk_of.try_emplace({p.lattice[0], p.lattice[1], p.lattice[2]}, loaded[c].get());
-    const std::uint32_t depth = world.lattice_depth;
-    const double cell_m = 64.0 / double(1u << depth);
-    for (const auto& [key, slot] : slot_of) {
-      std::map<std::pair<const runtime::LoadedChunk*, std::uint32_t>, bool> seen;
-      Constraint con{slot, {}};
-      for (int corner = 0; corner < 8 && con.from.empty(); ++corner) {
-        const runtime::Vec3 probe_point{(key[0] + ((corner & 1) ? 0.25 : -0.25)) * cell_m,
-                                        (key[1] + ((corner & 2) ? 0.25 : -0.25)) * cell_m,
-                                        (key[2] + ((corner & 4) ? 0.25 : -0.25)) * cell_m};
-        runtime::CellLocation loc;
-        if (!runtime::locate_cell(world, probe_point, loc)) continue;
-        if (!seen.emplace(std::pair{loc.chunk, loc.cell}, true).second) continue;
-        const formats::ChunkView& v = loc.chunk->view;
-        const formats::Cell& cell = v.cells[loc.cell];
-        const std::int64_t edge = std::int64_t(1) << (depth - cell.level);
-        std::int64_t lo[3];
-        bool is_corner = true;
-        for (int a = 0; a < 3; ++a) {
-          lo[a] = std::int64_t(v.info.coord[a]) * (std::int64_t(1) << depth) + cell.lattice_min[a];
-          is_corner = is_corner && (key[std::size_t(a)] == lo[a] || key[std::size_t(a)] == lo[a] + edge);
-        }
-        if (is_corner) continue;
-        // The corners of `cell` on the smallest face or edge that holds the probe.
-        const std::size_t ci = chunk_index.at(loc.chunk);
-        for (int k = 0; k < 8; ++k) {
-          bool on = true;
-          for (int a = 0; a < 3; ++a) {
-            const bool high = (k >> a) & 1;
-            if (key[std::size_t(a)] == lo[a] && high) on = false;
-            if (key[std::size_t(a)] == lo[a] + edge && !high) on = false;
-          }
-          const std::uint32_t p = v.cell_probes[loc.cell].probe[k];
-          if (on && p != formats::kInvalidIndex) con.from.push_back(slot_in_chunk[ci][p]);
-        }
-      }
-      if (!con.from.empty()) constraints.push_back(std::move(con));
-    }
-  }
-  stats.hanging_probes = constraints.size();
-  auto apply_constraints = [&](std::vector<runtime::Sh9Rgb>& sh) {
-    // Coarse corners may hang on coarser cells in turn: a few rounds settle the chain.
-    for (int round = 0; round < 4; ++round)
-      for (const Constraint& con : constraints) {
-        runtime::Sh9Rgb mean;
-        for (std::uint32_t f : con.from)
-          for (int i = 0; i < runtime::kShCoefficients; ++i)
-            for (int k = 0; k < 3; ++k) mean.c[std::size_t(i)][std::size_t(k)] += sh[f].c[std::size_t(i)][std::size_t(k)] / float(con.from.size());
-        sh[con.slot] = mean;
-      }
-  };
-
-  // Pass 0 is what the probes see directly: the sky, and GI-only area lights.
-  runtime::LightSet seen_directly;
-  seen_directly.sky = lights.sky;
-  seen_directly.areas = lights.areas;
-  seen_directly.local_light_shadows = lights.local_light_shadows;
-  std::vector<runtime::Sh9Rgb> previous(slots.size()), current(slots.size());
+  // The same slots, hanging probes and bounce sampling the runtime relighter uses.
+  const runtime::ProbeSlots slots = runtime::build_probe_slots(world);
+  stats.hanging_probes = slots.hanging.size();
+  const runtime::LightSet first_pass = runtime::seen_directly(lights);
+  std::vector<runtime::Sh9Rgb> previous(slots.slots.size()), current(slots.slots.size());
   std::atomic<std::uint64_t> lit{0}, culled{0}, shadowed{0}, gi_samples{0};
   for (int pass = 0; pass <= bounces; ++pass) {
-    const runtime::LightSet& pass_lights = pass == 0 ? seen_directly : lights;
+    const runtime::LightSet& pass_lights = pass == 0 ? first_pass : lights;
     runtime::GiIrradiance gi;
     if (pass > 0)
       gi = [&](const runtime::Vec3& x, const std::array<float, 3>& n) {
         gi_samples.fetch_add(1, std::memory_order_relaxed);
-        const runtime::ProbeWeights w = runtime::probe_weights(world, x, n, {});
-        runtime::Rgb e{0, 0, 0};
-        for (int t = 0; t < w.count; ++t) {
-          const runtime::ProbeTap& tap = w.taps[std::size_t(t)];
-          const std::uint32_t slot = slot_in_chunk[chunk_index.at(tap.chunk)][tap.probe];
-          const auto v = runtime::sh_irradiance_unclamped(previous[slot], n);
-          for (int k = 0; k < 3; ++k) e[std::size_t(k)] += tap.weight * v[std::size_t(k)];
-        }
-        for (float& v : e) v = std::fmax(v, 0.0f);
-        return e;
+        return runtime::slot_irradiance(world, slots, previous, x, n);
       };
-    tbb::parallel_for(std::size_t(0), slots.size(), [&](std::size_t s) {
+    tbb::parallel_for(std::size_t(0), slots.slots.size(), [&](std::size_t s) {
       runtime::RelightStats rs;
-      current[s] = runtime::relight_probe(*slots[s].gbuffer, slots[s].position, pass_lights, gi, rs);
+      current[s] = runtime::relight_probe(*slots.slots[s].gbuffer, slots.slots[s].position, pass_lights, gi, rs);
       lit.fetch_add(rs.texels_lit_by_locals, std::memory_order_relaxed);
       culled.fetch_add(rs.lights_culled, std::memory_order_relaxed);
       shadowed.fetch_add(rs.texels_shadowed, std::memory_order_relaxed);
     });
-    apply_constraints(current);
+    runtime::apply_hanging_probes(slots, current);
     std::swap(previous, current);
     stats.passes += 1;
   }
@@ -271,7 +174,7 @@ void light_chunks(std::vector<formats::ChunkData>& chunks, const runtime::LightS
     if (irradiance_map) chunks[c].irradiance.resize(n);
     if (dominant_light) chunks[c].dominant_light.resize(n);
     for (std::size_t i = 0; i < n; ++i) {
-      const runtime::Sh9Rgb& sh = previous[slot_in_chunk[c][i]];
+      const runtime::Sh9Rgb& sh = previous[slots.slot_of_probe.at(loaded[c])[i]];
       chunks[c].sh[i] = runtime::encode_sh(sh);
       if (irradiance_map)
         for (int t = 0; t < 256; ++t) {

@@ -1,0 +1,56 @@
+// The lighting state of a set of resident chunks, shared by the bake's bounce loop and the
+// runtime relighter so both compute the same thing:
+//
+// - one slot per distinct probe (lattice key): a probe on a chunk border, stored in both
+//   chunks, is lit once and so stored bit for bit alike;
+// - hanging probes (a corner of a fine cell on a face or edge of a coarser neighbour, in the
+//   same chunk or the next): after every lighting pass each takes the mean of the coarse
+//   cell's valid corners on that face or edge, which is what the coarse side interpolates
+//   there, so irradiance is continuous across every 2:1 transition and chunk border;
+// - bounce light at a G-buffer hit: the slots' irradiance sampled with the runtime's weights
+//   (probe_weights.h), clamped at zero.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <unordered_map>
+#include <vector>
+
+#include "probeforge/runtime/probe_relight.h"
+#include "probeforge/runtime/probe_world.h"
+#include "probeforge/runtime/spherical_harmonics.h"
+
+namespace probeforge::runtime {
+
+struct ProbeSlot {
+  const formats::ProbeGBuffer* gbuffer = nullptr;
+  Vec3 position{0, 0, 0};
+  std::array<std::int32_t, 3> lattice{0, 0, 0};  // world lattice key
+};
+
+struct HangingProbe {
+  std::uint32_t slot = 0;
+  std::vector<std::uint32_t> from;  // slots whose mean it takes
+};
+
+struct ProbeSlots {
+  std::vector<ProbeSlot> slots;
+  std::unordered_map<const LoadedChunk*, std::vector<std::uint32_t>> slot_of_probe;  // per chunk, per probe index
+  std::vector<HangingProbe> hanging;
+};
+
+// Slots in the snapshot's chunk order (by coordinate), then probe order.
+ProbeSlots build_probe_slots(const WorldSnapshot& world);
+
+// Sets every hanging probe's SH to its coarse face's mean (4 rounds, for chains of them).
+void apply_hanging_probes(const ProbeSlots& slots, std::vector<Sh9Rgb>& sh);
+
+// Irradiance at x with normal n from the slots' SH, weighted as the sampler weights probes.
+Rgb slot_irradiance(const WorldSnapshot& world, const ProbeSlots& slots, const std::vector<Sh9Rgb>& sh, const Vec3& x,
+                    const std::array<float, 3>& n);
+
+// What a probe sees without any surface lit: the sky and the GI-only area lights (the
+// lights of bounce pass 0).
+LightSet seen_directly(const LightSet& lights);
+
+}  // namespace probeforge::runtime

@@ -1,0 +1,110 @@
+#include "probeforge/runtime/probe_slots.h"
+
+#include <cmath>
+#include <map>
+
+#include "probeforge/runtime/probe_weights.h"
+
+namespace probeforge::runtime {
+
+namespace fmt = probeforge::formats;
+
+ProbeSlots build_probe_slots(const WorldSnapshot& world) {
+  ProbeSlots out;
+  std::map<std::array<std::int32_t, 3>, std::uint32_t> slot_of;
+  std::map<std::array<std::int32_t, 3>, const LoadedChunk*> any_chunk_of;
+  const std::uint32_t depth = world.lattice_depth;
+  const double cell_m = 64.0 / double(std::int64_t(1) << depth);
+  for (const auto& [coord, chunk] : world.chunks) {
+    const fmt::ChunkView& v = chunk->view;
+    std::vector<std::uint32_t>& of = out.slot_of_probe[chunk.get()];
+    of.reserve(v.probes.size());
+    for (std::size_t i = 0; i < v.probes.size(); ++i) {
+      const fmt::Probe& p = v.probes[i];
+      const std::array<std::int32_t, 3> key{p.lattice[0], p.lattice[1], p.lattice[2]};
+      auto [it, inserted] = slot_of.try_emplace(key, std::uint32_t(out.slots.size()));
+      if (inserted) {
+        out.slots.push_back({&v.gbuffers[i],
+                             {cell_m * p.lattice[0] + p.offset_m[0], cell_m * p.lattice[1] + p.offset_m[1],
+                              cell_m * p.lattice[2] + p.offset_m[2]},
+                             key});
+        any_chunk_of.emplace(key, chunk.get());
+      }
+      of.push_back(it->second);
+    }
+  }
+  // Hanging probes: look up the cells just around each probe, in every chunk.
+  for (const auto& [key, slot] : slot_of) {
+    std::map<std::pair<const LoadedChunk*, std::uint32_t>, bool> seen;
+    HangingProbe h{slot, {}};
+    for (int corner = 0; corner < 8 && h.from.empty(); ++corner) {
+      const Vec3 probe_point{(key[0] + ((corner & 1) ? 0.25 : -0.25)) * cell_m, (key[1] + ((corner & 2) ? 0.25 : -0.25)) * cell_m,
+                             (key[2] + ((corner & 4) ? 0.25 : -0.25)) * cell_m};
+      CellLocation loc;
+      if (!locate_cell(world, probe_point, loc)) continue;
+      if (!seen.emplace(std::pair{loc.chunk, loc.cell}, true).second) continue;
+      const fmt::ChunkView& v = loc.chunk->view;
+      const fmt::Cell& cell = v.cells[loc.cell];
+      const std::int64_t edge = std::int64_t(1) << (depth - cell.level);
+      std::int64_t lo[3];
+      bool is_corner = true;
+      for (int a = 0; a < 3; ++a) {
+        lo[a] = std::int64_t(v.info.coord[a]) * (std::int64_t(1) << depth) + cell.lattice_min[a];
+        is_corner = is_corner && (key[std::size_t(a)] == lo[a] || key[std::size_t(a)] == lo[a] + edge);
+      }
+      if (is_corner) continue;
+      // The corners of `cell` on the smallest face or edge that holds the probe.
+      const std::vector<std::uint32_t>& of = out.slot_of_probe.at(loc.chunk);
+      for (int k = 0; k < 8; ++k) {
+        bool on = true;
+        for (int a = 0; a < 3; ++a) {
+          const bool high = (k >> a) & 1;
+          if (key[std::size_t(a)] == lo[a] && high) on = false;
+          if (key[std::size_t(a)] == lo[a] + edge && !high) on = false;
+        }
+        const std::uint32_t p = v.cell_probes[loc.cell].probe[k];
+        if (on && p != fmt::kInvalidIndex) h.from.push_back(of[p]);
+      }
+    }
+    if (!h.from.empty()) out.hanging.push_back(std::move(h));
+  }
+  return out;
+}
+
+void apply_hanging_probes(const ProbeSlots& slots, std::vector<Sh9Rgb>& sh) {
+  // Coarse corners may hang on coarser cells in turn: a few rounds settle the chain.
+  for (int round = 0; round < 4; ++round)
+    for (const HangingProbe& h : slots.hanging) {
+      Sh9Rgb mean;
+      for (std::uint32_t f : h.from)
+        for (int i = 0; i < kShCoefficients; ++i)
+          for (int k = 0; k < 3; ++k)
+            mean.c[std::size_t(i)][std::size_t(k)] += sh[f].c[std::size_t(i)][std::size_t(k)] / float(h.from.size());
+      sh[h.slot] = mean;
+    }
+}
+
+Rgb slot_irradiance(const WorldSnapshot& world, const ProbeSlots& slots, const std::vector<Sh9Rgb>& sh, const Vec3& x,
+                    const std::array<float, 3>& n) {
+  const ProbeWeights w = probe_weights(world, x, n, {});
+  Rgb e{0, 0, 0};
+  for (int t = 0; t < w.count; ++t) {
+    const ProbeTap& tap = w.taps[std::size_t(t)];
+    const auto it = slots.slot_of_probe.find(tap.chunk);
+    if (it == slots.slot_of_probe.end()) continue;
+    const auto v = sh_irradiance_unclamped(sh[it->second[tap.probe]], n);
+    for (int k = 0; k < 3; ++k) e[std::size_t(k)] += tap.weight * v[std::size_t(k)];
+  }
+  for (float& v : e) v = std::fmax(v, 0.0f);
+  return e;
+}
+
+LightSet seen_directly(const LightSet& lights) {
+  LightSet out;
+  out.sky = lights.sky;
+  out.areas = lights.areas;
+  out.local_light_shadows = lights.local_light_shadows;
+  return out;
+}
+
+}  // namespace probeforge::runtime
