@@ -9,6 +9,7 @@ add_library(probeforge_runtime STATIC
   src/irradiance_sampler.cpp
   src/octahedral_projection.cpp
   src/probe_relight.cpp
+  src/probe_relighter.cpp
   src/probe_slots.cpp
   src/probe_weights.cpp
   src/probe_world.cpp
@@ -20,5 +21,5 @@ set_target_properties(probeforge_runtime PROPERTIES EXPORT_NAME runtime OUTPUT_N
 target_include_directories(probeforge_runtime PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(probeforge_runtime PUBLIC probeforge::formats PRIVATE $<BUILD_INTERFACE:probeforge_warnings>)
+target_link_libraries(probeforge_runtime PUBLIC probeforge::formats Threads::Threads PRIVATE $<BUILD_INTERFACE:probeforge_warnings>)
 target_compile_options(probeforge_runtime PRIVATE -fno-exceptions)

@@ -17,8 +17,9 @@ IrradianceSample sample_irradiance(const WorldSnapshot& world, const std::array<
                                          : std::array<float, 3>{0, 1, 0};
   for (int i = 0; i < w.count; ++i) {
     const ProbeTap& tap = w.taps[std::size_t(i)];
-    if (tap.chunk->view.sh.empty()) continue;
-    const std::array<float, 3> e = sh_irradiance_unclamped(decode_sh(tap.chunk->view.sh[tap.probe]), n);
+    const formats::ProbeSh* sh = world.probe_sh(tap.chunk, tap.probe);
+    if (!sh) continue;
+    const std::array<float, 3> e = sh_irradiance_unclamped(decode_sh(*sh), n);
     for (int k = 0; k < 3; ++k) out.rgb[std::size_t(k)] += tap.weight * e[std::size_t(k)];
   }
   for (float& v : out.rgb) v = std::fmax(v, 0.0f);

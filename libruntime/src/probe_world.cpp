@@ -16,11 +16,28 @@ Status ProbeWorld::open(const std::filesystem::path& folder, const LoadOptions& 
   return Status::success();
 }
 
-void ProbeWorld::publish(std::map<ChunkKey, std::shared_ptr<const LoadedChunk>> chunks) {
+void ProbeWorld::publish(std::map<ChunkKey, std::shared_ptr<const LoadedChunk>> chunks,
+                         const std::map<const LoadedChunk*, RelitSh>* relit) {
   auto snap = std::make_shared<WorldSnapshot>();
   snap->lattice_depth = folder_.manifest.lattice_depth;
   snap->chunks = std::move(chunks);
+  // Relit SH carries over for chunks still resident (the same loaded buffer).
+  const auto current = snapshot_.load();
+  for (const auto& [key, chunk] : snap->chunks) {
+    if (relit)
+      if (auto it = relit->find(chunk.get());
+          it != relit->end() && it->second && it->second->size() == chunk->view.probes.size()) {
+        snap->relit_sh[chunk.get()] = it->second;
+        continue;
+      }
+    if (auto it = current->relit_sh.find(chunk.get()); it != current->relit_sh.end()) snap->relit_sh[chunk.get()] = it->second;
+  }
   snapshot_.store(std::move(snap));
+}
+
+void ProbeWorld::publish_relit_sh(const std::map<const LoadedChunk*, RelitSh>& relit) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  publish(snapshot_.load()->chunks, &relit);
 }
 
 Status ProbeWorld::load(const ChunkKey& coord) {

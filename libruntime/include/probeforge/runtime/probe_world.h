@@ -26,13 +26,24 @@ namespace probeforge::runtime {
 
 using ChunkKey = std::array<std::int32_t, 3>;
 
+using RelitSh = std::shared_ptr<const std::vector<formats::ProbeSh>>;
+
 struct WorldSnapshot {
   std::uint32_t lattice_depth = 0;
   std::map<ChunkKey, std::shared_ptr<const LoadedChunk>> chunks;
+  // SH a relighter (probe_relighter.h) published for a resident chunk, one per probe; it
+  // replaces the chunk's PROBE_SH. Absent: the SH as baked.
+  std::map<const LoadedChunk*, RelitSh> relit_sh;
 
   const LoadedChunk* find(const ChunkKey& key) const {
     auto it = chunks.find(key);
     return it == chunks.end() ? nullptr : it->second.get();
+  }
+  // The SH samplers read for a probe: relit if published, else baked; null if neither.
+  const formats::ProbeSh* probe_sh(const LoadedChunk* chunk, std::uint32_t probe) const {
+    if (!relit_sh.empty())
+      if (auto it = relit_sh.find(chunk); it != relit_sh.end() && probe < it->second->size()) return &(*it->second)[probe];
+    return probe < chunk->view.sh.size() ? &chunk->view.sh[probe] : nullptr;
   }
 };
 
@@ -54,10 +65,16 @@ class ProbeWorld {
 
   // What samplers read; never null after open().
   std::shared_ptr<const WorldSnapshot> snapshot() const { return snapshot_.load(); }
+
+  // Publishes relit SH for resident chunks (the relighter's output), keeping what was
+  // published for other chunks; entries for chunks no longer resident are dropped. Relit SH
+  // stays published while its chunk is resident; a chunk loaded again starts as baked.
+  void publish_relit_sh(const std::map<const LoadedChunk*, RelitSh>& relit);
   const BakedFolder& folder() const { return folder_; }
 
  private:
-  void publish(std::map<ChunkKey, std::shared_ptr<const LoadedChunk>> chunks);
+  void publish(std::map<ChunkKey, std::shared_ptr<const LoadedChunk>> chunks,
+               const std::map<const LoadedChunk*, RelitSh>* relit = nullptr);
 
   BakedFolder folder_;
   LoadOptions options_;
