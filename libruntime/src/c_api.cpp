@@ -5,6 +5,7 @@
 #include <string>
 
 #include "probeforge/runtime/irradiance_sampler.h"
+#include "probeforge/runtime/probe_relighter.h"
 #include "probeforge/runtime/probe_world.h"
 #include "probeforge/runtime/probeforge_runtime.h"
 
@@ -14,9 +15,17 @@ struct pf_world {
   mutable std::string last_error;
 };
 
+struct pf_relighter {
+  explicit pf_relighter(pf_world* w, const probeforge::runtime::RelighterSettings& s) : world(w), relighter(w->world, s) {}
+  pf_world* world;
+  probeforge::runtime::ProbeRelighter relighter;
+};
+
 namespace {
 
 using probeforge::formats::ErrorCode;
+
+bool finite3(const float* v) { return std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]); }
 using probeforge::formats::Status;
 
 int code_of(const Status& s) {
@@ -94,6 +103,72 @@ int pf_sample_irradiance_batch(const pf_world* world, const double* positions, c
     for (int k = 0; k < 3; ++k) irradiance_rgb[3 * i + std::size_t(k)] = s.rgb[std::size_t(k)];
     if (status) status[i] = std::uint8_t(s.status);
   }
+  return PF_OK;
+}
+
+int pf_relighter_create(pf_world* world, uint32_t probes_per_update, float blend_seconds, int bounces,
+                        pf_relighter** out) {
+  if (!out) return PF_ERROR_INVALID_ARGUMENT;
+  *out = nullptr;
+  if (!world || !std::isfinite(blend_seconds) || blend_seconds < 0 || bounces < 0 || bounces > 16 ||
+      probes_per_update > (1u << 24))
+    return fail(world, PF_ERROR_INVALID_ARGUMENT, "relighter: blend_seconds >= 0, bounces 0 .. 16, probes_per_update <= 2^24");
+  probeforge::runtime::RelighterSettings s;
+  if (probes_per_update) s.probes_per_update = int(probes_per_update);
+  s.blend_seconds = blend_seconds;
+  s.bounces = bounces;
+  pf_relighter* r = new (std::nothrow) pf_relighter(world, s);
+  if (!r) return PF_ERROR_OUT_OF_MEMORY;
+  *out = r;
+  return PF_OK;
+}
+
+void pf_relighter_destroy(pf_relighter* relighter) { delete relighter; }
+
+int pf_relighter_set_lights(pf_relighter* r, const pf_lights* in) {
+  if (!r || !in) return PF_ERROR_INVALID_ARGUMENT;
+  if (!finite3(in->sky_rgb) || !finite3(in->to_sun) || !finite3(in->sun_irradiance_rgb) ||
+      (in->point_light_count && !in->point_lights))
+    return fail(r->world, PF_ERROR_INVALID_ARGUMENT, "relighter: lights must be finite");
+  probeforge::runtime::LightSet l;
+  if (in->sky_rgb[0] > 0 || in->sky_rgb[1] > 0 || in->sky_rgb[2] > 0) {
+    l.sky.kind = probeforge::runtime::SkyLight::Kind::constant;
+    l.sky.zenith = {in->sky_rgb[0], in->sky_rgb[1], in->sky_rgb[2]};
+  }
+  if (in->has_sun) {
+    l.sun.enabled = true;
+    l.sun.to_sun = {in->to_sun[0], in->to_sun[1], in->to_sun[2]};
+    l.sun.irradiance = {in->sun_irradiance_rgb[0], in->sun_irradiance_rgb[1], in->sun_irradiance_rgb[2]};
+  }
+  for (std::size_t i = 0; i < in->point_light_count; ++i) {
+    const pf_point_light& p = in->point_lights[i];
+    if (!finite3(p.intensity_rgb) || !std::isfinite(p.range_m) || p.range_m < 0 || !std::isfinite(p.position[0]) ||
+        !std::isfinite(p.position[1]) || !std::isfinite(p.position[2]))
+      return fail(r->world, PF_ERROR_INVALID_ARGUMENT, "relighter: point light " + std::to_string(i) + " is not finite");
+    probeforge::runtime::LocalLight ll;
+    ll.position = {p.position[0], p.position[1], p.position[2]};
+    ll.intensity = {p.intensity_rgb[0], p.intensity_rgb[1], p.intensity_rgb[2]};
+    ll.range_m = p.range_m;
+    l.locals.push_back(ll);
+  }
+  r->relighter.set_lights(l);
+  return PF_OK;
+}
+
+int pf_relighter_set_camera(pf_relighter* r, const double position[3], double radius_m, float age_per_second) {
+  if (!r || !position || !std::isfinite(position[0]) || !std::isfinite(position[1]) || !std::isfinite(position[2]) ||
+      !std::isfinite(radius_m) || !std::isfinite(age_per_second))
+    return PF_ERROR_INVALID_ARGUMENT;
+  using probeforge::runtime::AreaOfInterest;
+  r->relighter.set_areas_of_interest({{AreaOfInterest::Kind::camera, {position[0], position[1], position[2]}, radius_m, age_per_second},
+                                      {AreaOfInterest::Kind::background, {0, 0, 0}, 0, 1.0f}});
+  return PF_OK;
+}
+
+int pf_relighter_update(pf_relighter* r, double dt_seconds, uint32_t* out_relit) {
+  if (!r || !std::isfinite(dt_seconds) || dt_seconds < 0) return PF_ERROR_INVALID_ARGUMENT;
+  const probeforge::runtime::RelightUpdate u = r->relighter.update(dt_seconds);
+  if (out_relit) *out_relit = std::uint32_t(u.relit);
   return PF_OK;
 }
 
