@@ -7,6 +7,12 @@ add_executable(probeforge
   probeforge/cli_output.cpp
   probeforge/inspect_command.cpp
   probeforge/sample_command.cpp
+  probeforge/sampler_bench.cpp
   probeforge/validate_command.cpp)
 target_link_libraries(probeforge PRIVATE probeforge::bake probeforge::runtime probeforge::formats
   CLI11::CLI11 nlohmann_json::nlohmann_json TBB::tbb probeforge_warnings)
+# bench --suite sampler runs on Google Benchmark; without it the suite says so.
+if(PROBEFORGE_BUILD_BENCHMARKS)
+  target_link_libraries(probeforge PRIVATE benchmark::benchmark)
+  target_compile_definitions(probeforge PRIVATE PROBEFORGE_HAVE_BENCHMARK)
+endif()

@@ -59,6 +59,19 @@ std::vector<Point> free_space_points(const RayScene& rays, const Scene& scene, i
   return out;
 }
 
+std::vector<runtime::Rgb> path_traced(const RayScene& rays, const runtime::LightSet& lights,
+                                      const std::vector<Point>& points, int bounces, int paths) {
+  std::vector<runtime::Rgb> ref(points.size());
+  tbb::parallel_for(std::size_t(0), points.size(), [&](std::size_t i) {
+    ReferenceOptions ro;
+    ro.paths = paths;
+    ro.bounces = bounces;
+    ro.seed = 1000 + i;
+    ref[i] = reference_irradiance(rays, lights, points[i].x, points[i].n, ro);
+  });
+  return ref;
+}
+
 double percentile(std::vector<double> v, double q) {
   if (v.empty()) return 0;
   std::sort(v.begin(), v.end());
@@ -83,14 +96,7 @@ nlohmann::json benchmark_bake_accuracy(const BakeSettings& base, const std::stri
     auto& ref = reference[bounces];
     if (ref.empty()) {
       if (options.progress) options.progress("reference, bounces " + std::to_string(bounces));
-      ref.resize(points.size());
-      tbb::parallel_for(std::size_t(0), points.size(), [&](std::size_t i) {
-        ReferenceOptions ro;
-        ro.paths = options.reference_paths;
-        ro.bounces = bounces;
-        ro.seed = 1000 + i;
-        ref[i] = reference_irradiance(rays, lights, points[i].x, points[i].n, ro);
-      });
+      ref = path_traced(rays, lights, points, bounces, options.reference_paths);
     }
     return ref;
   };
@@ -171,6 +177,18 @@ nlohmann::json benchmark_bake_accuracy(const BakeSettings& base, const std::stri
                     {"per_point", per_point}});
   }
   return rows;
+}
+
+std::vector<ReferencePoint> reference_points(const BakeSettings& settings, int paths, int max_points) {
+  Scene scene = import_scene_file(settings.scene);
+  (void)plan_bake(scene, settings);
+  const runtime::LightSet lights = collect_lights(scene, settings);
+  const RayScene rays(scene);
+  const std::vector<Point> points = free_space_points(rays, scene, max_points);
+  const std::vector<runtime::Rgb> ref = path_traced(rays, lights, points, settings.bounces, paths);
+  std::vector<ReferencePoint> out;
+  for (std::size_t i = 0; i < points.size(); ++i) out.push_back({points[i].x, points[i].n, ref[i]});
+  return out;
 }
 
 void write_indoor_benchmark_scene(const std::filesystem::path& glb, const std::filesystem::path& settings_json) {

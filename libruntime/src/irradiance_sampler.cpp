@@ -15,14 +15,18 @@ IrradianceSample sample_irradiance(const WorldSnapshot& world, const std::array<
   const float len = std::sqrt(normal[0] * normal[0] + normal[1] * normal[1] + normal[2] * normal[2]);
   const std::array<float, 3> n = len > 0 ? std::array<float, 3>{normal[0] / len, normal[1] / len, normal[2] / len}
                                          : std::array<float, 3>{0, 1, 0};
+  // Irradiance is linear in the SH: blend the taps' coefficients, then evaluate once.
+  Sh9Rgb blended;
+  bool any = false;
   for (int i = 0; i < w.count; ++i) {
     const ProbeTap& tap = w.taps[std::size_t(i)];
     const formats::ProbeSh* sh = world.probe_sh(tap.chunk, tap.probe);
     if (!sh) continue;
-    const std::array<float, 3> e = sh_irradiance_unclamped(decode_sh(*sh), n);
-    for (int k = 0; k < 3; ++k) out.rgb[std::size_t(k)] += tap.weight * e[std::size_t(k)];
+    any = true;
+    for (int c = 0; c < kShCoefficients; ++c)
+      for (int k = 0; k < 3; ++k) blended.c[std::size_t(c)][std::size_t(k)] += tap.weight * sh->coeff[c * 3 + k];
   }
-  for (float& v : out.rgb) v = std::fmax(v, 0.0f);
+  if (any) out.rgb = sh_irradiance(blended, n);
   return out;
 }
 

@@ -12,6 +12,7 @@
 #include "probeforge/bake/error.h"
 #include "probeforge/bake/mesh_import.h"
 #include "probeforge/bake/procedural_scenes.h"
+#include "sampler_bench.h"
 
 namespace probeforge::cli {
 namespace {
@@ -45,8 +46,12 @@ Runner add_bench_command(CLI::App& app, const GlobalOptions& global) {
       "            1..256 and bounces 0..3, baked and sampled at free-space points against a\n"
       "            path-traced reference; on each --scene (settings JSON or glTF) and a generated\n"
       "            indoor scene; writes OUT.json, OUT.csv and OUT.svg (--out).\n"
+      "  sampler   samples per second per core (Google Benchmark, one thread) of single and\n"
+      "            batch calls with and without PCF and the direction weight, each variant's\n"
+      "            irradiance error against the path-traced reference, and chunk load seconds\n"
+      "            per MiB; on the first --scene (default: examples/room.json).\n"
       "Results: one JSON object per measured variant with --json; a table otherwise.");
-  cmd->add_option("--suite", args->suite, "Which benchmark")->check(CLI::IsMember({"capture", "bake"}));
+  cmd->add_option("--suite", args->suite, "Which benchmark")->check(CLI::IsMember({"capture", "bake", "sampler"}));
   cmd->add_option("--out", args->out, "bake suite: prefix of the JSON, CSV and SVG files");
   cmd->add_option("--reference-paths", args->reference_paths, "bake suite: paths per reference point")
       ->check(CLI::Range(16, 1 << 20));
@@ -58,6 +63,30 @@ Runner add_bench_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_option("--min-spacing", args->min_spacing_m, "Finest cell edge limit, metres")->check(CLI::Range(0.25, 64.0));
   cmd->add_option("--repetitions", args->repetitions, "Runs per variant; the best is reported")->check(CLI::Range(1, 100));
   return [args, &global]() {
+    if (args->suite == "sampler") {
+      SamplerBenchOptions o;
+      o.settings = args->scenes.empty() ? std::string("examples/room.json") : args->scenes.front();
+      o.reference_paths = std::min(args->reference_paths, 1 << 14);
+      o.quiet = global.quiet;
+      const nlohmann::json rows = run_sampler_bench(o);
+      if (global.json) {
+        print_json(rows);
+        return kExitOk;
+      }
+      std::printf("%-8s %-5s %-10s %16s %8s %8s\n", "call", "pcf", "direction", "samples/s/core", "median", "p95");
+      for (const auto& r : rows) {
+        if (r.contains("variant")) {
+          std::printf("chunk load: %.2f MiB in %.4f s, %.4f s per MiB\n", r["mib"].get<double>(), r["seconds"].get<double>(),
+                      r["seconds_per_mib"].get<double>());
+          continue;
+        }
+        std::printf("%-8s %-5s %-10s %16.4g %7.1f%% %7.1f%%\n", r["call"].get<std::string>().c_str(),
+                    r["pcf"].get<bool>() ? "on" : "off", r["direction_weight"].get<bool>() ? "on" : "off",
+                    r["samples_per_s_per_core"].get<double>(), 100 * r["median_relative_error"].get<double>(),
+                    100 * r["p95_relative_error"].get<double>());
+      }
+      return kExitOk;
+    }
     if (args->suite == "bake") {
       nlohmann::json rows = nlohmann::json::array();
       const std::filesystem::path work = std::filesystem::temp_directory_path() / ("probeforge_bench_" + std::to_string(::getpid()));

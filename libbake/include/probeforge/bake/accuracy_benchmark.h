@@ -17,6 +17,7 @@
 #include <nlohmann/json.hpp>
 
 #include "probeforge/bake/settings.h"
+#include "probeforge/runtime/probe_relight.h"
 
 namespace probeforge::bake {
 
@@ -33,6 +34,15 @@ struct AccuracyOptions {
 // "baked_luminance", "relative_error"}]}.
 nlohmann::json benchmark_bake_accuracy(const BakeSettings& base, const std::string& scene_name,
                                        const AccuracyOptions& options);
+
+// The table's measuring points for a scene: free-space grid points (normals +Y and +X) with
+// their path-traced irradiance at the settings' bounces.
+struct ReferencePoint {
+  Vec3d position;
+  Vec3f normal;
+  runtime::Rgb irradiance;
+};
+std::vector<ReferencePoint> reference_points(const BakeSettings& settings, int paths, int max_points = 40);
 
 // The generated indoor scene of the table: a 12 x 4 x 8 m room with a skylight, three boxes
 // and a point light, as glTF, and settings with a sky gradient and a sun.
