@@ -93,3 +93,7 @@ add_test(NAME consumer_run COMMAND ${CMAKE_CURRENT_BINARY_DIR}/consumer/stream_a
          ${CMAKE_CURRENT_BINARY_DIR}/consumer_bake)
 set_tests_properties(consumer_run PROPERTIES FIXTURES_REQUIRED "consumer_built;consumer_baked"
                      PASS_REGULAR_EXPRESSION "loaded 2 of 2 chunks")
+add_test(NAME consumer_engine_loop COMMAND ${CMAKE_CURRENT_BINARY_DIR}/consumer/engine_loop
+         ${CMAKE_CURRENT_BINARY_DIR}/consumer_bake ${CMAKE_CURRENT_BINARY_DIR}/engine_loop_slice.png)
+set_tests_properties(consumer_engine_loop PROPERTIES FIXTURES_REQUIRED "consumer_built;consumer_baked"
+                     PASS_REGULAR_EXPRESSION "engine loop: ok")

@@ -8,3 +8,6 @@ add_executable(stream_and_sample main.cpp)
 target_link_libraries(stream_and_sample PRIVATE probeforge::runtime)
 # Engines build without exceptions; libruntime's headers must allow it.
 target_compile_options(stream_and_sample PRIVATE -fno-exceptions)
+add_executable(engine_loop engine_loop.cpp)
+target_link_libraries(engine_loop PRIVATE probeforge::runtime)
+target_compile_options(engine_loop PRIVATE -fno-exceptions)
