@@ -18,10 +18,14 @@ option(PROBEFORGE_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(PROBEFORGE_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 option(PROBEFORGE_SANITIZE "Build everything with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(PROBEFORGE_FUZZ "Build the libFuzzer targets in tests/fuzz (needs clang)" OFF)
+# ThreadSanitizer: the runtime (formats, libruntime) and its threading tests only, run on a
+# folder baked beforehand (PROBEFORGE_TSAN_BAKED): the bake side runs on TBB and Embree,
+# which are not built with TSan and would only produce reports about themselves.
+option(PROBEFORGE_TSAN "Build libruntime and its threading tests with ThreadSanitizer" OFF)
+set(PROBEFORGE_TSAN_BAKED "" CACHE PATH "PROBEFORGE_TSAN: a folder baked from examples/room.json")
 
 include(GNUInstallDirs)
 include(cmake/Sanitizers.cmake)
-include(cmake/Dependencies.cmake)
 include(cmake/Layering.cmake)
 probeforge_check_layering()
 
@@ -29,6 +33,19 @@ probeforge_check_layering()
 add_library(probeforge_warnings INTERFACE)
 target_compile_options(probeforge_warnings INTERFACE -Wall -Wextra -Wpedantic
   $<$<CXX_COMPILER_ID:GNU>:-Wshadow=local>)
+
+if(PROBEFORGE_TSAN)
+  find_package(Threads REQUIRED)
+  find_package(GTest 1.12 REQUIRED)
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer -g1)
+  add_link_options(-fsanitize=thread)
+  add_subdirectory(formats)
+  add_subdirectory(libruntime)
+  enable_testing()
+  add_subdirectory(tests/tsan)
+  return()
+endif()
+include(cmake/Dependencies.cmake)
 
 add_subdirectory(formats)
 add_subdirectory(libruntime)

@@ -45,6 +45,15 @@ case "${1:-}" in
     install_missing
     build
     ctest --test-dir "$BUILD_DIR" -j "$JOBS" --output-on-failure --timeout 600
+    # ThreadSanitizer on the runtime's threading tests, over the example scene baked by the
+    # build above (the bake side runs on TBB and Embree, which are not TSan-instrumented).
+    TSAN_DIR=${BUILD_DIR}-tsan
+    TSAN_BAKED=$(realpath -m "$TSAN_DIR-baked")
+    "$BUILD_DIR/tools/probeforge" bake -q examples/room.json -o "$TSAN_BAKED"
+    CC=clang-14 CXX=clang++-14 cmake -S . -B "$TSAN_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release \
+      -DPROBEFORGE_TSAN=ON -DPROBEFORGE_TSAN_BAKED="$TSAN_BAKED"
+    cmake --build "$TSAN_DIR" -j "$JOBS"
+    ctest --test-dir "$TSAN_DIR" --output-on-failure --timeout 600
     # The same suite under AddressSanitizer + UndefinedBehaviorSanitizer (any report fails a
     # test). The install/consumer chain is left to the plain build: it links the package with
     # the system compiler.

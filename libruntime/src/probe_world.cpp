@@ -12,8 +12,16 @@ Status ProbeWorld::open(const std::filesystem::path& folder, const LoadOptions& 
   options_ = options;
   auto snap = std::make_shared<WorldSnapshot>();
   snap->lattice_depth = folder_.manifest.lattice_depth;
-  snapshot_.store(std::move(snap));
+  store_snapshot(std::move(snap));
   return Status::success();
+}
+
+void ProbeWorld::store_snapshot(std::shared_ptr<const WorldSnapshot> next) {
+  {
+    std::lock_guard<std::mutex> lock(snapshot_mutex_);
+    snapshot_.swap(next);
+  }
+  // `next` now holds the old snapshot: it (and any chunk only it held) goes here, unlocked.
 }
 
 void ProbeWorld::publish(std::map<ChunkKey, std::shared_ptr<const LoadedChunk>> chunks,
@@ -22,7 +30,7 @@ void ProbeWorld::publish(std::map<ChunkKey, std::shared_ptr<const LoadedChunk>> 
   snap->lattice_depth = folder_.manifest.lattice_depth;
   snap->chunks = std::move(chunks);
   // Relit SH carries over for chunks still resident (the same loaded buffer).
-  const auto current = snapshot_.load();
+  const auto current = snapshot();
   for (const auto& [key, chunk] : snap->chunks) {
     if (relit)
       if (auto it = relit->find(chunk.get());
@@ -32,17 +40,17 @@ void ProbeWorld::publish(std::map<ChunkKey, std::shared_ptr<const LoadedChunk>> 
       }
     if (auto it = current->relit_sh.find(chunk.get()); it != current->relit_sh.end()) snap->relit_sh[chunk.get()] = it->second;
   }
-  snapshot_.store(std::move(snap));
+  store_snapshot(std::move(snap));
 }
 
 void ProbeWorld::publish_relit_sh(const std::map<const LoadedChunk*, RelitSh>& relit) {
   std::lock_guard<std::mutex> lock(mutex_);
-  publish(snapshot_.load()->chunks, &relit);
+  publish(snapshot()->chunks, &relit);
 }
 
 Status ProbeWorld::load(const ChunkKey& coord) {
   std::lock_guard<std::mutex> lock(mutex_);
-  const auto current = snapshot_.load();
+  const auto current = snapshot();
   if (current->find(coord)) return Status::success();
   auto chunk = std::make_shared<LoadedChunk>();
   if (Status s = load_chunk(folder_, coord.data(), options_, *chunk); !s) return s;
@@ -54,7 +62,7 @@ Status ProbeWorld::load(const ChunkKey& coord) {
 
 void ProbeWorld::unload(const ChunkKey& coord) {
   std::lock_guard<std::mutex> lock(mutex_);
-  const auto current = snapshot_.load();
+  const auto current = snapshot();
   if (!current->find(coord)) return;
   auto chunks = current->chunks;
   chunks.erase(coord);
@@ -64,7 +72,7 @@ void ProbeWorld::unload(const ChunkKey& coord) {
 StreamResult ProbeWorld::stream_around(const std::array<double, 3>& position, double radius_m) {
   std::lock_guard<std::mutex> lock(mutex_);
   StreamResult result;
-  const auto current = snapshot_.load();
+  const auto current = snapshot();
   std::map<ChunkKey, std::shared_ptr<const LoadedChunk>> chunks;
   for (const formats::ManifestEntry& e : folder_.manifest.chunks) {
     double d2 = 0;  // distance from the position to the chunk's box

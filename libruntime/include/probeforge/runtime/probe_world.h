@@ -3,7 +3,8 @@
 //
 // Threading model: sampling reads an immutable WorldSnapshot (a set of immutable loaded
 // chunks, each held by shared_ptr). load(), unload() and stream_around() build a new
-// snapshot and publish it atomically; a sampler that took the old snapshot keeps using it,
+// snapshot and publish it (swapping one pointer under a short lock that snapshot() also
+// takes); a sampler that took the old snapshot keeps using it,
 // safely, until it lets go. So any number of threads may sample while one thread streams;
 // calls that change the world are serialised by an internal mutex. No per-probe allocation:
 // a chunk is one buffer, checked once at load, then used in place.
@@ -64,7 +65,10 @@ class ProbeWorld {
   StreamResult stream_around(const std::array<double, 3>& position, double radius_m);
 
   // What samplers read; never null after open().
-  std::shared_ptr<const WorldSnapshot> snapshot() const { return snapshot_.load(); }
+  std::shared_ptr<const WorldSnapshot> snapshot() const {
+    std::lock_guard<std::mutex> lock(snapshot_mutex_);
+    return snapshot_;
+  }
 
   // Publishes relit SH for resident chunks (the relighter's output), keeping what was
   // published for other chunks; entries for chunks no longer resident are dropped. Relit SH
@@ -79,7 +83,12 @@ class ProbeWorld {
   BakedFolder folder_;
   LoadOptions options_;
   std::mutex mutex_;  // serialises changes
-  std::atomic<std::shared_ptr<const WorldSnapshot>> snapshot_{std::make_shared<const WorldSnapshot>()};
+  // A plain shared_ptr behind a mutex held only to copy or swap it: libstdc++ 12's
+  // std::atomic<std::shared_ptr> releases its internal lock with a relaxed store after a
+  // load, which ThreadSanitizer (rightly, by the memory model) reports as a race.
+  mutable std::mutex snapshot_mutex_;
+  std::shared_ptr<const WorldSnapshot> snapshot_{std::make_shared<const WorldSnapshot>()};
+  void store_snapshot(std::shared_ptr<const WorldSnapshot> next);
 };
 
 }  // namespace probeforge::runtime
