@@ -52,6 +52,14 @@ std::string canonical_chunk_file_name(const std::int32_t coord[3]) {
          std::to_string(coord[2]) + ".pfc";
 }
 
+std::string chunk_file_name(const std::int32_t coord[3], std::uint32_t file_crc32) {
+  static const char* hex = "0123456789abcdef";
+  std::string crc(8, '0');
+  for (int i = 0; i < 8; ++i) crc[std::size_t(7 - i)] = hex[(file_crc32 >> (4 * i)) & 15u];
+  return "chunk_" + std::to_string(coord[0]) + "_" + std::to_string(coord[1]) + "_" + std::to_string(coord[2]) + "-" +
+         crc + ".pfc";
+}
+
 bool is_safe_chunk_file_name(std::string_view name) {
   if (name.size() < 5 || name.size() > 255 || name.front() == '.') return false;
   if (name.substr(name.size() - 4) != ".pfc") return false;

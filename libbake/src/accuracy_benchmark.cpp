@@ -134,7 +134,7 @@ nlohmann::json benchmark_bake_accuracy(const BakeSettings& base, const std::stri
     if (options.progress) options.progress(var.knob + " = " + var.value);
     const std::filesystem::path out = options.work_dir / ("variant_" + std::to_string(v));
     const auto start = std::chrono::steady_clock::now();
-    run_bake(var.settings, BakeOptions{out, {}});
+    run_bake(var.settings, BakeOptions{out, {}, {}});
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     runtime::ProbeWorld world;
     if (formats::Status s = world.open(out); !s) throw Error(s.message);

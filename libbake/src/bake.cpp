@@ -1,5 +1,8 @@
 #include "probeforge/bake/bake.h"
 
+#include <signal.h>
+
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <mutex>
@@ -196,9 +199,10 @@ BakeResult run_bake(const BakeSettings& settings, const BakeOptions& options) {
     entry.channel_mask = chunk.channel_mask;
     entry.file_size = bytes.size();
     entry.file_crc32 = formats::crc32(bytes);
-    entry.file_name = formats::canonical_chunk_file_name(chunk.info.coord);
+    entry.file_name = formats::chunk_file_name(chunk.info.coord, entry.file_crc32);
     if (formats::Status s = formats::write_file_atomic(options.output_dir / entry.file_name, bytes); !s)
       throw Error(s.message);
+    if (options.file_written) options.file_written(options.output_dir / entry.file_name);
     result.bytes_written += bytes.size();
     manifest.chunks.push_back(std::move(entry));
     report_progress(options, "write", i + 1, chunk_data.size());
@@ -208,13 +212,26 @@ BakeResult run_bake(const BakeSettings& settings, const BakeOptions& options) {
           formats::write_file_atomic(options.output_dir / formats::kManifestFileName, manifest_bytes);
       !s)
     throw Error(s.message);
+  if (options.file_written) options.file_written(options.output_dir / formats::kManifestFileName);
   result.bytes_written += manifest_bytes.size();
   result.chunks_written = manifest.chunks.size();
   std::set<std::string> named;
   for (const formats::ManifestEntry& e : manifest.chunks) named.insert(e.file_name);
-  for (const auto& item : std::filesystem::directory_iterator(options.output_dir, ec))
-    if (item.path().extension() == ".pfc" && !named.count(item.path().filename().string()))
-      std::filesystem::remove(item.path(), ec);
+  // The manifest is in place: chunk files it does not name (an earlier bake's, or a killed
+  // bake's) go, and so do temporary files of writers that are no longer running.
+  std::vector<std::filesystem::path> stale;
+  for (const auto& item : std::filesystem::directory_iterator(options.output_dir, ec)) {
+    const std::string name = item.path().filename().string();
+    if (item.path().extension() == ".pfc" && !named.count(name)) stale.push_back(item.path());
+    const std::size_t tmp = name.rfind(".tmp.");
+    if (name.front() == '.' && tmp != std::string::npos) {
+      const std::string pid = name.substr(tmp + 5);
+      if (!pid.empty() && pid.find_first_not_of("0123456789") == std::string::npos && pid.size() < 10 &&
+          ::kill(::pid_t(std::stol(pid)), 0) != 0 && errno == ESRCH)
+        stale.push_back(item.path());
+    }
+  }
+  for (const std::filesystem::path& p : stale) std::filesystem::remove(p, ec);
   passes.push_back({{"name", "write"}, {"wall_seconds", seconds_since(t)}, {"bytes", result.bytes_written}});
 
   result.warnings = scene.stats.warnings;

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include "../support/baked_files.h"
 #include "../support/temp_dir.h"
 #include "../support/test_scenes.h"
 #include "probeforge/bake/error.h"
@@ -20,6 +21,12 @@ BakeResult bake_to(const std::filesystem::path& scene, const std::filesystem::pa
   return run_bake(default_settings(scene), options);
 }
 
+std::vector<std::string> files_without_hash(const std::filesystem::path& folder) {
+  std::vector<std::string> names;
+  for (const std::string& n : files_in(folder)) names.push_back(probeforge::testing::without_content_hash(n));
+  return names;
+}
+
 }  // namespace
 
 TEST(Bake, WritesAChunkPerOverlappedChunkAndAManifestThatValidate) {
@@ -27,7 +34,7 @@ TEST(Bake, WritesAChunkPerOverlappedChunkAndAManifestThatValidate) {
   write_glb(probeforge::testing::box_scene({60, 1, 1}, {70, 2, 4}), dir / "scene.glb");
   const BakeResult r = bake_to(dir / "scene.glb", dir / "out");
   EXPECT_EQ(r.chunks_written, 2u);  // x from 60 to 70 crosses the border at 64
-  EXPECT_EQ(files_in(dir / "out"),
+  EXPECT_EQ(files_without_hash(dir / "out"),
             (std::vector<std::string>{"chunk_0_0_0.pfc", "chunk_1_0_0.pfc", "manifest.pfm"}));
   probeforge::formats::ValidationReport v;
   probeforge::formats::validate_folder(dir / "out", v);
@@ -59,7 +66,7 @@ TEST(Bake, BadInputWritesNothing) {
   EXPECT_THROW(bake_to(dir / "bad.glb", dir / "out"), Error);
   EXPECT_FALSE(std::filesystem::exists(dir / "out"));
   BakeSettings s = default_settings(dir / "bad.glb");
-  EXPECT_THROW(run_bake(s, BakeOptions{dir / "out", {}}), Error);
+  EXPECT_THROW(run_bake(s, BakeOptions{dir / "out", {}, {}}), Error);
   EXPECT_FALSE(std::filesystem::exists(dir / "out"));
 }
 
@@ -69,7 +76,7 @@ TEST(Bake, AbsurdBoundsFailBeforeWriting) {
   BakeSettings s = default_settings(dir / "scene.glb");
   s.bounds = std::array<Vec3d, 2>{Vec3d{-1e6, -1e6, -1e6}, Vec3d{1e6, 1e6, 1e6}};
   try {
-    run_bake(s, BakeOptions{dir / "out", {}});
+    run_bake(s, BakeOptions{dir / "out", {}, {}});
     FAIL();
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("settings: bounds: bounds span more than"), std::string::npos) << e.what();
@@ -83,14 +90,14 @@ TEST(Bake, RebakeRemovesChunksTheNewManifestDoesNotName) {
   write_glb(probeforge::testing::box_scene({1, 1, 1}, {3, 2, 4}), dir / "small.glb");
   bake_to(dir / "wide.glb", dir / "out");
   bake_to(dir / "small.glb", dir / "out");
-  EXPECT_EQ(files_in(dir / "out"), (std::vector<std::string>{"chunk_0_0_0.pfc", "manifest.pfm"}));
+  EXPECT_EQ(files_without_hash(dir / "out"), (std::vector<std::string>{"chunk_0_0_0.pfc", "manifest.pfm"}));
 }
 
 TEST(Bake, ProgressIsReported) {
   TempDir dir;
   write_glb(probeforge::testing::box_scene({60, 1, 1}, {70, 2, 4}), dir / "scene.glb");
   std::vector<std::string> passes;
-  BakeOptions options{dir / "out", [&](const BakeProgress& p) { passes.push_back(p.pass); }};
+  BakeOptions options{dir / "out", [&](const BakeProgress& p) { passes.push_back(p.pass); }, {}};
   run_bake(default_settings(dir / "scene.glb"), options);
   ASSERT_GE(passes.size(), 3u);
   EXPECT_EQ(passes.front(), "import");

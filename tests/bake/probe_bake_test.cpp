@@ -33,7 +33,7 @@ Baked bake_doc(const GltfDocument& doc, const TempDir& dir, nlohmann::json setti
   std::vector<std::string> warnings;
   const BakeSettings s = parse_settings(settings, "test", dir.path(), warnings);
   Baked b;
-  b.result = run_bake(s, BakeOptions{dir / "out", {}});
+  b.result = run_bake(s, BakeOptions{dir / "out", {}, {}});
   std::vector<std::byte> mbytes;
   EXPECT_TRUE(formats::read_file(dir / "out" / formats::kManifestFileName, mbytes));
   formats::Manifest m;

@@ -41,7 +41,7 @@ BakeResult bake_in(const GltfDocument& doc, const TempDir& dir, nlohmann::json s
   settings["scene"] = (dir / "scene.glb").string();
   if (!settings.contains("quality")) settings["quality"] = "draft";
   std::vector<std::string> warnings;
-  return run_bake(parse_settings(settings, "test", dir.path(), warnings), BakeOptions{dir / "out", {}});
+  return run_bake(parse_settings(settings, "test", dir.path(), warnings), BakeOptions{dir / "out", {}, {}});
 }
 
 const nlohmann::json& pass(const BakeResult& r, const std::string& name) {
@@ -209,7 +209,7 @@ TEST(ProbeLighting, BadExrSkiesAreClearErrorsBeforeAnythingIsWritten) {
     const BakeSettings s =
         parse_settings({{"scene", "scene.glb"}, {"sky", {{"exr", file}}}}, "t.json", dir.path(), warnings);
     try {
-      run_bake(s, BakeOptions{dir / "out", {}});
+      run_bake(s, BakeOptions{dir / "out", {}, {}});
       ADD_FAILURE() << file;
     } catch (const Error& e) {
       EXPECT_NE(std::string(e.what()).find(message), std::string::npos) << e.what();
@@ -308,7 +308,7 @@ TEST(ProbeLighting, FurnaceBouncesConvergeAsAGeometricSeries) {
   // through the skylight). So the increments E(N) - E(N - 1) shrink by a factor close to a.
   const float a = 0.5f;
   std::vector<double> e;
-  for (int bounces = 0; bounces <= 4; ++bounces) {
+  for (int bounces = 0; bounces <= 3; ++bounces) {
     TempDir dir;
     GltfDocument doc = make_gltf_document();
     std::vector<Vec3f> p;

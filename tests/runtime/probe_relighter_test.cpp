@@ -60,9 +60,9 @@ bake::BakeSettings settings_for(const TempDir& dir, const std::string& scene, bo
 runtime::LightSet bake_a_and_b(const TempDir& dir) {
   write_room(dir / "a.glb", 10.0f, {1, 1, 1});
   write_room(dir / "b.glb", 30.0f, {0.4f, 0.7f, 1.0f});
-  bake::run_bake(settings_for(dir, "a.glb", false), bake::BakeOptions{dir / "a", {}});
+  bake::run_bake(settings_for(dir, "a.glb", false), bake::BakeOptions{dir / "a", {}, {}});
   const bake::BakeSettings sb = settings_for(dir, "b.glb", true);
-  bake::run_bake(sb, bake::BakeOptions{dir / "b", {}});
+  bake::run_bake(sb, bake::BakeOptions{dir / "b", {}, {}});
   return bake::collect_lights(bake::import_scene_file(sb.scene), sb);
 }
 

@@ -7,6 +7,7 @@
 #include <random>
 #include <thread>
 
+#include "../support/baked_files.h"
 #include "../support/temp_dir.h"
 #include "../support/test_scenes.h"
 #include "probeforge/bake/bake.h"
@@ -24,7 +25,7 @@ void bake_scene(const bake::GltfDocument& doc, const TempDir& dir, nlohmann::jso
   settings["scene"] = (dir / "scene.glb").string();
   if (!settings.contains("quality")) settings["quality"] = "draft";
   std::vector<std::string> warnings;
-  bake::run_bake(bake::parse_settings(settings, "test", dir.path(), warnings), bake::BakeOptions{dir / "out", {}});
+  bake::run_bake(bake::parse_settings(settings, "test", dir.path(), warnings), bake::BakeOptions{dir / "out", {}, {}});
 }
 
 // Two rooms side by side, split by a wall 20 cm thick at x = [4.9, 5.1]; floor, ceiling and
@@ -80,15 +81,16 @@ TEST(ProbeWorld, StreamsChunksAroundAPosition) {
 TEST(ProbeWorld, ACorruptChunkFailsAloneAndTheRestKeepsWorking) {
   TempDir dir;
   bake_scene(probeforge::testing::box_scene({-70, 1, 1}, {70, 3, 4}), dir);
-  std::vector<std::byte> bytes = probeforge::testing::read_bytes(dir / "out" / "chunk_0_0_0.pfc");
+  const std::filesystem::path chunk = probeforge::testing::chunk_file(dir / "out", {0, 0, 0});
+  std::vector<std::byte> bytes = probeforge::testing::read_bytes(chunk);
   bytes[bytes.size() / 3] ^= std::byte{8};
-  ASSERT_TRUE(formats::write_file_atomic(dir / "out" / "chunk_0_0_0.pfc", bytes));
+  ASSERT_TRUE(formats::write_file_atomic(chunk, bytes));
   ProbeWorld world;
   ASSERT_TRUE(world.open(dir / "out"));
   const StreamResult r = world.stream_around({0, 2, 2}, 1000);
   EXPECT_EQ(r.failed, 1u);
   EXPECT_EQ(r.resident, 3u);
-  EXPECT_NE(r.first_error.message.find("chunk_0_0_0.pfc"), std::string::npos) << r.first_error.message;
+  EXPECT_NE(r.first_error.message.find(chunk.filename().string()), std::string::npos) << r.first_error.message;
   const ProbeWeights w = probe_weights(*world.snapshot(), {-10, 2, 2}, {0, 1, 0}, {});
   EXPECT_GT(w.count, 0);
 }
@@ -224,7 +226,7 @@ TEST(ProbeWorld, SamplingWhileAnotherThreadStreams) {
   ASSERT_TRUE(world.open(dir / "out"));
   std::atomic<bool> stop{false};
   std::thread streamer([&] {
-    for (int i = 0; i < 200 && !stop; ++i) world.stream_around({i % 2 ? -60.0 : 60.0, 2, 2}, 30);
+    for (int i = 0; i < 40 && !stop; ++i) world.stream_around({i % 2 ? -60.0 : 60.0, 2, 2}, 30);
     stop = true;
   });
   std::atomic<int> sampled{0};

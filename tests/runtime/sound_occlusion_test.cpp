@@ -36,7 +36,7 @@ void bake_rooms(const TempDir& dir, bool sound) {
   const bake::BakeSettings s = bake::parse_settings(
       {{"scene", "rooms.glb"}, {"sound", sound}, {"quality", "draft"}, {"sky", {{"color", {1, 1, 1}}}}}, "t.json",
       dir.path(), warnings);
-  bake::run_bake(s, bake::BakeOptions{dir / "out", {}});
+  bake::run_bake(s, bake::BakeOptions{dir / "out", {}, {}});
 }
 
 // Distance from x along d to the inside of the box [lo, hi].

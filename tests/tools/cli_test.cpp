@@ -3,6 +3,7 @@
 #include <sys/wait.h>
 
 #include <array>
+#include <map>
 #include <cstdio>
 #include <nlohmann/json.hpp>
 
@@ -13,6 +14,7 @@
 
 #include <cstring>
 
+#include "../support/baked_files.h"
 #include "../support/temp_dir.h"
 #include "probeforge/runtime/baked_folder.h"
 #include "../support/test_scenes.h"
@@ -86,7 +88,7 @@ TEST(Cli, BakeValidateInspect) {
   EXPECT_TRUE(v["ok"].get<bool>());
   EXPECT_EQ(v["chunks_checked"], 2);
 
-  r = probeforge_cli("--json inspect " + out + "/chunk_1_0_0.pfc", false);
+  r = probeforge_cli("--json inspect " + probeforge::testing::chunk_file(out, {1, 0, 0}).string(), false);
   ASSERT_EQ(r.exit_code, 0) << r.out;
   const nlohmann::json ins = nlohmann::json::parse(r.out);
   EXPECT_EQ(ins["kind"], "chunk");
@@ -106,19 +108,21 @@ TEST(Cli, CorruptChunkFailsValidationNamingTheFile) {
   probeforge::bake::write_glb(probeforge::testing::box_scene(), dir / "scene.glb");
   const std::string out = (dir / "out").string();
   ASSERT_EQ(probeforge_cli("bake -q " + (dir / "scene.glb").string() + " -o " + out).exit_code, 0);
-  std::vector<std::byte> bytes = probeforge::testing::read_bytes(dir / "out" / "chunk_0_0_0.pfc");
+  const std::filesystem::path chunk = probeforge::testing::chunk_file(dir / "out", {0, 0, 0});
+  const std::string chunk_name = chunk.filename().string();
+  std::vector<std::byte> bytes = probeforge::testing::read_bytes(chunk);
   bytes[100] ^= std::byte{1};
   {
-    std::ofstream f(dir / "out" / "chunk_0_0_0.pfc", std::ios::binary);
+    std::ofstream f(chunk, std::ios::binary);
     f.write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(bytes.size()));
   }
   CliRun r = probeforge_cli("validate " + out);
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_NE(r.out.find("chunk_0_0_0.pfc"), std::string::npos) << r.out;
-  r = probeforge_cli("validate " + out + "/chunk_0_0_0.pfc");
+  EXPECT_NE(r.out.find(chunk_name), std::string::npos) << r.out;
+  r = probeforge_cli("validate " + chunk.string());
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.out.find("checksum"), std::string::npos) << r.out;
-  r = probeforge_cli("inspect " + out + "/chunk_0_0_0.pfc");
+  r = probeforge_cli("inspect " + chunk.string());
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.out.find("error: "), std::string::npos) << r.out;
 }
@@ -161,6 +165,49 @@ TEST(Cli, ThreadCountDoesNotChangeOutput) {
   ASSERT_EQ(names.size(), 5u);  // x from -70 to 70 spans chunks -2..1, plus the manifest
   for (const auto& n : names)
     EXPECT_EQ(probeforge::testing::read_bytes(dir / "a" / n), probeforge::testing::read_bytes(dir / "b" / n)) << n;
+}
+
+TEST(Cli, ABakeKilledAfterAnyFileLeavesThePreviousBakeOrTheNewOne) {
+  // Bake A, then bake B (other lights: every file differs) over it, SIGKILLed right after its
+  // k-th file is in place (PROBEFORGE_FAULT_KILL_AFTER_FILES), for every k. What remains is
+  // either bake A (its manifest and every chunk it names, byte for byte) or bake B complete;
+  // it always validates. A later bake removes what a killed one left.
+  TempDir dir;
+  probeforge::bake::write_glb(probeforge::testing::box_scene({-70, 1, 1}, {70, 2, 4}), dir / "scene.glb");
+  probeforge::testing::write_text(dir / "a.json", R"({"scene": "scene.glb", "probes": {"min_spacing": 4}, "quality": "draft"})");
+  probeforge::testing::write_text(dir / "b.json", R"({"scene": "scene.glb", "probes": {"min_spacing": 4}, "quality": "draft",
+                                                      "sky": {"color": [1, 1, 1]}})");
+  auto bake = [&](const char* settings, const std::filesystem::path& out) {
+    return probeforge_cli("bake -q " + (dir / settings).string() + " -o " + out.string());
+  };
+  auto contents = [](const std::filesystem::path& folder) {
+    std::map<std::string, std::vector<std::byte>> files;
+    for (const std::string& n : probeforge::testing::files_in(folder)) files[n] = probeforge::testing::read_bytes(folder / n);
+    return files;
+  };
+  ASSERT_EQ(bake("a.json", dir / "a").exit_code, 0);
+  ASSERT_EQ(bake("b.json", dir / "b").exit_code, 0);
+  const auto a = contents(dir / "a"), b = contents(dir / "b");
+  ASSERT_EQ(a.size(), 5u);  // four chunks and the manifest
+  for (const auto& [name, bytes] : a) EXPECT_TRUE(name == "manifest.pfm" || !b.count(name)) << name;
+  for (std::size_t k = 1; k <= a.size(); ++k) {
+    const std::filesystem::path out = dir / ("out" + std::to_string(k));
+    std::filesystem::copy(dir / "a", out);
+    ::setenv("PROBEFORGE_FAULT_KILL_AFTER_FILES", std::to_string(k).c_str(), 1);
+    const CliRun killed = bake("b.json", out);
+    ::unsetenv("PROBEFORGE_FAULT_KILL_AFTER_FILES");
+    EXPECT_NE(killed.exit_code, 0) << "k = " << k;  // it died
+    const auto left = contents(out);
+    const auto& expect = left.at("manifest.pfm") == a.at("manifest.pfm") ? a : b;
+    EXPECT_EQ(&expect == &a, k < a.size()) << "k = " << k << ": the manifest is the commit, written last";
+    for (const auto& [name, bytes] : expect) {
+      ASSERT_TRUE(left.count(name)) << "k = " << k << ": " << name << " is gone";
+      EXPECT_EQ(left.at(name), bytes) << "k = " << k << ": " << name;
+    }
+    EXPECT_EQ(probeforge_cli("validate " + out.string()).exit_code, 0) << "k = " << k;
+    ASSERT_EQ(bake("b.json", out).exit_code, 0);
+    EXPECT_EQ(contents(out), b) << "k = " << k << ": the next bake cleans up";
+  }
 }
 
 TEST(Cli, InspectImageWritesPicturesAPersonCanOpen) {

@@ -1,3 +1,6 @@
+#include <signal.h>
+
+#include <cstdlib>
 #include <iostream>
 
 #include "commands.h"
@@ -43,6 +46,14 @@ Runner add_bake_command(CLI::App& app, const GlobalOptions& global) {
     bake::BakeOptions options;
     options.output_dir = args->output;
     options.progress = [&progress](const bake::BakeProgress& p) { progress.update(p.pass, p.done, p.total); };
+    // Fault injection for the crash-safety test: PROBEFORGE_FAULT_KILL_AFTER_FILES=K makes the
+    // bake SIGKILL itself right after its K-th output file is in place.
+    if (const char* k = std::getenv("PROBEFORGE_FAULT_KILL_AFTER_FILES"); k && *k) {
+      const long after = std::strtol(k, nullptr, 10);
+      options.file_written = [after, written = 0L](const std::filesystem::path&) mutable {
+        if (++written >= after) ::raise(SIGKILL);
+      };
+    }
     bake::BakeResult result = bake::run_bake(settings, options);
     progress.finish();
     nlohmann::json all_warnings = warnings;

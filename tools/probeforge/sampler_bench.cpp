@@ -66,7 +66,7 @@ nlohmann::json run_sampler_bench(const SamplerBenchOptions& options) {
       std::filesystem::temp_directory_path() / ("probeforge_sampler_bench_" + std::to_string(::getpid()));
   std::error_code ec;
   std::filesystem::remove_all(work, ec);
-  bake::run_bake(settings, bake::BakeOptions{work, {}});
+  bake::run_bake(settings, bake::BakeOptions{work, {}, {}});
   nlohmann::json rows = nlohmann::json::array();
 
   // Chunk load time per MiB: open the folder and load every chunk (read and check), best of 3.

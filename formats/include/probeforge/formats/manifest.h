@@ -42,8 +42,14 @@ struct Manifest {
   std::vector<ManifestEntry> chunks;  // sorted by (z, y, x) when written by the bake
 };
 
-// "chunk_<x>_<y>_<z>.pfc", e.g. "chunk_-1_0_156.pfc".
+// "chunk_<x>_<y>_<z>.pfc", e.g. "chunk_-1_0_156.pfc": how messages name a chunk.
 std::string canonical_chunk_file_name(const std::int32_t coord[3]);
+
+// The name the bake writes a chunk under: "chunk_<x>_<y>_<z>-<crc32 of the file, 8 lower-
+// case hex digits>.pfc". Naming files by content means a new bake never overwrites a file
+// the previous manifest names, so a bake killed at any moment leaves the previous bake
+// readable (the manifest is written last and is the commit).
+std::string chunk_file_name(const std::int32_t coord[3], std::uint32_t file_crc32);
 
 // True for a plain file name inside the folder (see the header comment).
 bool is_safe_chunk_file_name(std::string_view name);

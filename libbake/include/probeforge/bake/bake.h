@@ -29,6 +29,8 @@ using ProgressCallback = std::function<void(const BakeProgress&)>;
 struct BakeOptions {
   std::filesystem::path output_dir;
   ProgressCallback progress;  // may be empty
+  // Called after each output file is in place (chunks, then the manifest); may be empty.
+  std::function<void(const std::filesystem::path&)> file_written;
 };
 
 struct BakeResult {
