@@ -17,6 +17,7 @@ probeforge_test(formats_tests
   formats/half_test.cpp
   formats/manifest_test.cpp
   formats/octahedral_test.cpp
+  formats/subd_vertex_test.cpp
   formats/validate_test.cpp)
 target_link_libraries(formats_tests PRIVATE probeforge::formats)
 target_compile_definitions(formats_tests PRIVATE PROBEFORGE_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/formats/data")
@@ -30,7 +31,8 @@ probeforge_test(runtime_tests
   runtime/probe_relighter_test.cpp
   runtime/probe_world_test.cpp
   runtime/sound_occlusion_test.cpp
-  runtime/spherical_harmonics_test.cpp)
+  runtime/spherical_harmonics_test.cpp
+  runtime/tessellation_grid_test.cpp)
 # The runtime itself links formats only; its tests bake real scenes to sample.
 target_link_libraries(runtime_tests PRIVATE probeforge::runtime probeforge::bake Threads::Threads)
 

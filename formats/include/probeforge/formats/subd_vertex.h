@@ -1,0 +1,76 @@
+// The SubD vertex (the talk's "SubD Vertex 2.0", 12 bytes): what the tessellator writes per
+// output vertex and a vertex shader (or the CPU reference) turns into a position by
+// interpolating its base triangle. Layout, little-endian, FORMAT.md "SubD vertex":
+//
+//   bits  0 .. 23  base triangle index (up to 16,777,215 base triangles per draw)
+//   bits 24 .. 35  u, barycentric weight of the base triangle's vertex 0, in 1/2048
+//   bits 36 .. 47  v, barycentric weight of vertex 1, in 1/2048 (vertex 2: 1 - u - v)
+//   bytes 6 .. 11  displacement x, y, z: int16, metres * 32767, so +/- 1 m
+//
+// Precision: a grid vertex of LOD L <= 11 sits at (x / 2^L, y / 2^L), a multiple of 1/2048,
+// so every grid barycentric of every LOD (0 .. 7) is stored exactly. A morphed (fractional)
+// barycentric is rounded to the nearest 1/2048: each weight moves by at most 1/4096, so a
+// decoded position moves by at most (|p0 - p2| + |p1 - p2|) / 4096 from the exact one (under
+// 1 mm for a 2 m base triangle). Displacement: within 1/65534 m of the value, clamped to
+// +/- 1 m. Encoding keeps u + v <= 1 and never produces NaN (NaN input encodes as 0).
+#pragma once
+
+#include <array>
+#include <cmath>
+#include <cstdint>
+
+namespace probeforge::formats {
+
+struct SubdVertex {
+  std::uint8_t bytes[12];
+};
+static_assert(sizeof(SubdVertex) == 12);
+
+inline constexpr std::uint32_t kSubdBarycentricScale = 2048;
+inline constexpr std::uint32_t kSubdMaxBaseTriangle = (1u << 24) - 1;
+
+struct SubdVertexValue {
+  std::uint32_t base_triangle = 0;
+  float u = 0, v = 0;                     // barycentrics of base vertices 0 and 1
+  std::array<float, 3> displacement_m{};  // within +/- 1 m
+};
+
+inline std::uint32_t subd_quantize_barycentric(float b) {
+  if (!(b > 0)) return 0;  // NaN and negatives to 0
+  if (b >= 1) return kSubdBarycentricScale;
+  return std::uint32_t(std::lround(double(b) * kSubdBarycentricScale));
+}
+
+inline SubdVertex encode_subd_vertex(const SubdVertexValue& v) {
+  std::uint32_t u = subd_quantize_barycentric(v.u), w = subd_quantize_barycentric(v.v);
+  if (u + w > kSubdBarycentricScale) w = kSubdBarycentricScale - u;  // rounding may not leave the triangle
+  const std::uint64_t bits = std::uint64_t(v.base_triangle & kSubdMaxBaseTriangle) | (std::uint64_t(u) << 24) |
+                             (std::uint64_t(w) << 36);
+  SubdVertex out{};
+  for (int i = 0; i < 6; ++i) out.bytes[i] = std::uint8_t(bits >> (8 * i));
+  for (int a = 0; a < 3; ++a) {
+    float d = v.displacement_m[std::size_t(a)];
+    d = d > 1 ? 1 : (d < -1 ? -1 : (d == d ? d : 0));
+    const std::int16_t q = std::int16_t(std::lround(double(d) * 32767.0));
+    const std::uint16_t uq = std::uint16_t(q);
+    out.bytes[6 + 2 * a] = std::uint8_t(uq & 0xFF);
+    out.bytes[7 + 2 * a] = std::uint8_t(uq >> 8);
+  }
+  return out;
+}
+
+inline SubdVertexValue decode_subd_vertex(const SubdVertex& s) {
+  std::uint64_t bits = 0;
+  for (int i = 0; i < 6; ++i) bits |= std::uint64_t(s.bytes[i]) << (8 * i);
+  SubdVertexValue v;
+  v.base_triangle = std::uint32_t(bits & kSubdMaxBaseTriangle);
+  v.u = float((bits >> 24) & 0xFFF) / float(kSubdBarycentricScale);
+  v.v = float((bits >> 36) & 0xFFF) / float(kSubdBarycentricScale);
+  for (int a = 0; a < 3; ++a) {
+    const std::int16_t q = std::int16_t(std::uint16_t(s.bytes[6 + 2 * a] | (std::uint16_t(s.bytes[7 + 2 * a]) << 8)));
+    v.displacement_m[std::size_t(a)] = float(q) / 32767.0f;
+  }
+  return v;
+}
+
+}  // namespace probeforge::formats
