@@ -51,7 +51,7 @@ int main(int argc, char** argv) {
   CHECK(pf_world_load(world, 0, 0, 0) == PF_OK);
   CHECK(pf_relighter_create(world, 0, -1.0f, 2, &relighter) == PF_ERROR_INVALID_ARGUMENT);
   CHECK(relighter == NULL);
-  CHECK(pf_relighter_create(world, 100000, 0.0f, 2, &relighter) == PF_OK);
+  CHECK(pf_relighter_create(world, 100000, 0.0f, 1, &relighter) == PF_OK);
   memset(&lights, 0, sizeof lights);
   CHECK(pf_relighter_set_lights(relighter, &lights) == PF_OK);
   CHECK(pf_relighter_set_camera(relighter, centre, 10.0, 5.0f) == PF_OK);
