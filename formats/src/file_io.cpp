@@ -50,12 +50,22 @@ Status read_file(const std::filesystem::path& path, std::vector<std::byte>& out)
   return Status::success();
 }
 
+std::filesystem::path temporary_path_for(const std::filesystem::path& path) {
+  // The pid keeps two processes writing the same folder from sharing a temporary file. (Built
+  // by appending: GCC 12 warns falsely on "." + std::string.)
+  std::string name(".");
+  name += path.filename().string();
+  name += ".tmp.";
+  name += std::to_string(::getpid());
+  std::filesystem::path folder = path.parent_path();
+  if (folder.empty()) folder = ".";
+  return folder / name;
+}
+
 Status write_file_atomic(const std::filesystem::path& path, std::span<const std::byte> bytes) {
   std::filesystem::path folder = path.parent_path();
   if (folder.empty()) folder = ".";
-  // The pid keeps two processes writing the same folder from sharing a temporary file.
-  const std::filesystem::path temp =
-      folder / ("." + path.filename().string() + ".tmp." + std::to_string(::getpid()));
+  const std::filesystem::path temp = temporary_path_for(path);
   Fd f{::open(temp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644)};
   if (f.fd < 0) return io_fail(temp, "cannot create");
   std::size_t done = 0;

@@ -5,7 +5,6 @@
 #include <ImfHeader.h>
 #include <ImfOutputFile.h>
 #include <png.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <array>
@@ -24,8 +23,7 @@ namespace fmt = probeforge::formats;
 // OpenEXR writes to a path: write beside the target, then rename over it.
 void write_exr(const std::filesystem::path& path, int width, int height,
                const std::vector<std::pair<std::string, const std::vector<float>*>>& channels) {
-  const std::filesystem::path temp =
-      path.parent_path() / ("." + path.filename().string() + ".tmp." + std::to_string(::getpid()));
+  const std::filesystem::path temp = formats::temporary_path_for(path);
   try {
     Imf::Header header(width, height);
     for (const auto& c : channels) header.channels().insert(c.first, Imf::Channel(Imf::FLOAT));

@@ -23,4 +23,8 @@ Status write_file_atomic(const std::filesystem::path& path, std::span<const std:
 // The same for text (reports, CSV, SVG, glTF JSON).
 Status write_text_atomic(const std::filesystem::path& path, std::string_view text);
 
+// Where an atomic write of `path` stages its bytes: ".<name>.tmp.<pid>" beside it (a bake
+// removes those of writers no longer running).
+std::filesystem::path temporary_path_for(const std::filesystem::path& path);
+
 }  // namespace probeforge::formats
