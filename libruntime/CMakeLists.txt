@@ -14,7 +14,11 @@ add_library(probeforge_runtime STATIC
   src/probe_weights.cpp
   src/probe_world.cpp
   src/sound_occlusion.cpp
-  src/spherical_harmonics.cpp)
+  src/spherical_harmonics.cpp
+  src/tessellate_triangles.cpp
+  src/tessellation_allocate.cpp
+  src/tessellation_lod.cpp
+  src/tessellation_morph.cpp)
 add_library(probeforge::runtime ALIAS probeforge_runtime)
 set_target_properties(probeforge_runtime PROPERTIES EXPORT_NAME runtime OUTPUT_NAME probeforge_runtime
   POSITION_INDEPENDENT_CODE ON)

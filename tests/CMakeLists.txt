@@ -32,7 +32,9 @@ probeforge_test(runtime_tests
   runtime/probe_world_test.cpp
   runtime/sound_occlusion_test.cpp
   runtime/spherical_harmonics_test.cpp
-  runtime/tessellation_grid_test.cpp)
+  runtime/tessellation_grid_test.cpp
+  runtime/tessellation_morph_test.cpp
+  runtime/tessellator_test.cpp)
 # The runtime itself links formats only; its tests bake real scenes to sample.
 target_link_libraries(runtime_tests PRIVATE probeforge::runtime probeforge::bake Threads::Threads)
 

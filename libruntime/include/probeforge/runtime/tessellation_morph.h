@@ -1,0 +1,41 @@
+// Tessellator pass 5, "Morph" (the talk's "Morphing", "Edge Morphing", "T-Junctions"): a
+// triangle tessellated at LOD L = ceil(f) for a fractional LOD f slides its vertices toward
+// where LOD L - 1 has them, by m = L - f, so LODs blend instead of popping; vertices on a base
+// edge follow that edge's own LOD instead, the same way from both triangles sharing it, so
+// there are no cracks and no T-junctions.
+//
+// Interior vertex (x, y) of the N = 2^L grid, by the parity of its coordinates (an odd one
+// lies on an edge of the coarser grid and slides along it):
+//   x odd, y even -> (x - m, y);  x even, y odd -> (x, y - m);  both odd -> (x + m, y - m);
+//   both even: stays (it exists at L - 1). At m = 1 the fine triangles collapse onto exactly
+//   the coarse grid's triangles (test: AtFullMorphTheGridIsTheCoarserGrid); between, none
+//   flips.
+// Edge vertex at step j of the edge's N steps, counted from the end with the lower mesh
+// index (the talk: "choose morph direction using index order"), for an edge LOD e, E = ceil(e),
+// m_e = E - e: first snapped to the edge's own resolution, k = floor(j / 2^(L - E)) (toward
+// the lower-index end), then if k is odd slid toward that end by m_e: t = (k - m_e) / 2^E of
+// the way from the lower-index end. The same (ends, e) give the same t on both sides, and t
+// is rounded to the SubD vertex's 1/2048 before it is split into weights, so both sides store
+// the same weights and decode the same bits (tessellate_triangles.h, subd_position).
+// Corners never move. Displacement is sampled again at the morphed point.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "probeforge/runtime/tessellate_triangles.h"
+
+namespace probeforge::runtime {
+
+// Interior rule above, in grid units (exposed for tests).
+std::array<double, 2> morph_interior(std::uint32_t x, std::uint32_t y, double m);
+
+// Edge rule above: the morphed fraction of the way from the lower-index end, given the step j
+// from that end at grid LOD L, and the edge's LOD.
+double morph_edge(std::uint32_t j, std::uint32_t lod, float edge_lod);
+
+void morph(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies, const PoolAllocation& allocation,
+           const Displacement& displace, std::vector<formats::SubdVertex>& vertex_pool);
+
+}  // namespace probeforge::runtime

@@ -1,0 +1,99 @@
+#include "probeforge/runtime/tessellation_lod.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace probeforge::runtime {
+
+float edge_lod(const std::array<float, 3>& a, const std::array<float, 3>& b, const TessellationCamera& camera,
+               const LodSettings& s) {
+  auto dist = [&](const std::array<float, 3>& p) {
+    const double dx = p[0] - camera.position[0], dy = p[1] - camera.position[1], dz = p[2] - camera.position[2];
+    return std::sqrt(dx * dx + dy * dy + dz * dz);
+  };
+  const double d = std::min(dist(a), dist(b));
+  const double ex = double(a[0]) - b[0], ey = double(a[1]) - b[1], ez = double(a[2]) - b[2];
+  const double length = std::sqrt(ex * ex + ey * ey + ez * ez);
+  if (!std::isfinite(d) || !std::isfinite(length) || !(s.target_edge_pixels > 0)) return 0;
+  const double pixels = length * camera.pixels_per_radian / std::max(d, 0.01);
+  double lod = std::clamp(std::log2(std::max(pixels / double(s.target_edge_pixels), 1.0)), 0.0, double(kMaxTessellationLod));
+  if (d > s.ramp_start_m) {
+    const double width = std::max(1e-6, double(s.ramp_end_m) - double(s.ramp_start_m));
+    lod *= std::clamp((double(s.ramp_end_m) - d) / width, 0.0, 1.0);
+  }
+  return std::isfinite(lod) ? float(lod) : 0.0f;
+}
+
+TallyTotals cull_and_tally(const TessellationMesh& mesh, const TessellationCamera& camera, const LodSettings& s,
+                           std::vector<TriangleTally>& out) {
+  TallyTotals totals;
+  out.assign(mesh.triangle_count, TriangleTally{});
+  const double grow = std::max(0.0f, s.max_displacement_m);
+  for (std::size_t t = 0; t < mesh.triangle_count; ++t) {
+    TriangleTally& tally = out[t];
+    std::array<std::array<float, 3>, 3> v;
+    bool ok = true;
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t i = mesh.indices[3 * t + std::size_t(k)];
+      if (i >= mesh.vertex_count) {
+        ok = false;
+        break;
+      }
+      v[std::size_t(k)] = mesh.positions[i];
+    }
+    if (!ok) {
+      ++totals.bad_index;
+      continue;
+    }
+    // Frustum: the box of the corners, grown by the displacement bound.
+    std::array<double, 3> lo, hi;
+    for (int a = 0; a < 3; ++a) {
+      lo[std::size_t(a)] = std::min({v[0][std::size_t(a)], v[1][std::size_t(a)], v[2][std::size_t(a)]}) - grow;
+      hi[std::size_t(a)] = std::max({v[0][std::size_t(a)], v[1][std::size_t(a)], v[2][std::size_t(a)]}) + grow;
+    }
+    bool outside = false;
+    for (const auto& p : camera.frustum) {
+      if (p[0] == 0 && p[1] == 0 && p[2] == 0) continue;
+      // The box corner farthest along the plane normal.
+      const double far = p[0] * (p[0] > 0 ? hi[0] : lo[0]) + p[1] * (p[1] > 0 ? hi[1] : lo[1]) +
+                         p[2] * (p[2] > 0 ? hi[2] : lo[2]) + p[3];
+      if (far < 0) {
+        outside = true;
+        break;
+      }
+    }
+    if (outside) {
+      ++totals.culled_frustum;
+      continue;
+    }
+    // Loose back-face: the camera behind the plane by more than the displacement bound.
+    const double e1[3] = {double(v[1][0]) - v[0][0], double(v[1][1]) - v[0][1], double(v[1][2]) - v[0][2]};
+    const double e2[3] = {double(v[2][0]) - v[0][0], double(v[2][1]) - v[0][1], double(v[2][2]) - v[0][2]};
+    const double n[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]};
+    const double nl = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+    if (nl > 0 && std::isfinite(nl)) {
+      const double side = (n[0] * (camera.position[0] - v[0][0]) + n[1] * (camera.position[1] - v[0][1]) +
+                           n[2] * (camera.position[2] - v[0][2])) / nl;
+      if (side < -grow) {
+        ++totals.culled_backface;
+        continue;
+      }
+    }
+    float top = 0;
+    for (int k = 0; k < 3; ++k) {
+      tally.edge_lods[std::size_t(k)] = edge_lod(v[std::size_t(k)], v[std::size_t((k + 1) % 3)], camera, s);
+      top = std::max(top, tally.edge_lods[std::size_t(k)]);
+    }
+    tally.visible = true;
+    tally.lod = std::min(std::uint32_t(std::ceil(top)), kMaxTessellationLod);
+    const TriangleGrid g = make_triangle_grid(tally.lod);
+    tally.vertices = g.num_verts;
+    tally.indices = g.index_count;
+    ++totals.visible;
+    totals.vertices += tally.vertices;
+    totals.indices += tally.indices;
+  }
+  return totals;
+}
+
+}  // namespace probeforge::runtime

@@ -1,0 +1,68 @@
+#include "probeforge/runtime/tessellation_morph.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace probeforge::runtime {
+
+std::array<double, 2> morph_interior(std::uint32_t x, std::uint32_t y, double m) {
+  const bool ox = x & 1u, oy = y & 1u;
+  if (ox && oy) return {double(x) + m, double(y) - m};
+  if (ox) return {double(x) - m, double(y)};
+  if (oy) return {double(x), double(y) - m};
+  return {double(x), double(y)};
+}
+
+double morph_edge(std::uint32_t j, std::uint32_t lod, float edge_lod) {
+  const float e = std::clamp(std::isfinite(edge_lod) ? edge_lod : 0.0f, 0.0f, float(lod));
+  const std::uint32_t level = std::min(lod, std::uint32_t(std::ceil(e)));
+  const std::uint32_t k = j >> (lod - level);  // snapped toward the lower-index end
+  const double m = double(level) - double(e);
+  const double t = (k & 1u) ? (double(k) - m) / double(1u << level) : double(k) / double(1u << level);
+  // Rounded to the SubD vertex's 1/2048 here, once, so both sides split the same value.
+  return std::round(t * formats::kSubdBarycentricScale) / formats::kSubdBarycentricScale;
+}
+
+void morph(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies, const PoolAllocation& allocation,
+           const Displacement& displace, std::vector<formats::SubdVertex>& vertex_pool) {
+  for (std::uint32_t t = 0; t < tallies.size(); ++t) {
+    if (allocation.first_vertex[t] == kNotAllocated) continue;
+    const TriangleTally& tally = tallies[t];
+    const TriangleGrid g = make_triangle_grid(tally.lod);
+    const std::uint32_t n = g.num_edges;
+    if (n < 2) continue;  // LOD 0: corners only
+    std::uint32_t id[3];
+    for (int k = 0; k < 3; ++k) id[k] = mesh.indices[3 * std::size_t(t) + std::size_t(k)];
+    const float f = std::max({tally.edge_lods[0], tally.edge_lods[1], tally.edge_lods[2]});
+    const double m = std::clamp(double(tally.lod) - double(f), 0.0, 1.0);
+    for (std::uint32_t y = 0; y <= n; ++y)
+      for (std::uint32_t x = 0; x + y <= n; ++x) {
+        // Corners of the grid: (0, 0) is base corner 0, (N, 0) corner 1, (0, N) corner 2.
+        const bool corner = (x == 0 && y == 0) || (x == n && y == 0) || (x == 0 && y == n);
+        if (corner) continue;
+        float w[3];  // weights of base corners 0, 1, 2
+        int edge = -1;
+        std::uint32_t step = 0;  // steps from the edge's first corner
+        if (y == 0) edge = 0, step = x;            // corner 0 -> corner 1
+        else if (x + y == n) edge = 1, step = y;   // corner 1 -> corner 2
+        else if (x == 0) edge = 2, step = n - y;   // corner 2 -> corner 0
+        if (edge >= 0) {
+          const int ca = edge, cb = (edge + 1) % 3;
+          const bool forward = id[ca] < id[cb];  // counted from the lower-index end
+          const double s = morph_edge(forward ? step : n - step, tally.lod, tally.edge_lods[std::size_t(edge)]);
+          const int low = forward ? ca : cb, high = forward ? cb : ca;
+          w[low] = float(1.0 - s);
+          w[high] = float(s);
+          w[3 - ca - cb] = 0.0f;
+        } else {
+          const std::array<double, 2> c = morph_interior(x, y, m);
+          w[1] = float(c[0] / n);
+          w[2] = float(c[1] / n);
+          w[0] = 1.0f - w[1] - w[2];
+        }
+        vertex_pool[allocation.first_vertex[t] + vertex_index(g, x, y)] = make_subd_vertex(mesh, t, w[0], w[1], displace);
+      }
+  }
+}
+
+}  // namespace probeforge::runtime

@@ -1,0 +1,213 @@
+// Tessellator passes 1 to 4 on small meshes: edge LODs that neighbours agree on, culling that
+// is conservative by the displacement bound, pools that never overflow, every allocated
+// vertex written once, and shared edges and corners that decode to the same bits.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <map>
+#include <set>
+
+#include "probeforge/runtime/tessellate_triangles.h"
+#include "probeforge/runtime/tessellation_allocate.h"
+#include "probeforge/runtime/tessellation_lod.h"
+
+using namespace probeforge;
+using namespace probeforge::runtime;
+
+namespace {
+
+using P = std::array<float, 3>;
+
+// A w x h grid of 1 m quads in the XZ plane (two triangles each), facing +Y, at height y0.
+struct GridMesh {
+  std::vector<P> positions;
+  std::vector<std::uint32_t> indices;
+  TessellationMesh view() const { return {positions.data(), positions.size(), indices.data(), indices.size() / 3}; }
+};
+
+GridMesh grid_mesh(int w, int h, float y0 = 0) {
+  GridMesh m;
+  for (int j = 0; j <= h; ++j)
+    for (int i = 0; i <= w; ++i) m.positions.push_back({float(i), y0, float(j)});
+  for (int j = 0; j < h; ++j)
+    for (int i = 0; i < w; ++i) {
+      const std::uint32_t a = std::uint32_t(j * (w + 1) + i), b = a + 1, c = a + std::uint32_t(w + 1), d = c + 1;
+      m.indices.insert(m.indices.end(), {a, c, b, b, c, d});  // counter-clockwise seen from +Y
+    }
+  return m;
+}
+
+TessellationCamera camera_at(double x, double y, double z) {
+  TessellationCamera c;
+  c.position = {x, y, z};
+  c.pixels_per_radian = 1000;
+  return c;
+}
+
+}  // namespace
+
+TEST(Tessellator, EdgeLodIsSymmetricMonotoneAndRampsOut) {
+  const TessellationCamera cam = camera_at(0, 1.7, 0);
+  const LodSettings s;
+  const P a{1, 0, 1}, b{2, 0, 1.5f};
+  EXPECT_EQ(edge_lod(a, b, cam, s), edge_lod(b, a, cam, s));  // bit for bit
+  float previous = 1e9f;
+  for (int i = 0; i <= 250; ++i) {
+    const float z = 0.5f + 0.1f * float(i);
+    const float lod = edge_lod({0, 0, z}, {1, 0, z}, cam, s);
+    EXPECT_GE(lod, 0.0f);
+    EXPECT_LE(lod, float(kMaxTessellationLod));
+    EXPECT_LE(lod, previous + 1e-6f);  // farther never finer
+    previous = lod;
+    if (z > 20.5f) {
+      EXPECT_EQ(lod, 0.0f) << z;  // beyond ramp_end (20 m from the camera)
+    }
+  }
+  EXPECT_EQ(edge_lod({0, 1.7f, 0}, {0.001f, 1.7f, 0}, cam, s) >= 0, true);  // on the camera: finite
+  EXPECT_EQ(edge_lod({0, 1.7f, 0}, {5, 1.7f, 0}, cam, s), float(kMaxTessellationLod));
+  EXPECT_EQ(edge_lod({1, 0, 1}, {1, 0, 1}, cam, s), 0.0f);  // zero length
+  const float nan = std::nanf("");
+  EXPECT_EQ(edge_lod({nan, 0, 0}, {1, 0, 0}, cam, s), 0.0f);
+}
+
+TEST(Tessellator, TriangleLodIsTheCeilingOfItsLargestEdgeLodAndNeighboursAgree) {
+  const GridMesh m = grid_mesh(6, 6);
+  const TessellationCamera cam = camera_at(0.3, 1.2, 0.2);
+  std::vector<TriangleTally> t;
+  cull_and_tally(m.view(), cam, {}, t);
+  std::map<std::pair<std::uint32_t, std::uint32_t>, float> lod_of_edge;
+  for (std::size_t i = 0; i < t.size(); ++i) {
+    ASSERT_TRUE(t[i].visible);
+    const float top = std::max({t[i].edge_lods[0], t[i].edge_lods[1], t[i].edge_lods[2]});
+    EXPECT_EQ(t[i].lod, std::min<std::uint32_t>(std::uint32_t(std::ceil(top)), kMaxTessellationLod));
+    EXPECT_EQ(t[i].vertices, make_triangle_grid(t[i].lod).num_verts);
+    for (int k = 0; k < 3; ++k) {
+      std::uint32_t a = m.indices[3 * i + std::size_t(k)], b = m.indices[3 * i + std::size_t((k + 1) % 3)];
+      if (b < a) std::swap(a, b);
+      auto [it, fresh] = lod_of_edge.emplace(std::pair{a, b}, t[i].edge_lods[std::size_t(k)]);
+      if (!fresh) {
+        EXPECT_EQ(std::memcmp(&it->second, &t[i].edge_lods[std::size_t(k)], 4), 0);  // bit for bit
+      }
+    }
+  }
+}
+
+TEST(Tessellator, CullingIsConservativeByTheDisplacementBound) {
+  const GridMesh m = grid_mesh(2, 2);
+  std::vector<TriangleTally> t;
+  // Below the ground (facing +Y): back-facing by 3 m, more than the 1 m bound: culled.
+  TallyTotals totals = cull_and_tally(m.view(), camera_at(1, -3, 1), {}, t);
+  EXPECT_EQ(totals.culled_backface, t.size());
+  // 0.5 m below: displacement could still show it: kept.
+  totals = cull_and_tally(m.view(), camera_at(1, -0.5, 1), {}, t);
+  EXPECT_EQ(totals.visible, t.size());
+  // A frustum plane x >= 10 culls the whole grid (x up to 2, grown by 1 m)...
+  TessellationCamera cam = camera_at(1, 2, 1);
+  cam.frustum[0] = {1, 0, 0, -10};
+  totals = cull_and_tally(m.view(), cam, {}, t);
+  EXPECT_EQ(totals.culled_frustum, t.size());
+  // ...x >= 1.5 culls none: even the quads at x in [0, 1] could reach it displaced by 1 m.
+  cam.frustum[0] = {1, 0, 0, -1.5};
+  totals = cull_and_tally(m.view(), cam, {}, t);
+  EXPECT_EQ(totals.visible, t.size());
+  // Culling a triangle does not change its neighbours' edges: with no displacement and the
+  // plane x >= 1.2, the quads at x in [0, 1] go and those at [1, 2] keep their edge LODs.
+  LodSettings flat;
+  flat.max_displacement_m = 0;
+  std::vector<TriangleTally> all, some;
+  cull_and_tally(m.view(), camera_at(0, 1, 0), flat, all);
+  cam = camera_at(0, 1, 0);
+  cam.frustum[0] = {1, 0, 0, -1.2};
+  totals = cull_and_tally(m.view(), cam, flat, some);
+  EXPECT_EQ(totals.culled_frustum, t.size() / 2);
+  for (std::size_t i = 0; i < all.size(); ++i)
+    if (some[i].visible) {
+      EXPECT_EQ(some[i].edge_lods, all[i].edge_lods);
+    }
+  // A bad index is counted and skipped.
+  GridMesh bad = grid_mesh(1, 1);
+  bad.indices[4] = 99;
+  totals = cull_and_tally(bad.view(), camera_at(0, 1, 0), {}, t);
+  EXPECT_EQ(totals.bad_index, 1u);
+  EXPECT_EQ(totals.visible, 1u);
+}
+
+TEST(Tessellator, PoolsNeverOverflowAndDropWholeTriangles) {
+  const GridMesh m = grid_mesh(8, 8);
+  std::vector<TriangleTally> t;
+  const TallyTotals totals = cull_and_tally(m.view(), camera_at(0.1, 0.8, 0.1), {}, t);
+  ASSERT_EQ(totals.visible, t.size());
+  for (std::uint32_t capacity : {1u << 30, std::uint32_t(totals.vertices / 3), 100u, 2u}) {
+    PoolSizes pools{capacity, capacity * 3};
+    const PoolAllocation a = allocate_pools(t, pools);
+    EXPECT_LE(a.vertices_used, pools.vertices);
+    EXPECT_LE(a.indices_used, pools.indices);
+    EXPECT_EQ(a.allocated + a.dropped, totals.visible);
+    EXPECT_EQ(a.draw.index_count, a.indices_used);
+    // Ranges are contiguous in triangle order and never overlap.
+    std::uint32_t next_v = 0, next_i = 0;
+    for (std::size_t i = 0; i < t.size(); ++i) {
+      if (a.first_vertex[i] == kNotAllocated) continue;
+      EXPECT_EQ(a.first_vertex[i], next_v);
+      EXPECT_EQ(a.first_index[i], next_i);
+      next_v += t[i].vertices;
+      next_i += t[i].indices;
+    }
+    EXPECT_EQ(next_v, a.vertices_used);
+    if (capacity == (1u << 30)) {
+      EXPECT_EQ(a.dropped, 0u);
+    }
+    if (capacity == 2u) {
+      EXPECT_EQ(a.allocated, 0u);  // even LOD 0 needs 3 vertices
+    }
+  }
+}
+
+TEST(Tessellator, EveryAllocatedVertexIsWrittenOnceAndSharedEdgesDecodeToTheSameBits) {
+  for (double height : {0.6, 3.0}) {  // fine and coarse LODs
+    const GridMesh m = grid_mesh(3, 3, 0.0f);
+    std::vector<TriangleTally> t;
+    LodSettings s;
+    s.target_edge_pixels = 40;
+    cull_and_tally(m.view(), camera_at(1.5, height, 1.5), s, t);
+    // Same LOD everywhere for this test (morphing across LODs is the next pass).
+    std::uint32_t lod = 0;
+    for (const auto& x : t) lod = std::max(lod, x.lod);
+    for (auto& x : t) {
+      x.lod = lod;
+      x.vertices = make_triangle_grid(lod).num_verts;
+      x.indices = make_triangle_grid(lod).index_count;
+    }
+    const PoolAllocation a = allocate_pools(t, {1u << 22, 3u << 22});
+    ASSERT_EQ(a.dropped, 0u);
+    const std::vector<TessellationWork> work = setup_work(t, a, 64);
+    std::vector<formats::SubdVertex> vertices(a.vertices_used);
+    std::vector<std::uint32_t> indices(a.indices_used, kNotAllocated);
+    std::memset(vertices.data(), 0xFF, vertices.size() * sizeof(formats::SubdVertex));
+    tessellate(m.view(), t, a, work, {}, vertices, indices);
+    // Every vertex slot written (no 0xFF left), every index inside its own triangle's range.
+    for (const auto& v : vertices) ASSERT_NE(formats::decode_subd_vertex(v).base_triangle, formats::kSubdMaxBaseTriangle);
+    for (std::size_t tri = 0; tri < t.size(); ++tri)
+      for (std::uint32_t k = 0; k < t[tri].indices; ++k) {
+        const std::uint32_t i = indices[a.first_index[tri] + k];
+        ASSERT_GE(i, a.first_vertex[tri]);
+        ASSERT_LT(i, a.first_vertex[tri] + t[tri].vertices);
+      }
+    // Decoded positions: on the plane, and points shared by several triangles identical bits.
+    std::map<std::array<std::int64_t, 2>, P> seen;  // grid point (in 1/2^L m) -> position
+    const double n = double(1u << lod);
+    for (const auto& v : vertices) {
+      const P p = subd_position(m.view(), v);
+      ASSERT_EQ(p[1], 0.0f);
+      const std::array<std::int64_t, 2> key{std::llround(p[0] * n), std::llround(p[2] * n)};
+      ASSERT_NEAR(p[0] * n, double(key[0]), 1e-3);
+      auto [it, fresh] = seen.emplace(key, p);
+      if (!fresh) {
+        ASSERT_EQ(std::memcmp(it->second.data(), p.data(), sizeof(P)), 0) << "a crack at " << p[0] << "," << p[2];
+      }
+    }
+    // The tessellated triangles cover the 3 x 3 m area: the grid has (3 n + 1)^2 points.
+    EXPECT_EQ(seen.size(), std::size_t((3 * n + 1) * (3 * n + 1))) << "lod " << lod;
+  }
+}
