@@ -1,6 +1,7 @@
 #include "probeforge/bake/bake.h"
 
 #include <signal.h>
+#include <sys/resource.h>
 
 #include <cerrno>
 #include <chrono>
@@ -266,6 +267,11 @@ BakeResult run_bake(const BakeSettings& settings, const BakeOptions& options) {
                  {"kept_per_finest_adjacent_level", probes_per_level}};
   r["finest_cell_m"] = 64.0 / double(1u << depth);
   r["passes"] = passes;
+  {
+    struct rusage usage {};
+    if (::getrusage(RUSAGE_SELF, &usage) == 0)  // ru_maxrss is in KiB on Linux
+      r["resources"] = {{"peak_resident_bytes", std::uint64_t(usage.ru_maxrss) * 1024}};
+  }
   r["output"] = {{"folder", options.output_dir.string()},
                  {"chunks", result.chunks_written},
                  {"bytes", result.bytes_written},

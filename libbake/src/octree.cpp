@@ -7,6 +7,7 @@
 #include <map>
 #include <unordered_map>
 
+#include "probeforge/bake/error.h"
 #include "probeforge/bake/triangle_box_overlap.h"
 
 namespace probeforge::bake {
@@ -187,6 +188,11 @@ Octree build_octree(const OctreeInput& in) {
     std::vector<std::size_t> split;
     for (std::size_t i = 0; i < leaves.size(); ++i)
       if (marked[i]) split.push_back(i);
+    if (leaves.size() + 7 * split.size() > in.max_leaves)
+      throw Error("the probe octree would grow past " + std::to_string(in.max_leaves) + " cells (" +
+                  std::to_string(leaves.size() + 7 * split.size()) +
+                  " after this sweep): raise probes.min_spacing or probes.filler_spacing, shrink bounds, or "
+                  "add kill volumes");
     std::vector<std::array<std::vector<std::uint32_t>, 8>> child_tris(split.size());
     tbb::parallel_for(std::size_t(0), split.size(), [&](std::size_t s) {
       const OctreeLeaf& leaf = leaves[split[s]];

@@ -42,6 +42,7 @@ TEST(Bake, WritesAChunkPerOverlappedChunkAndAManifestThatValidate) {
   EXPECT_EQ(v.chunks_checked, 2u);
   EXPECT_EQ(r.report["scene"]["triangles"], 12);
   EXPECT_EQ(r.report["output"]["chunks"], 2);
+  EXPECT_GT(r.report["resources"]["peak_resident_bytes"].get<std::uint64_t>(), 1u << 20);  // at least 1 MiB
   ASSERT_TRUE(r.report["passes"].is_array());
   EXPECT_EQ(r.report["passes"][0]["name"], "import");
   EXPECT_TRUE(r.report["passes"][0]["wall_seconds"].is_number());

@@ -1,3 +1,4 @@
+#include "probeforge/bake/error.h"
 #include "probeforge/bake/octree.h"
 
 #include <gtest/gtest.h>
@@ -201,4 +202,26 @@ TEST(ProbeLattice, CornersAreSharedAcrossCellsAndChunks) {
   const OctreeLeaf& l0 = o.leaves[0];
   const std::int64_t e = leaf_edge(2, l0.level);
   EXPECT_EQ(lat.keys[lat.leaf_corners[0][5]], (LatticeCoord{l0.min[0] + e, l0.min[1], l0.min[2] + e}));
+}
+
+TEST(Octree, AnOctreeThatWouldOutgrowItsCellBudgetIsAnErrorBeforeItGrows) {
+  // The same scene under a budget of 200 cells: the sweep that would pass it stops the build
+  // with what to change, instead of allocating. (kMaxOctreeLeaves, 4M, is the default.)
+  Scene s;
+  add_triangle(s, {10.2, 10.2, 10.2}, {40.7, 11.4, 10.3}, {10.5, 41.8, 31.1});
+  OctreeInput in;
+  in.scene = &s;
+  in.chunks = chunks_overlapping({0, 0, 0}, {64, 64, 64});
+  in.bounds_max = {64, 64, 64};
+  in.depth = 6;
+  in.max_leaves = 200;
+  try {
+    build_octree(in);
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("would grow past 200 cells"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("raise probes.min_spacing"), std::string::npos) << e.what();
+  }
+  in.max_leaves = kMaxOctreeLeaves;
+  EXPECT_GT(build_octree(in).leaves.size(), 200u);
 }

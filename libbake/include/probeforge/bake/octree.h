@@ -27,6 +27,11 @@ struct OctreeLeaf {
   std::uint8_t level;  // 0 = a whole chunk
 };
 
+// About one probe per leaf, and a probe's capture holds some 3.5 KB: 4M leaves is ~14 GB of
+// probe data, past what one machine should be asked for. A sweep that would exceed it stops
+// the bake with an error that says what to change, before it allocates.
+inline constexpr std::size_t kMaxOctreeLeaves = std::size_t(1) << 22;
+
 struct OctreeInput {
   const Scene* scene = nullptr;      // triangles to refine around (water included)
   std::vector<ChunkCoord> chunks;    // the roots (chunks_overlapping the bounds)
@@ -34,6 +39,7 @@ struct OctreeInput {
   std::uint32_t depth = 6;           // D
   int filler_level = -1;             // split leaves coarser than this level; -1: off
   std::vector<Vec3d> refine_points;  // local light positions to refine around
+  std::size_t max_leaves = kMaxOctreeLeaves;  // a sweep that would pass it is an error
 };
 
 struct Octree {
