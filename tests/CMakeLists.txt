@@ -47,7 +47,8 @@ probeforge_test(bake_tests
   bake/probe_bake_test.cpp
   bake/probe_lighting_test.cpp
   bake/reference_irradiance_test.cpp
-  bake/settings_test.cpp)
+  bake/settings_test.cpp
+  bake/sliver_metrics_test.cpp)
 target_link_libraries(bake_tests PRIVATE probeforge::bake probeforge::formats TBB::tbb OpenEXR::OpenEXR)
 
 probeforge_test(cli_tests tools/cli_test.cpp)

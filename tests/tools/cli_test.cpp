@@ -210,6 +210,32 @@ TEST(Cli, ABakeKilledAfterAnyFileLeavesThePreviousBakeOrTheNewOne) {
   }
 }
 
+TEST(Cli, SliversFindsNeedlesCapsAndDegenerateTrianglesAndWhatTheyCost) {
+  TempDir dir;
+  // An OBJ with a fine triangle, a needle, a cap and a collinear (degenerate) one.
+  probeforge::testing::write_text(dir / "m.obj",
+                                  "v 0 0 0\nv 2 0 0\nv 1 1.7 0\nv 4 0 1\nv 4 0.001 1\nv 1 0.0005 0\nv 3 0 0\n"
+                                  "f 1 2 3\nf 1 4 5\nf 1 2 6\nf 1 2 7\n");
+  CliRun r = probeforge_cli("--json slivers " + (dir / "m.obj").string() + " --report " + (dir / "r.json").string(), false);
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["summary"]["triangles"], 4);
+  EXPECT_EQ(j["summary"]["fine"], 1);
+  EXPECT_EQ(j["summary"]["needles"], 1);
+  EXPECT_EQ(j["summary"]["caps"], 1);
+  EXPECT_EQ(j["summary"]["degenerate"], 1);
+  ASSERT_EQ(j["flagged"].size(), 3u);
+  EXPECT_EQ(j["flagged"][0]["class"], "degenerate");  // worst first
+  EXPECT_TRUE(j["flagged"][0]["waste_factor"].is_null());
+  EXPECT_GT(j["summary"]["sliver_share_of_vertices_at_ramp_in"].get<double>(), 0.0);
+  EXPECT_EQ(nlohmann::json::parse(probeforge::testing::read_text(dir / "r.json")), j);
+  r = probeforge_cli("slivers " + (dir / "m.obj").string());
+  EXPECT_NE(r.out.find("1 needles, 1 caps, 1 degenerate"), std::string::npos) << r.out;
+  r = probeforge_cli("slivers " + (dir / "missing.obj").string());
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.out.find("missing.obj"), std::string::npos) << r.out;
+}
+
 TEST(Cli, InspectImageWritesPicturesAPersonCanOpen) {
   TempDir dir;
   probeforge::bake::write_glb(probeforge::testing::box_scene({1, 1, 1}, {5, 3, 4}), dir / "scene.glb");

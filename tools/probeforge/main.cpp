@@ -35,6 +35,7 @@ int main(int argc, char** argv) {
   add(add_inspect_command, "inspect");
   add(add_sample_command, "sample");
   add(add_bench_command, "bench");
+  add(add_slivers_command, "slivers");
 
   try {
     app.parse(argc, argv);

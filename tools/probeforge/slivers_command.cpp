@@ -1,0 +1,118 @@
+#include <algorithm>
+#include <cstdio>
+#include <iostream>
+
+#include "commands.h"
+#include "probeforge/bake/error.h"
+#include "probeforge/bake/mesh_import.h"
+#include "probeforge/bake/sliver_metrics.h"
+#include "probeforge/formats/file_io.h"
+
+namespace probeforge::cli {
+namespace {
+
+struct SliversArgs {
+  std::string mesh;
+  std::string report;
+  bake::SliverThresholds thresholds;
+  std::size_t list = 20;
+};
+
+nlohmann::json metric(double v, bool defined) { return defined ? nlohmann::json(v) : nlohmann::json(nullptr); }
+
+}  // namespace
+
+Runner add_slivers_command(CLI::App& app, const GlobalOptions& global) {
+  auto args = std::make_shared<SliversArgs>();
+  CLI::App* cmd = app.add_subcommand("slivers", "Find the triangles that would over-tessellate (slivers)");
+  cmd->footer(
+      "Measure every triangle of MESH (glTF, OBJ, PLY, OFF or STL): waste factor, edge ratio,\n"
+      "angles, radius ratio (libbake/include/probeforge/bake/sliver_metrics.h gives the\n"
+      "formulas and their sources), classify it fine / needle / cap / degenerate, and say what\n"
+      "the tessellator would spend on it at its ramp-in distance and at its finest LOD.\n"
+      "Prints a summary and the worst triangles; --json or --report give every flagged one.\n"
+      "Exit 0 whether or not slivers are found; 1 if the mesh cannot be read.");
+  cmd->add_option("MESH", args->mesh, "Mesh or scene file")->required();
+  cmd->add_option("--report", args->report, "Also write the full JSON report to this file");
+  cmd->add_option("--needle-edge-ratio", args->thresholds.needle_edge_ratio, "Needle: longest / shortest edge at least")
+      ->check(CLI::Range(1.0, 1e12));
+  cmd->add_option("--cap-angle", args->thresholds.cap_angle_deg, "Cap: largest angle at least (degrees)")
+      ->check(CLI::Range(90.0, 180.0));
+  cmd->add_option("--list", args->list, "How many of the worst triangles to print");
+  return [args, &global]() {
+    const bake::Scene scene = bake::import_scene_file(args->mesh);
+    bake::SliverSummary s;
+    const std::vector<bake::TriangleQuality> q = bake::scene_quality(scene, args->thresholds, s);
+    nlohmann::json flagged = nlohmann::json::array();
+    std::vector<std::size_t> order;
+    for (std::size_t t = 0; t < q.size(); ++t)
+      if (q[t].cls != bake::SliverClass::fine) order.push_back(t);
+    // Worst first: degenerate, then by waste factor.
+    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+      const bool da = q[a].cls == bake::SliverClass::degenerate, db = q[b].cls == bake::SliverClass::degenerate;
+      if (da != db) return da;
+      return q[a].waste_factor > q[b].waste_factor;
+    });
+    for (std::size_t t : order) {
+      const bake::TriangleQuality& x = q[t];
+      const bool defined = x.cls != bake::SliverClass::degenerate;
+      flagged.push_back({{"triangle", t},
+                         {"primitive", scene.primitives[scene.triangle_primitive[t]].name},
+                         {"class", bake::sliver_class_name(x.cls)},
+                         {"waste_factor", metric(x.waste_factor, defined)},
+                         {"edge_ratio", metric(x.edge_ratio, defined)},
+                         {"radius_ratio", metric(x.radius_ratio, defined)},
+                         {"min_angle_deg", x.min_angle_deg},
+                         {"max_angle_deg", x.max_angle_deg},
+                         {"area_m2", x.area_m2},
+                         {"longest_edge_m", x.longest_m},
+                         {"shortest_edge_m", x.shortest_m},
+                         {"lod_at_ramp_in", x.lod_at_ramp_in},
+                         {"vertices_at_ramp_in", x.vertices_at_ramp_in},
+                         {"indices_at_ramp_in", x.indices_at_ramp_in},
+                         {"vertices_at_max_lod", x.vertices_at_max_lod},
+                         {"indices_at_max_lod", x.indices_at_max_lod}});
+    }
+    const double share = s.vertices_at_ramp_in ? double(s.sliver_vertices_at_ramp_in) / double(s.vertices_at_ramp_in) : 0.0;
+    const nlohmann::json report = {
+        {"mesh", args->mesh},
+        {"thresholds",
+         {{"needle_edge_ratio", args->thresholds.needle_edge_ratio},
+          {"cap_angle_deg", args->thresholds.cap_angle_deg},
+          {"degenerate_relative_area", args->thresholds.degenerate_relative_area},
+          {"pixels_per_radian", args->thresholds.pixels_per_radian}}},
+        {"summary",
+         {{"triangles", s.triangles},
+          {"fine", s.fine},
+          {"needles", s.needles},
+          {"caps", s.caps},
+          {"degenerate", s.degenerate},
+          {"worst_waste_factor", s.worst_waste_factor},
+          {"vertices_at_ramp_in", s.vertices_at_ramp_in},
+          {"sliver_vertices_at_ramp_in", s.sliver_vertices_at_ramp_in},
+          {"indices_at_ramp_in", s.indices_at_ramp_in},
+          {"sliver_indices_at_ramp_in", s.sliver_indices_at_ramp_in},
+          {"sliver_share_of_vertices_at_ramp_in", share}}},
+        {"flagged", flagged}};
+    if (!args->report.empty())
+      if (formats::Status st = formats::write_text_atomic(args->report, report.dump(2) + "\n"); !st) throw bake::Error(st.message);
+    if (global.json) {
+      print_json(report);
+      return kExitOk;
+    }
+    if (global.quiet) return kExitOk;
+    std::printf("%s: %zu triangles: %zu fine, %zu needles, %zu caps, %zu degenerate; worst waste factor %.4g\n",
+                args->mesh.c_str(), s.triangles, s.fine, s.needles, s.caps, s.degenerate, s.worst_waste_factor);
+    std::printf("tessellated at the ramp-in distance: %llu vertices, %llu of them (%.1f%%) for slivers\n",
+                (unsigned long long)s.vertices_at_ramp_in, (unsigned long long)s.sliver_vertices_at_ramp_in, 100 * share);
+    for (std::size_t i = 0; i < std::min(args->list, order.size()); ++i) {
+      const bake::TriangleQuality& x = q[order[i]];
+      std::printf("  triangle %zu (%s): %s, W %.4g, edges %.4g .. %.4g m, angles %.3g .. %.4g deg, LOD %u at 15 m\n", order[i],
+                  scene.primitives[scene.triangle_primitive[order[i]]].name.c_str(), bake::sliver_class_name(x.cls),
+                  x.waste_factor, x.shortest_m, x.longest_m, x.min_angle_deg, x.max_angle_deg, x.lod_at_ramp_in);
+    }
+    return kExitOk;
+  };
+}
+
+}  // namespace probeforge::cli
