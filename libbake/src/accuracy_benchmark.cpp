@@ -72,13 +72,6 @@ std::vector<runtime::Rgb> path_traced(const RayScene& rays, const runtime::Light
   return ref;
 }
 
-double percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  const double pos = q * double(v.size() - 1);
-  const std::size_t lo = std::size_t(std::floor(pos)), hi = std::min(v.size() - 1, lo + 1);
-  return v[lo] + (v[hi] - v[lo]) * (pos - double(lo));
-}
 
 }  // namespace
 
@@ -177,6 +170,14 @@ nlohmann::json benchmark_bake_accuracy(const BakeSettings& base, const std::stri
                     {"per_point", per_point}});
   }
   return rows;
+}
+
+double percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  const double pos = q * double(v.size() - 1);
+  const std::size_t lo = std::size_t(std::floor(pos)), hi = std::min(v.size() - 1, lo + 1);
+  return v[lo] + (v[hi] - v[lo]) * (pos - double(lo));
 }
 
 std::vector<ReferencePoint> reference_points(const BakeSettings& settings, int paths, int max_points) {

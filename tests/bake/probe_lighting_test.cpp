@@ -78,6 +78,27 @@ std::vector<std::vector<std::byte>> chunk_files(const TempDir& dir) {
   return files;
 }
 
+// The largest difference between two bakes' stored SH coefficients, relative to each probe's
+// constant term (plus 1e-3); both bakes must store the same probes.
+double max_sh_difference(const TempDir& a, const TempDir& b) {
+  const auto fa = chunk_files(a), fb = chunk_files(b);
+  EXPECT_EQ(fa.size(), fb.size());
+  double worst = 0;
+  std::size_t probes = 0;
+  for (std::size_t c = 0; c < std::min(fa.size(), fb.size()); ++c) {
+    formats::ChunkView va, vb;
+    EXPECT_TRUE(formats::read_chunk(fa[c], {}, va));
+    EXPECT_TRUE(formats::read_chunk(fb[c], {}, vb));
+    EXPECT_EQ(va.sh.size(), vb.sh.size());
+    for (std::size_t i = 0; i < std::min(va.sh.size(), vb.sh.size()); ++i, ++probes)
+      for (int k = 0; k < 27; ++k)
+        worst = std::max(worst, double(std::fabs(va.sh[i].coeff[k] - vb.sh[i].coeff[k])) /
+                                    (1e-3 + std::fabs(va.sh[i].coeff[k % 3])));
+  }
+  EXPECT_GT(probes, 0u);
+  return worst;
+}
+
 }  // namespace
 
 TEST(ProbeLighting, DoublingEveryLightDoublesEveryStoredCoefficientExactly) {
@@ -178,21 +199,7 @@ TEST(ProbeLighting, ExrSkyOfOneColourBakesLikeThatConstantSky) {
   const GltfDocument doc = lit_room(0);
   bake_in(doc, a, {{"sky", {{"color", {0.4, 0.6, 1.0}}}}, {"bounces", 1}});
   bake_in(doc, b, {{"sky", {{"exr", "sky.exr"}}}, {"bounces", 1}});
-  const auto fa = chunk_files(a), fb = chunk_files(b);
-  ASSERT_EQ(fa.size(), fb.size());
-  for (std::size_t c = 0; c < fa.size(); ++c) {
-    formats::ChunkView va, vb;
-    ASSERT_TRUE(formats::read_chunk(fa[c], {}, va));
-    ASSERT_TRUE(formats::read_chunk(fb[c], {}, vb));
-    ASSERT_EQ(va.sh.size(), vb.sh.size());
-    ASSERT_GT(va.sh.size(), 0u);
-    double worst = 0;
-    for (std::size_t i = 0; i < va.sh.size(); ++i)
-      for (int k = 0; k < 27; ++k)
-        worst = std::max(worst, double(std::fabs(va.sh[i].coeff[k] - vb.sh[i].coeff[k])) /
-                                    (1e-3 + std::fabs(va.sh[i].coeff[k % 3])));
-    EXPECT_LT(worst, 2e-4);
-  }
+  EXPECT_LT(max_sh_difference(a, b), 2e-4);
 }
 
 TEST(ProbeLighting, BadExrSkiesAreClearErrorsBeforeAnythingIsWritten) {
@@ -424,17 +431,7 @@ TEST(ProbeLighting, ABoxLightOverTheWholeSceneBakesLikeTheSameSun) {
   const BakeResult rb = bake_in(box_doc, b, {{"bounces", 1}});
   // The proxy cube was not baked: both scenes have the floor's 12 triangles only.
   EXPECT_EQ(rs.report["scene"]["triangles"], rb.report["scene"]["triangles"]);
-  const auto fa = chunk_files(a), fb = chunk_files(b);
-  ASSERT_EQ(fa.size(), fb.size());
-  for (std::size_t c = 0; c < fa.size(); ++c) {
-    formats::ChunkView va, vb;
-    ASSERT_TRUE(formats::read_chunk(fa[c], {}, va));
-    ASSERT_TRUE(formats::read_chunk(fb[c], {}, vb));
-    ASSERT_EQ(va.sh.size(), vb.sh.size());
-    for (std::size_t i = 0; i < va.sh.size(); ++i)
-      for (int k = 0; k < 27; ++k)
-        ASSERT_NEAR(vb.sh[i].coeff[k], va.sh[i].coeff[k], 1e-4 + 1e-4 * std::fabs(va.sh[i].coeff[k % 3])) << i << " " << k;
-  }
+  EXPECT_LT(max_sh_difference(a, b), 2e-4);
   EXPECT_GT(pass(rb, "lighting")["texels_lit_by_local_lights"].get<std::uint64_t>(), 0u);
 }
 

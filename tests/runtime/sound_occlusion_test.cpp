@@ -50,15 +50,20 @@ double to_walls(const std::array<double, 3>& x, const std::array<float, 3>& d, c
   return t;
 }
 
+// Bakes the rooms into dir/out and makes every chunk resident.
+std::shared_ptr<const runtime::WorldSnapshot> baked_rooms(const TempDir& dir, bool sound, runtime::ProbeWorld& world) {
+  bake_rooms(dir, sound);
+  EXPECT_TRUE(world.open(dir / "out"));
+  world.stream_around({5, 1.5, 2}, 100);
+  return world.snapshot();
+}
+
 }  // namespace
 
 TEST(SoundOcclusion, EarpointDistancesAreTheDistancesToTheWalls) {
   TempDir dir;
-  bake_rooms(dir, true);
   runtime::ProbeWorld world;
-  ASSERT_TRUE(world.open(dir / "out"));
-  world.stream_around({5, 1.5, 2}, 100);
-  const auto snap = world.snapshot();
+  const auto snap = baked_rooms(dir, true, world);
   for (const std::array<double, 3>& x : {std::array<double, 3>{2.3, 1.4, 1.7}, {4.6, 2.2, 3.1}, {8.1, 0.9, 1.2}}) {
     std::vector<float> dist;
     const formats::Status es = runtime::earpoint_distances(*snap, x, {}, dist);
@@ -79,11 +84,8 @@ TEST(SoundOcclusion, EarpointDistancesAreTheDistancesToTheWalls) {
 
 TEST(SoundOcclusion, PointToPointHearsWithinARoomNotThroughAWall) {
   TempDir dir;
-  bake_rooms(dir, true);
   runtime::ProbeWorld world;
-  ASSERT_TRUE(world.open(dir / "out"));
-  world.stream_around({5, 1.5, 2}, 100);
-  const auto snap = world.snapshot();
+  const auto snap = baked_rooms(dir, true, world);
   float v = -1;
   ASSERT_TRUE(runtime::sound_visibility(*snap, {1.3, 1.5, 1.1}, {5.1, 2.0, 3.2}, v));
   EXPECT_GT(v, 0.95f);
@@ -100,15 +102,13 @@ TEST(SoundOcclusion, PointToPointHearsWithinARoomNotThroughAWall) {
 
 TEST(SoundOcclusion, WithoutSoundInTheBakeQueriesAreAClearError) {
   TempDir dir;
-  bake_rooms(dir, false);
   runtime::ProbeWorld world;
-  ASSERT_TRUE(world.open(dir / "out"));
-  world.stream_around({5, 1.5, 2}, 100);
+  const auto snap = baked_rooms(dir, false, world);
   float v = 0;
-  const formats::Status s = runtime::sound_visibility(*world.snapshot(), {1.3, 1.5, 1.1}, {5.1, 2.0, 3.2}, v);
+  const formats::Status s = runtime::sound_visibility(*snap, {1.3, 1.5, 1.1}, {5.1, 2.0, 3.2}, v);
   EXPECT_EQ(s.code, formats::ErrorCode::missing_channel);
   EXPECT_NE(s.message.find("\"sound\": true"), std::string::npos) << s.message;
   std::vector<float> dist;
-  EXPECT_EQ(runtime::earpoint_distances(*world.snapshot(), {1.3, 1.5, 1.1}, {}, dist).code,
+  EXPECT_EQ(runtime::earpoint_distances(*snap, {1.3, 1.5, 1.1}, {}, dist).code,
             formats::ErrorCode::missing_channel);
 }

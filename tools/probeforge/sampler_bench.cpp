@@ -24,14 +24,6 @@ namespace {
 
 double luminance(const runtime::Rgb& c) { return 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]; }
 
-double percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  const double pos = q * double(v.size() - 1);
-  const std::size_t lo = std::size_t(std::floor(pos)), hi = std::min(v.size() - 1, lo + 1);
-  return v[lo] + (v[hi] - v[lo]) * (pos - double(lo));
-}
-
 #ifdef PROBEFORGE_HAVE_BENCHMARK
 // Collects each run's samples per second (iterations x samples per iteration / real time).
 class Collector : public benchmark::BenchmarkReporter {
@@ -162,8 +154,8 @@ nlohmann::json run_sampler_bench(const SamplerBenchOptions& options) {
                     {"direction_weight", v.direction},
                     {"samples_per_s_per_core", rates.count(v.name) ? rates[v.name] : 0.0},
                     {"points", errors.size()},
-                    {"median_relative_error", percentile(errors, 0.5)},
-                    {"p95_relative_error", percentile(errors, 0.95)}});
+                    {"median_relative_error", bake::percentile(errors, 0.5)},
+                    {"p95_relative_error", bake::percentile(errors, 0.95)}});
   }
   std::filesystem::remove_all(work, ec);
   return rows;

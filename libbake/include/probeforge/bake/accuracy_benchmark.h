@@ -44,6 +44,9 @@ struct ReferencePoint {
 };
 std::vector<ReferencePoint> reference_points(const BakeSettings& settings, int paths, int max_points = 40);
 
+// The q-quantile (0 .. 1) of v by linear interpolation between order statistics; 0 if empty.
+double percentile(std::vector<double> v, double q);
+
 // The generated indoor scene of the table: a 12 x 4 x 8 m room with a skylight, three boxes
 // and a point light, as glTF, and settings with a sky gradient and a sun.
 void write_indoor_benchmark_scene(const std::filesystem::path& glb, const std::filesystem::path& settings_json);
