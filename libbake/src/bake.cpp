@@ -64,6 +64,9 @@ BakeResult run_bake(const BakeSettings& settings, const BakeOptions& options) {
   auto t = Clock::now();
   report_progress(options, "import", 0, 1);
   Scene scene = import_scene_file(settings.scene);
+  if (scene.stats.degenerate_triangles == scene.triangles.size())
+    throw Error(scene.source + ": all " + std::to_string(scene.triangles.size()) +
+                " triangles are degenerate (zero area or a repeated vertex): nothing to bake");
   passes.push_back({{"name", "import"}, {"wall_seconds", seconds_since(t)}});
 
   t = Clock::now();

@@ -29,7 +29,9 @@ struct CliRun {
 };
 
 CliRun probeforge_cli(const std::string& args, bool merge_stderr = true) {
-  const std::string cmd = std::string(PROBEFORGE_EXE) + " " + args + (merge_stderr ? " 2>&1" : " 2>/dev/null");
+  // Under a timeout: a hang fails the test (exit 124) instead of stalling the run.
+  const std::string cmd =
+      "timeout 600 " + std::string(PROBEFORGE_EXE) + " " + args + (merge_stderr ? " 2>&1" : " 2>/dev/null");
   CliRun r;
   FILE* p = ::popen(cmd.c_str(), "r");
   if (!p) return r;
@@ -133,6 +135,23 @@ TEST(Cli, BadInputsExitOneWithAMessageAndWriteNothing) {
   doc.json["accessors"][1]["count"] = 400;
   probeforge::bake::write_glb(doc, dir / "bad.glb");
   probeforge::testing::write_text(dir / "bad.json", "{\"scene\": \"scene.glb\", \"probes\": {\"min_spacing\": -2}}");
+  probeforge::bake::write_glb(probeforge::testing::box_scene(), dir / "scene.glb");
+  probeforge::testing::write_text(dir / "type.json", R"({"scene": "scene.glb", "bounces": "two"})");
+  probeforge::testing::write_text(dir / "sky.json", R"({"scene": "scene.glb", "sky": {"exr": "nowhere.exr"}})");
+  probeforge::testing::write_text(dir / "huge.json", R"({"scene": "scene.glb", "bounds": {"min": [-2000, 0, -2000],
+                                                        "max": [2000, 60, 2000]}, "probes": {"filler_spacing": 1}})");
+  {
+    auto flat = probeforge::bake::make_gltf_document();  // only a collinear triangle
+    probeforge::bake::add_node(flat, "flat", probeforge::bake::add_triangle_mesh(flat, "flat", {{0, 0, 0}, {1, 0, 0}, {2, 0, 0}}, {0, 1, 2}));
+    probeforge::bake::write_glb(flat, dir / "degenerate.glb");
+    auto empty = probeforge::bake::make_gltf_document();
+    probeforge::bake::write_glb(empty, dir / "empty.glb");
+    auto huge = probeforge::testing::box_scene();  // a transform that overflows
+    huge.json["nodes"][0]["scale"] = {1e300, 1e300, 1e300};
+    const int child = probeforge::bake::add_node(huge, "child", 0, {0, 0, 0}, 0);
+    huge.json["nodes"][std::size_t(child)]["scale"] = {1e300, 1e300, 1e300};
+    probeforge::bake::write_glb(huge, dir / "overflow.glb");
+  }
   struct Case {
     std::string input, fragment;
   };
@@ -141,6 +160,12 @@ TEST(Cli, BadInputsExitOneWithAMessageAndWriteNothing) {
       {(dir / "bad.glb").string(), "bad.glb: mesh 0 primitive 0 indices: accessor 1"},
       {(dir / "bad.json").string(), "bad.json: probes.min_spacing: must be a number"},
       {(dir / "missing.json").string(), "missing.json: cannot open settings file"},
+      {(dir / "type.json").string(), "type.json: bounces: must be an integer from 0 to 16, got \"two\""},
+      {(dir / "sky.json").string(), "nowhere.exr: sky.exr: no such file"},
+      {(dir / "huge.json").string(), "the probe octree would grow past 4194304 cells"},
+      {(dir / "degenerate.glb").string(), "degenerate.glb: all 1 triangles are degenerate"},
+      {(dir / "empty.glb").string(), "empty.glb: the scene has no triangles to bake"},
+      {(dir / "overflow.glb").string(), "overflow.glb: node 1: world transform overflows"},
   };
   for (const Case& c : cases) {
     const CliRun r = probeforge_cli("bake " + c.input + " -o " + (dir / "out").string());
