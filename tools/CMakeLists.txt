@@ -9,6 +9,7 @@ add_executable(probeforge
   probeforge/sample_command.cpp
   probeforge/sampler_bench.cpp
   probeforge/slivers_command.cpp
+  probeforge/tessellate_command.cpp
   probeforge/validate_command.cpp)
 target_link_libraries(probeforge PRIVATE probeforge::bake probeforge::runtime probeforge::formats
   CLI11::CLI11 nlohmann_json::nlohmann_json TBB::tbb probeforge_warnings)

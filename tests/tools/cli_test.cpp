@@ -261,6 +261,44 @@ TEST(Cli, SliversFindsNeedlesCapsAndDegenerateTrianglesAndWhatTheyCost) {
   EXPECT_NE(r.out.find("missing.obj"), std::string::npos) << r.out;
 }
 
+TEST(Cli, TessellateRunsThePassesAndReportsWhatDidNotFit) {
+  TempDir dir;
+  std::string obj;  // a 4 x 4 m floor of 1 m quads
+  for (int j = 0; j <= 4; ++j)
+    for (int i = 0; i <= 4; ++i) obj += "v " + std::to_string(i) + " 0 " + std::to_string(j) + "\n";
+  for (int j = 0; j < 4; ++j)
+    for (int i = 0; i < 4; ++i) {
+      const int a = j * 5 + i + 1, b = a + 1, c = a + 5, d = c + 1;
+      obj += "f " + std::to_string(a) + " " + std::to_string(c) + " " + std::to_string(b) + "\n";
+      obj += "f " + std::to_string(b) + " " + std::to_string(c) + " " + std::to_string(d) + "\n";
+    }
+  probeforge::testing::write_text(dir / "floor.obj", obj);
+  const std::string in = (dir / "floor.obj").string();
+  CliRun r = probeforge_cli("--json tessellate " + in + " --camera 2 1.5 2 --obj " + (dir / "out.obj").string(), false);
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["triangles"], 32);
+  EXPECT_EQ(j["visible"], 32);
+  EXPECT_EQ(j["dropped"], 0);
+  EXPECT_GT(j["output_triangles"].get<int>(), 32);
+  // The OBJ holds every pool vertex and triangle.
+  const std::string out = probeforge::testing::read_text(dir / "out.obj");
+  std::size_t v = 0, f = 0;
+  for (std::size_t pos = 0; pos < out.size(); pos = out.find('\n', pos) + 1) {
+    v += out.compare(pos, 2, "v ") == 0;
+    f += out.compare(pos, 2, "f ") == 0;
+  }
+  EXPECT_EQ(v, j["vertices_used"].get<std::size_t>());
+  EXPECT_EQ(f, j["output_triangles"].get<std::size_t>());
+  // From below, everything is back-facing; with a tiny pool, whole triangles are dropped.
+  j = nlohmann::json::parse(probeforge_cli("--json tessellate " + in + " --camera 2 -5 2", false).out);
+  EXPECT_EQ(j["culled_backface"], 32);
+  j = nlohmann::json::parse(probeforge_cli("--json tessellate " + in + " --camera 2 1.5 2 --pool-vertices 200", false).out);
+  EXPECT_GT(j["dropped"].get<int>(), 0);
+  EXPECT_LE(j["vertices_used"].get<int>(), 200);
+  EXPECT_EQ(probeforge_cli("tessellate " + (dir / "none.obj").string()).exit_code, 1);
+}
+
 TEST(Cli, InspectImageWritesPicturesAPersonCanOpen) {
   TempDir dir;
   probeforge::bake::write_glb(probeforge::testing::box_scene({1, 1, 1}, {5, 3, 4}), dir / "scene.glb");

@@ -18,5 +18,6 @@ Runner add_inspect_command(CLI::App& app, const GlobalOptions& global);
 Runner add_bench_command(CLI::App& app, const GlobalOptions& global);
 Runner add_sample_command(CLI::App& app, const GlobalOptions& global);
 Runner add_slivers_command(CLI::App& app, const GlobalOptions& global);
+Runner add_tessellate_command(CLI::App& app, const GlobalOptions& global);
 
 }  // namespace probeforge::cli

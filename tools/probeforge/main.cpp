@@ -36,6 +36,7 @@ int main(int argc, char** argv) {
   add(add_sample_command, "sample");
   add(add_bench_command, "bench");
   add(add_slivers_command, "slivers");
+  add(add_tessellate_command, "tessellate");
 
   try {
     app.parse(argc, argv);
