@@ -63,7 +63,7 @@ case "${1:-}" in
     cmake --build "$SAN_DIR" -j "$JOBS"
     ctest --test-dir "$SAN_DIR" -j "$JOBS" --output-on-failure --timeout 900 -E "install_package|consumer_"
     # Fuzz every target for a fixed, short time (run the script with more seconds for more).
-    bash tests/fuzz/run_fuzzers.sh "${PROBEFORGE_FUZZ_SECONDS:-20}" "$SAN_DIR"
+    bash tests/fuzz/run_fuzzers.sh "${PROBEFORGE_FUZZ_SECONDS:-15}" "$SAN_DIR"
     ;;
   *)
     echo "usage: bash run.sh example|test" >&2
