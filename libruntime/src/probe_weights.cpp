@@ -71,21 +71,31 @@ std::array<double, 3> probe_position(const LoadedChunk& chunk, std::uint32_t ind
           cell_m * p.lattice[2] + p.offset_m[2]};
 }
 
-float pcf_visibility(const fmt::ProbeDepth& depth, const std::array<float, 3>& direction, float distance_m,
-                     float depth_bias_m) {
+DepthFootprint depth_footprint(const std::array<float, 3>& direction) {
   const fmt::OctCoord c = fmt::octahedral_encode(direction);
   const float fx = (c[0] * 0.5f + 0.5f) * float(fmt::kDepthSide) - 0.5f;
   const float fy = (c[1] * 0.5f + 0.5f) * float(fmt::kDepthSide) - 0.5f;
-  const int i0 = std::min(fmt::kDepthSide - 1, std::max(-1, int(std::floor(fx))));
-  const int j0 = std::min(fmt::kDepthSide - 1, std::max(-1, int(std::floor(fy))));
-  const float ax = std::fmin(1.0f, std::fmax(0.0f, fx - float(i0))), ay = std::fmin(1.0f, std::fmax(0.0f, fy - float(j0)));
+  DepthFootprint f;
+  f.i0 = std::min(fmt::kDepthSide - 1, std::max(-1, int(std::floor(fx))));
+  f.j0 = std::min(fmt::kDepthSide - 1, std::max(-1, int(std::floor(fy))));
+  f.ax = std::fmin(1.0f, std::fmax(0.0f, fx - float(f.i0)));
+  f.ay = std::fmin(1.0f, std::fmax(0.0f, fy - float(f.j0)));
+  return f;
+}
+
+float bordered_depth(const fmt::ProbeDepth& depth, int i, int j) {
+  // Map texel (i, j) in -1 .. 24 is stored texel (i + 1, j + 1) of the 26 x 26 map.
+  return fmt::half_to_float(depth.depth_half[(j + 1) * fmt::kDepthStoredSide + (i + 1)]);
+}
+
+float pcf_visibility(const fmt::ProbeDepth& depth, const std::array<float, 3>& direction, float distance_m,
+                     float depth_bias_m) {
+  const DepthFootprint f = depth_footprint(direction);
   float vis = 0;
   for (int dy = 0; dy < 2; ++dy)
     for (int dx = 0; dx < 2; ++dx) {
-      // Map texel (i0 + dx, j0 + dy) in -1 .. 24 is stored texel (+1, +1) of the 26 x 26 map.
-      const std::uint16_t h = depth.depth_half[(j0 + dy + 1) * fmt::kDepthStoredSide + (i0 + dx + 1)];
-      const float w = (dx ? ax : 1.0f - ax) * (dy ? ay : 1.0f - ay);
-      if (distance_m - depth_bias_m <= fmt::half_to_float(h)) vis += w;
+      const float w = (dx ? f.ax : 1.0f - f.ax) * (dy ? f.ay : 1.0f - f.ay);
+      if (distance_m - depth_bias_m <= bordered_depth(depth, f.i0 + dx, f.j0 + dy)) vis += w;
     }
   return vis;
 }

@@ -34,18 +34,13 @@ Status weights_for_sound(const WorldSnapshot& world, const std::array<double, 3>
 // Bilinear depth of the bordered 24 x 24 map in direction w (the border makes every 2 x 2
 // footprint readable); a texel with no hit reads as far away, not as 65504 m averaged in.
 float depth_at(const fmt::ProbeDepth& d, const std::array<float, 3>& w) {
-  const fmt::OctCoord c = fmt::octahedral_encode(w);
-  const float fx = (c[0] * 0.5f + 0.5f) * float(fmt::kDepthSide) - 0.5f;
-  const float fy = (c[1] * 0.5f + 0.5f) * float(fmt::kDepthSide) - 0.5f;
-  const int i0 = std::min(fmt::kDepthSide - 1, std::max(-1, int(std::floor(fx))));
-  const int j0 = std::min(fmt::kDepthSide - 1, std::max(-1, int(std::floor(fy))));
-  const float ax = std::clamp(fx - float(i0), 0.0f, 1.0f), ay = std::clamp(fy - float(j0), 0.0f, 1.0f);
+  const DepthFootprint f = depth_footprint(w);
   float sum = 0;
   for (int dy = 0; dy < 2; ++dy)
     for (int dx = 0; dx < 2; ++dx) {
-      const float v = fmt::half_to_float(d.depth_half[(j0 + dy + 1) * fmt::kDepthStoredSide + (i0 + dx + 1)]);
+      const float v = bordered_depth(d, f.i0 + dx, f.j0 + dy);
       if (!(v < 65000.0f)) return 1e30f;
-      sum += (dx ? ax : 1.0f - ax) * (dy ? ay : 1.0f - ay) * v;
+      sum += (dx ? f.ax : 1.0f - f.ax) * (dy ? f.ay : 1.0f - f.ay) * v;
     }
   return sum;
 }

@@ -64,6 +64,17 @@ std::array<double, 3> probe_position(const LoadedChunk& chunk, std::uint32_t ind
 ProbeWeights probe_weights(const WorldSnapshot& world, const std::array<double, 3>& position,
                            const std::array<float, 3>& normal, const ProbeWeightSettings& settings);
 
+// The 2 x 2 texels of the bordered 24 x 24 depth map a bilinear read in `direction` takes:
+// map texels (i0 + dx, j0 + dy) for dx, dy in {0, 1} (i0, j0 in -1 .. 23, so the border
+// holds every one), with weight (dx ? ax : 1 - ax) * (dy ? ay : 1 - ay).
+struct DepthFootprint {
+  int i0 = 0, j0 = 0;
+  float ax = 0, ay = 0;
+};
+DepthFootprint depth_footprint(const std::array<float, 3>& direction);
+// Map texel (i, j), i and j in -1 .. 24, of a bordered depth map, in metres.
+float bordered_depth(const formats::ProbeDepth& depth, int i, int j);
+
 // PCF visibility in [0, 1] of a point at `distance_m` along `direction` (unit) from a probe.
 float pcf_visibility(const formats::ProbeDepth& depth, const std::array<float, 3>& direction, float distance_m,
                      float depth_bias_m);
