@@ -1,7 +1,9 @@
 #include "probeforge/formats/validate.h"
 
 #include <array>
+#include <charconv>
 #include <cmath>
+#include <cstring>
 #include <map>
 #include <set>
 #include <string>
@@ -34,6 +36,37 @@ struct SectionProblems {
                                  std::to_string(count - kMaxProblemsPerSection) + " more problems"});
   }
 };
+
+// A reader failure as a Problem. The readers' messages lead with where they stopped
+// ("header: ...", "section table: ...", "section 3 (id 5): ...", "section CELLS (id 2): cell 7:
+// ..."); the section and element are taken from there so --json can list them as fields.
+Problem read_failure(const std::string& file, const Status& s, const char* (*section_name)(std::uint32_t)) {
+  Problem p{file, "", "", s.code, s.message};
+  std::string rest = s.message;
+  if (rest.rfind("header: ", 0) == 0) {
+    p.section = "header";
+  } else if (rest.rfind("section table: ", 0) == 0) {
+    p.section = "section table";
+  } else if (rest.rfind("section ", 0) == 0) {
+    const std::size_t id_at = rest.find("(id ");
+    const std::size_t end = rest.find("): ");
+    if (id_at != std::string::npos && end != std::string::npos && id_at < end) {
+      const std::string digits = rest.substr(id_at + 4, end - id_at - 4);
+      std::uint32_t id = 0;
+      const auto [ptr, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), id);
+      const bool numeric = ec == std::errc{} && ptr == digits.data() + digits.size();
+      const char* name = numeric ? section_name(id) : nullptr;
+      p.section = name ? name : "id " + digits;
+      rest = rest.substr(end + 3);
+      for (const char* kind : {"cell ", "probe ", "entry "})
+        if (rest.rfind(kind, 0) == 0) {
+          const std::size_t digits_end = rest.find_first_not_of("0123456789", std::strlen(kind));
+          if (digits_end != std::strlen(kind)) p.element = rest.substr(0, digits_end);
+        }
+    }
+  }
+  return p;
+}
 
 bool finite3(const float v[3]) {
   return std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]);
@@ -201,7 +234,7 @@ void validate_chunk_file(const std::filesystem::path& path, ValidationReport& re
   }
   ChunkView view;
   if (Status s = read_chunk(bytes, ChunkReadOptions{true}, view); !s) {
-    report.problems.push_back({path.string(), "", "", s.code, s.message});
+    report.problems.push_back(read_failure(path.string(), s, chunk_section_name));
     return;
   }
   validate_chunk(view, path.string(), report);
@@ -252,7 +285,7 @@ void validate_folder(const std::filesystem::path& folder, ValidationReport& repo
   }
   Manifest manifest;
   if (Status s = read_manifest(bytes, manifest); !s) {
-    report.problems.push_back({manifest_path.string(), "", "", s.code, s.message});
+    report.problems.push_back(read_failure(manifest_path.string(), s, manifest_section_name));
     return;
   }
   std::set<std::string> named;
@@ -272,11 +305,11 @@ void validate_folder(const std::filesystem::path& folder, ValidationReport& repo
                                  ErrorCode::checksum_mismatch,
                                  "chunk file size or CRC differs from the manifest (stale or "
                                  "modified chunk)"});
-      continue;
+      // Go on into the chunk: what is wrong inside it is what a user needs to know next.
     }
     ChunkView view;
     if (Status s = read_chunk(chunk_bytes, ChunkReadOptions{true}, view); !s) {
-      report.problems.push_back({path.string(), "", "", s.code, s.message});
+      report.problems.push_back(read_failure(path.string(), s, chunk_section_name));
       continue;
     }
     for (int a = 0; a < 3; ++a)

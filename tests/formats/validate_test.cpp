@@ -115,6 +115,32 @@ TEST(Validate, ProblemsAreCappedPerSection) {
   EXPECT_TRUE(mentions(r, "PROBES", "7 more problems"));
 }
 
+// A file the reader refuses is one problem whose section and element say where it stopped.
+TEST(Validate, ReaderFailuresNameTheirSectionAndElement) {
+  TempDir dir;
+  ChunkData c = sample_chunk();
+  c.cell_probes[3].probe[5] = 27;  // one past the last probe
+  ASSERT_TRUE(write_file_atomic(dir / "bad.pfc", encode_chunk(c)));
+  ValidationReport r;
+  validate_chunk_file(dir / "bad.pfc", r);
+  ASSERT_EQ(r.problems.size(), 1u);
+  EXPECT_EQ(r.problems[0].section, "CELL_PROBES");
+  EXPECT_EQ(r.problems[0].element, "cell 3");
+  EXPECT_EQ(r.problems[0].code, ErrorCode::bad_value);
+
+  std::vector<std::byte> file = encode_chunk(sample_chunk());
+  file[64 + 8] = std::byte{0xFF};  // section 0's offset, no longer aligned: a table problem
+  probeforge::testing::reseal(file);
+  ASSERT_TRUE(write_file_atomic(dir / "table.pfc", file));
+  r = {};
+  validate_chunk_file(dir / "table.pfc", r);
+  ASSERT_EQ(r.problems.size(), 1u);
+  std::uint32_t id;
+  std::memcpy(&id, file.data() + 64, 4);
+  EXPECT_EQ(r.problems[0].section, chunk_section_name(id)) << r.problems[0].message;
+  EXPECT_EQ(r.problems[0].element, "");
+}
+
 TEST(ValidateFolder, CleanFolder) {
   TempDir dir;
   const std::int32_t a[3] = {0, 0, 0}, b[3] = {1, 0, 0};

@@ -3,6 +3,8 @@
 #include <sys/wait.h>
 
 #include <array>
+#include <functional>
+#include <fstream>
 #include <map>
 #include <cstdio>
 #include <nlohmann/json.hpp>
@@ -14,6 +16,7 @@
 
 #include <cstring>
 
+#include "../formats/format_test_util.h"
 #include "../support/baked_files.h"
 #include "../support/temp_dir.h"
 #include "probeforge/runtime/baked_folder.h"
@@ -127,6 +130,80 @@ TEST(Cli, CorruptChunkFailsValidationNamingTheFile) {
   r = probeforge_cli("inspect " + chunk.string());
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.out.find("error: "), std::string::npos) << r.out;
+}
+
+// Every kind of chunk corruption the reader names, through the real binary: `validate` on
+// the file exits 1 and its --json names the file, the section and what is wrong; `validate`
+// on the folder exits 1; `sample` (the runtime's load path) exits 1 instead of crashing.
+TEST(Cli, EveryChunkCorruptionIsNamedByValidateAndRefusedBySample) {
+  TempDir dir;
+  probeforge::bake::write_glb(probeforge::testing::box_scene(), dir / "scene.glb");
+  ASSERT_EQ(probeforge_cli("bake -q " + (dir / "scene.glb").string() + " -o " + (dir / "clean").string()).exit_code, 0);
+  const std::string chunk_name = probeforge::testing::chunk_file(dir / "clean", {0, 0, 0}).filename().string();
+  const std::vector<std::byte> clean = probeforge::testing::read_bytes(dir / "clean" / chunk_name);
+  ASSERT_GT(clean.size(), 256u);
+  probeforge::testing::write_text(dir / "points.csv", "1,1,1,0,1,0\n");
+
+  using probeforge::testing::poke;
+  using probeforge::testing::reseal;
+  using probeforge::testing::table_field;
+  auto field64 = [&](std::size_t at) {
+    std::uint64_t v;
+    std::memcpy(&v, clean.data() + at, 8);
+    return v;
+  };
+  std::uint32_t second_id;
+  std::memcpy(&second_id, clean.data() + table_field(1, 0), 4);
+  const std::string second = probeforge::formats::chunk_section_name(second_id);
+  using Bytes = std::vector<std::byte>;
+  struct Case {
+    std::string name;
+    std::function<void(Bytes&)> corrupt;
+    std::string section, fragment;
+  };
+  const std::vector<Case> cases = {
+      {"empty file", [](Bytes& b) { b.clear(); }, "header", "header alone is 64"},
+      {"truncated header", [](Bytes& b) { b.resize(63); }, "header", "header alone is 64"},
+      {"truncated table", [](Bytes& b) { b.resize(80); }, "header", "file"},
+      {"truncated by one byte", [](Bytes& b) { b.pop_back(); }, "header", "file"},
+      {"header bit flip", [](Bytes& b) { b[20] ^= std::byte{4}; }, "header", "checksum mismatch"},
+      {"table bit flip", [](Bytes& b) { b[table_field(0, 16)] ^= std::byte{1}; }, "section table", "checksum mismatch"},
+      {"payload bit flip", [&](Bytes& b) { b[field64(table_field(1, 8))] ^= std::byte{0x80}; }, second, "checksum mismatch"},
+      {"wrong magic", [](Bytes& b) { b[0] = std::byte{'X'}; }, "header", "bad magic"},
+      {"newer version", [](Bytes& b) { poke<std::uint32_t>(b, 8, 2); reseal(b); }, "header", "version 2"},
+      {"overlapping sections", [&](Bytes& b) { poke<std::uint64_t>(b, table_field(1, 8), field64(table_field(0, 8))); reseal(b); },
+       second, "overlaps"},
+      {"offset past the end", [&](Bytes& b) { poke<std::uint64_t>(b, table_field(1, 8), b.size() + 16); reseal(b); }, second, "past"},
+      {"count that overflows", [](Bytes& b) { poke<std::uint64_t>(b, table_field(1, 16), std::uint64_t(1) << 61); reseal(b); }, second, ""},
+      {"section count 2^31 - 1", [](Bytes& b) { poke<std::uint32_t>(b, 16, 0x7FFFFFFFu); reseal(b); }, "header", "section_count"},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.name);
+    const std::filesystem::path folder = dir / "case";
+    std::filesystem::remove_all(folder);
+    std::filesystem::copy(dir / "clean", folder);
+    Bytes bytes = clean;
+    c.corrupt(bytes);
+    {
+      std::ofstream f(folder / chunk_name, std::ios::binary | std::ios::trunc);
+      f.write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(bytes.size()));
+    }
+    CliRun r = probeforge_cli("validate --json " + (folder / chunk_name).string(), false);
+    ASSERT_EQ(r.exit_code, 1) << r.out;
+    const nlohmann::json j = nlohmann::json::parse(r.out);
+    ASSERT_FALSE(j["problems"].empty());
+    const nlohmann::json& problem = j["problems"][0];
+    EXPECT_EQ(problem["file"], (folder / chunk_name).string());
+    EXPECT_EQ(problem["section"], c.section) << problem.dump();
+    EXPECT_NE(problem["message"].get<std::string>().find(c.fragment), std::string::npos) << problem.dump();
+
+    r = probeforge_cli("validate " + folder.string());
+    EXPECT_EQ(r.exit_code, 1) << r.out;
+    EXPECT_NE(r.out.find(chunk_name + ": " + c.section + ": "), std::string::npos) << r.out;
+    r = probeforge_cli("sample " + folder.string() + " --points " + (dir / "points.csv").string());
+    EXPECT_EQ(r.exit_code, 1) << r.out;
+    EXPECT_NE(r.out.find("error: "), std::string::npos) << r.out;
+  }
 }
 
 TEST(Cli, BadInputsExitOneWithAMessageAndWriteNothing) {
