@@ -3,6 +3,7 @@
 add_library(probeforge_bake STATIC
   src/accuracy_benchmark.cpp
   src/bake.cpp
+  src/bake_memory.cpp
   src/bake_pictures.cpp
   src/bake_plan.cpp
   src/capture_benchmark.cpp

@@ -9,6 +9,7 @@
 #include <mutex>
 #include <set>
 
+#include "probeforge/bake/bake_memory.h"
 #include "probeforge/bake/bake_plan.h"
 #include "probeforge/bake/chunk_assembly.h"
 #include "probeforge/bake/probe_capture.h"
@@ -92,6 +93,13 @@ BakeResult run_bake(const BakeSettings& settings, const BakeOptions& options) {
                     {"leaves", octree.leaves.size()}});
   passes.push_back({{"name", "probes"}, {"wall_seconds", placed.probes_seconds}});
 
+  // Memory: fail now, with what to change, rather than after minutes of capture.
+  const BakeMemoryEstimate memory = estimate_bake_memory(scene, placed);
+  if (settings.max_memory_gib > 0)
+    check_bake_memory(memory, std::uint64_t(settings.max_memory_gib * double(1ull << 30)), "max_memory_gib");
+  else
+    check_bake_memory(memory, physical_memory_bytes(), "this machine's memory");
+
   // G-buffer capture, with relocation of probes inside geometry.
   t = Clock::now();
   CaptureOptions capture_options;
@@ -165,6 +173,12 @@ BakeResult run_bake(const BakeSettings& settings, const BakeOptions& options) {
   if (has_any_light(lights) && settings.dominant_light) channel_mask |= formats::kChannelDominantLight;
   std::vector<formats::ChunkData> chunk_data =
       assemble_chunks(octree, lattice, outcomes, coords, lo, hi, channel_mask, assembly);
+  // The chunks hold their own copies now: free the captures before lighting allocates.
+  for (ProbeOutcome& o : outcomes) o.gbuffer = nullptr, o.depth = nullptr;
+  std::vector<CapturedProbe>().swap(captured);
+  // The chunks hold their own copies now: free the captures before lighting allocates.
+  for (ProbeOutcome& o : outcomes) o.gbuffer = nullptr, o.depth = nullptr;
+  std::vector<CapturedProbe>().swap(captured);
   passes.push_back({{"name", "prune"}, {"wall_seconds", seconds_since(t)}});
 
   // Lighting: only when something emits light.
@@ -274,6 +288,7 @@ BakeResult run_bake(const BakeSettings& settings, const BakeOptions& options) {
     struct rusage usage {};
     if (::getrusage(RUSAGE_SELF, &usage) == 0)  // ru_maxrss is in KiB on Linux
       r["resources"] = {{"peak_resident_bytes", std::uint64_t(usage.ru_maxrss) * 1024}};
+    r["resources"]["estimated_peak_bytes"] = memory.peak_bytes;
   }
   r["output"] = {{"folder", options.output_dir.string()},
                  {"chunks", result.chunks_written},

@@ -51,6 +51,10 @@ std::vector<formats::ChunkData> assemble_chunks(const Octree& octree, const Prob
     const auto local_index = [&](std::uint32_t global) {
       return std::uint32_t(std::lower_bound(used.begin(), used.end(), global) - used.begin());
     };
+    // Exact sizes: growth by doubling would hold up to twice the G-buffers at the bake's peak.
+    chunk.probes.reserve(used.size());
+    chunk.gbuffers.reserve(used.size());
+    chunk.depths.reserve(used.size());
     for (std::uint32_t g : used) {
       const ProbeOutcome& o = probes[g];
       formats::Probe p{};

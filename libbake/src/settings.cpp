@@ -210,6 +210,7 @@ BakeSettings parse_settings(const nlohmann::json& j, const std::string& source, 
   s.irradiance_map = r.boolean("irradiance_map", s.irradiance_map);
   s.dominant_light = r.boolean("dominant_light", s.dominant_light);
   s.local_light_shadows = r.boolean("local_light_shadows", s.local_light_shadows);
+  s.max_memory_gib = r.number("max_memory_gib", s.max_memory_gib, 0.0, 1e6, "from 0 (this machine's memory) to 1e6");
   if (r.has("area_lights")) {
     const json& list = r.raw("area_lights");
     if (!list.is_array()) r.fail("area_lights", "must be an array of rectangles");
@@ -297,6 +298,7 @@ nlohmann::json settings_to_json(const BakeSettings& s) {
   j["irradiance_map"] = s.irradiance_map;
   j["dominant_light"] = s.dominant_light;
   j["local_light_shadows"] = s.local_light_shadows;
+  j["max_memory_gib"] = s.max_memory_gib;
   j["area_lights"] = nlohmann::json::array();
   for (const AreaLightSettings& a : s.area_lights)
     j["area_lights"].push_back({{"center", a.center}, {"size", a.size_m}, {"rotation", a.rotation}, {"radiance", a.radiance}});

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include "../support/baked_files.h"
 #include "../support/temp_dir.h"
 #include "../support/test_scenes.h"
@@ -83,6 +85,51 @@ TEST(Bake, AbsurdBoundsFailBeforeWriting) {
     EXPECT_NE(std::string(e.what()).find("settings: bounds: bounds span more than"), std::string::npos) << e.what();
   }
   EXPECT_FALSE(std::filesystem::exists(dir / "out"));
+}
+
+// A bake that would not fit in memory fails after placement, before a single probe is
+// captured, with the estimate and what to change; nothing is written.
+TEST(Bake, ABakeThatWouldNotFitFailsBeforeCapture) {
+  TempDir dir;
+  write_glb(probeforge::testing::box_scene(), dir / "scene.glb");
+  BakeSettings s = default_settings(dir / "scene.glb");
+  s.probes.min_spacing_m = 0.5;
+  BakeResult fits = run_bake(s, BakeOptions{dir / "fits", {}, {}});
+  const std::uint64_t estimate = fits.report["resources"]["estimated_peak_bytes"];
+  EXPECT_GT(estimate, 32u << 20);  // the process alone, plus probes and cell LUTs
+
+  s.max_memory_gib = double(estimate - 1) / double(1ull << 30);
+  std::vector<std::string> passes;
+  BakeOptions options{dir / "out", [&](const BakeProgress& p) { passes.push_back(p.pass); }, {}};
+  try {
+    run_bake(s, options);
+    FAIL() << "a bake over its memory limit ran";
+  } catch (const Error& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("the bake would need about"), std::string::npos) << what;
+    EXPECT_NE(what.find("more than max_memory_gib"), std::string::npos) << what;
+    EXPECT_NE(what.find("probes.min_spacing"), std::string::npos) << what;
+  }
+  EXPECT_EQ(std::count(passes.begin(), passes.end(), "capture"), 0);
+  EXPECT_FALSE(std::filesystem::exists(dir / "out"));
+
+  s.max_memory_gib = double(estimate) / double(1ull << 30);  // exactly the estimate fits
+  EXPECT_NO_THROW(run_bake(s, BakeOptions{dir / "out", {}, {}}));
+}
+
+// Finer probes cost more memory: the estimate follows the probe count and the cell LUTs.
+TEST(Bake, MemoryEstimateGrowsWithProbesAndCellLuts) {
+  TempDir dir;
+  write_glb(probeforge::testing::box_scene(), dir / "scene.glb");
+  BakeSettings s = default_settings(dir / "scene.glb");
+  std::uint64_t previous = 0;
+  for (double spacing : {4.0, 1.0, 0.5}) {
+    s.probes.min_spacing_m = spacing;
+    const BakeResult r = run_bake(s, BakeOptions{dir / "out", {}, {}});
+    const std::uint64_t estimate = r.report["resources"]["estimated_peak_bytes"];
+    EXPECT_GT(estimate, previous) << spacing;
+    previous = estimate;
+  }
 }
 
 TEST(Bake, RebakeRemovesChunksTheNewManifestDoesNotName) {

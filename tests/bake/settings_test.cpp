@@ -92,6 +92,8 @@ TEST(Settings, WrongTypesAndRangesNameTheKey) {
   EXPECT_NE(parse_error({{"scene", "a.glb"}, {"kill_volumes", {{{"min", {0, 0, 0}}}}}}).find("kill_volumes[0]"),
             std::string::npos);
   EXPECT_NE(parse_error({{"scene", "a.glb"}, {"sky", {{"color", {1, -1, 1}}}}}).find("sky.color"), std::string::npos);
+  EXPECT_NE(parse_error({{"scene", "a.glb"}, {"max_memory_gib", -4}}).find("max_memory_gib: must be a number"),
+            std::string::npos);
   EXPECT_NE(parse_error(json::array()).find("must be an object"), std::string::npos);
 }
 

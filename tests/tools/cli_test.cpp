@@ -215,6 +215,7 @@ TEST(Cli, BadInputsExitOneWithAMessageAndWriteNothing) {
   probeforge::bake::write_glb(probeforge::testing::box_scene(), dir / "scene.glb");
   probeforge::testing::write_text(dir / "type.json", R"({"scene": "scene.glb", "bounces": "two"})");
   probeforge::testing::write_text(dir / "sky.json", R"({"scene": "scene.glb", "sky": {"exr": "nowhere.exr"}})");
+  probeforge::testing::write_text(dir / "tight.json", R"({"scene": "scene.glb", "max_memory_gib": 0.001})");
   probeforge::testing::write_text(dir / "huge.json", R"({"scene": "scene.glb", "bounds": {"min": [-2000, 0, -2000],
                                                         "max": [2000, 60, 2000]}, "probes": {"filler_spacing": 1}})");
   {
@@ -240,6 +241,7 @@ TEST(Cli, BadInputsExitOneWithAMessageAndWriteNothing) {
       {(dir / "type.json").string(), "type.json: bounces: must be an integer from 0 to 16, got \"two\""},
       {(dir / "sky.json").string(), "nowhere.exr: sky.exr: no such file"},
       {(dir / "huge.json").string(), "the probe octree would grow past 4194304 cells"},
+      {(dir / "tight.json").string(), "the bake would need about"},
       {(dir / "degenerate.glb").string(), "degenerate.glb: all 1 triangles are degenerate"},
       {(dir / "empty.glb").string(), "empty.glb: the scene has no triangles to bake"},
       {(dir / "overflow.glb").string(), "overflow.glb: node 1: world transform overflows"},

@@ -27,9 +27,10 @@ struct OctreeLeaf {
   std::uint8_t level;  // 0 = a whole chunk
 };
 
-// About one probe per leaf, and a probe's capture holds some 3.5 KB: 4M leaves is ~14 GB of
-// probe data, past what one machine should be asked for. A sweep that would exceed it stops
-// the bake with an error that says what to change, before it allocates.
+// About one probe per leaf, and a probe costs some 10 KB at the bake's peak (bake_memory.h):
+// 4M leaves is ~40 GB, past what one machine should be asked for. A sweep that would exceed
+// it stops the bake with an error that says what to change, before it allocates; below it,
+// the memory estimate checks the bake against max_memory_gib before capture.
 inline constexpr std::size_t kMaxOctreeLeaves = std::size_t(1) << 22;
 
 struct OctreeInput {

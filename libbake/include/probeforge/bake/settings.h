@@ -78,8 +78,9 @@ struct BakeSettings {
   bool sound = false;  // bake the data for sound occlusion queries
   bool irradiance_map = false;  // store PROBE_IRRADIANCE
   bool dominant_light = false;  // store PROBE_DOMINANT_LIGHT
-  bool local_light_shadows = true;
-  std::vector<AreaLightSettings> area_lights;  // shadow point and spot lights by the probes' depths
+  bool local_light_shadows = true;  // shadow point and spot lights by the probes' depths
+  std::vector<AreaLightSettings> area_lights;
+  double max_memory_gib = 0;  // a bake estimated to need more fails before capture; 0: physical memory
 };
 
 // Smallest finest-cell edge a bake accepts: 64 m / 2^8, the deepest cell LUT format v1
