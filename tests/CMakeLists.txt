@@ -53,7 +53,8 @@ target_link_libraries(bake_tests PRIVATE probeforge::bake probeforge::formats TB
 
 probeforge_test(cli_tests tools/cli_test.cpp)
 target_link_libraries(cli_tests PRIVATE probeforge::bake probeforge::runtime nlohmann_json::nlohmann_json OpenEXR::OpenEXR)
-target_compile_definitions(cli_tests PRIVATE PROBEFORGE_EXE="$<TARGET_FILE:probeforge>")
+target_compile_definitions(cli_tests PRIVATE PROBEFORGE_EXE="$<TARGET_FILE:probeforge>"
+                           PROBEFORGE_EXAMPLES_DIR="${PROJECT_SOURCE_DIR}/examples")
 add_dependencies(cli_tests probeforge)
 
 # The C interface, compiled as C99 against a bake of the example scene.

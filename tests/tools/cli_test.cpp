@@ -271,6 +271,40 @@ TEST(Cli, ThreadCountDoesNotChangeOutput) {
     EXPECT_EQ(probeforge::testing::read_bytes(dir / "a" / n), probeforge::testing::read_bytes(dir / "b" / n)) << n;
 }
 
+// The determinism check on the example scene: --threads 1, --threads 2 and a second
+// --threads 2 run give the same bytes in every file, and the same report once what measures
+// time or memory (and the output folder's name) is taken out.
+TEST(Cli, ExampleSceneBakesByteIdenticallyWhateverTheThreadCount) {
+  TempDir dir;
+  const std::string settings = std::string(PROBEFORGE_EXAMPLES_DIR) + "/room.json";
+  const char* runs[] = {"--threads 1", "--threads 2", "--threads 2"};
+  std::vector<nlohmann::json> reports;
+  for (int i = 0; i < 3; ++i) {
+    const std::filesystem::path out = dir / ("run" + std::to_string(i));
+    const std::filesystem::path report = dir / ("report" + std::to_string(i) + ".json");
+    ASSERT_EQ(probeforge_cli(std::string(runs[i]) + " bake -q " + settings + " -o " + out.string() + " --report " +
+                             report.string())
+                  .exit_code,
+              0);
+    nlohmann::json r = nlohmann::json::parse(probeforge::testing::read_text(report));
+    r.erase("resources");
+    r["output"].erase("folder");
+    for (nlohmann::json& pass : r["passes"])
+      for (const char* measured : {"wall_seconds", "rays_per_s", "bvh_build_seconds"}) pass.erase(measured);
+    reports.push_back(r);
+  }
+  const auto names = probeforge::testing::files_in(dir / "run0");
+  ASSERT_EQ(names.size(), 3u);  // two chunks and the manifest
+  for (int i = 1; i < 3; ++i) {
+    ASSERT_EQ(probeforge::testing::files_in(dir / ("run" + std::to_string(i))), names);
+    for (const auto& n : names)
+      EXPECT_EQ(probeforge::testing::read_bytes(dir / "run0" / n),
+                probeforge::testing::read_bytes(dir / ("run" + std::to_string(i)) / n))
+          << runs[i] << ": " << n;
+    EXPECT_EQ(reports[std::size_t(i)], reports[0]) << runs[i];
+  }
+}
+
 TEST(Cli, ABakeKilledAfterAnyFileLeavesThePreviousBakeOrTheNewOne) {
   // Bake A, then bake B (other lights: every file differs) over it, SIGKILLed right after its
   // k-th file is in place (PROBEFORGE_FAULT_KILL_AFTER_FILES), for every k. What remains is
