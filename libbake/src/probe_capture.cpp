@@ -451,6 +451,58 @@ std::uint64_t cast_capture_rays_bare(const RayScene& rays, std::span<const Probe
   return cast;
 }
 
+namespace {
+
+// A probe on a surface: the lattice sits on whole metres, and so do many floors and walls, so
+// probes land exactly on them. Rays from a point on a surface start on both sides of it, and
+// a single-sided floor is invisible from below: such a probe would see the sky under the
+// floor. Any surface within kSurfaceWindowM of the probe (found by three axis segments
+// through it, which every plane through the point crosses) lifts the probe to
+// `clearance` on the surface's front side (double-sided: the side it is on), up to
+// three times for corners. Returns the offset, zero when nothing is that close.
+constexpr float kSurfaceWindowM = 0.01f;
+
+Vec3d lift_off_surfaces(const RayScene::Impl& rs, const Vec3f& org, double clearance) {
+  Vec3d lift{0, 0, 0};
+  for (int round = 0; round < 3; ++round) {
+    const Vec3f at{org[0] + float(lift[0]), org[1] + float(lift[1]), org[2] + float(lift[2])};
+    bool moved = false;
+    for (int axis = 0; axis < 3 && !moved; ++axis) {
+      RTCIntersectContext ctx;
+      rtcInitIntersectContext(&ctx);
+      RTCRayHit rh{};
+      rh.ray.org_x = at[0] - (axis == 0 ? kSurfaceWindowM : 0.0f);
+      rh.ray.org_y = at[1] - (axis == 1 ? kSurfaceWindowM : 0.0f);
+      rh.ray.org_z = at[2] - (axis == 2 ? kSurfaceWindowM : 0.0f);
+      rh.ray.dir_x = axis == 0 ? 1.0f : 0.0f;
+      rh.ray.dir_y = axis == 1 ? 1.0f : 0.0f;
+      rh.ray.dir_z = axis == 2 ? 1.0f : 0.0f;
+      rh.ray.tnear = 0;
+      rh.ray.tfar = 2 * kSurfaceWindowM;
+      rh.ray.mask = 0xFFFFFFFFu;
+      rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+      rtcIntersect1(rs.all, &ctx, &rh);
+      if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) continue;
+      const std::uint32_t t = rh.hit.primID;
+      Vec3d n{rs.normal[t][0], rs.normal[t][1], rs.normal[t][2]};
+      const Vec3d& v0 = rs.scene->positions[rs.scene->triangles[t][0]];
+      double d = 0;  // signed distance of the probe from the triangle's plane
+      for (int a = 0; a < 3; ++a) d += (double(at[a]) + rs.origin[a] - v0[a]) * n[a];
+      if (double_sided(*rs.scene, t) && d < 0) {
+        for (double& c : n) c = -c;
+        d = -d;
+      }
+      if (d >= clearance) continue;
+      for (int a = 0; a < 3; ++a) lift[a] += (clearance - d) * n[a];
+      moved = true;
+    }
+    if (!moved) break;
+  }
+  return lift;
+}
+
+}  // namespace
+
 void capture_probes(const RayScene& rays, const Scene& scene, std::span<const ProbeToCapture> probes,
                     const CaptureOptions& options, std::span<CapturedProbe> out, CaptureStats& stats,
                     const std::function<void(std::size_t)>& progress) {
@@ -462,8 +514,16 @@ void capture_probes(const RayScene& rays, const Scene& scene, std::span<const Pr
     CapturedProbe& result = out[i];
     result = CapturedProbe{};
     const std::uint64_t seed = probe_seed(p.key);
-    const Vec3f org{float(p.position[0] - rs.origin[0]), float(p.position[1] - rs.origin[1]),
-                    float(p.position[2] - rs.origin[2])};
+    const Vec3f lattice_org{float(p.position[0] - rs.origin[0]), float(p.position[1] - rs.origin[1]),
+                            float(p.position[2] - rs.origin[2])};
+    // As far as the first step of the relocation below, which a probe on the top of a
+    // closed floor box has always taken.
+    const Vec3d lift = lift_off_surfaces(rs, lattice_org, p.max_relocation_m / 3);
+    const Vec3f org{lattice_org[0] + float(lift[0]), lattice_org[1] + float(lift[1]), lattice_org[2] + float(lift[2])};
+    if (lift[0] != 0 || lift[1] != 0 || lift[2] != 0) {
+      result.offset = lift;
+      result.relocated = true;
+    }
     capture_gbuffer(rs, org, options, Rng{seed}, s, result, stats);
     if (result.backface_fraction > options.backface_threshold) {
       // Inside geometry: try a few positions toward free space, nearest first.
@@ -496,7 +556,7 @@ void capture_probes(const RayScene& rays, const Scene& scene, std::span<const Pr
           if (backface_fraction(rs, o2, s.test_dirs, s.test_hits) <= options.backface_threshold) {
             capture_gbuffer(rs, o2, options, Rng{seed}, s, result, stats);
             if (result.backface_fraction <= options.backface_threshold) {
-              result.offset = offset;
+              result.offset = {lift[0] + offset[0], lift[1] + offset[1], lift[2] + offset[2]};
               result.relocated = true;
               moved = true;
               break;
@@ -511,8 +571,8 @@ void capture_probes(const RayScene& rays, const Scene& scene, std::span<const Pr
         return;
       }
     }
-    const Vec3f final_org{org[0] + float(result.offset[0]), org[1] + float(result.offset[1]),
-                          org[2] + float(result.offset[2])};
+    const Vec3f final_org{lattice_org[0] + float(result.offset[0]), lattice_org[1] + float(result.offset[1]),
+                          lattice_org[2] + float(result.offset[2])};
     capture_depth(rs, final_org, options, Rng{seed ^ 0x4445'5054'4800'0000ull}, s, result, stats);
     if (progress) progress(++done);
   });

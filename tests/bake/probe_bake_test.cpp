@@ -161,6 +161,37 @@ TEST(ProbeBake, OutsideOfAnOpenSceneSeesTheSky) {
   FAIL() << "probe at (4, 1, 4) not found";
 }
 
+// Hard case: a probe exactly on a surface. The lattice sits on whole metres and so does this
+// single-sided ground, so the probes at y = 0 lie on it; half their rays would start under
+// the ground, which is invisible from there, and see the sky below it. Each is lifted to the
+// front side instead (by the relocation's first step, 0.45 / 3 of its 1 m cell), and sees the
+// ground below as every other probe does.
+TEST(ProbeBake, ProbeOnASingleSidedFloorIsLiftedAndDoesNotSeeTheSkyBelowIt) {
+  TempDir dir;
+  GltfDocument doc = make_gltf_document();
+  std::vector<Vec3f> p = {{0, 0, 0}, {8, 0, 0}, {0, 0, 8}, {8, 0, 8}};
+  add_node(doc, "ground", add_triangle_mesh(doc, "ground", p, {0, 2, 1, 1, 2, 3}));
+  const Baked b = bake_doc(doc, dir, {{"quality", "draft"}, {"bounds", {{"min", {0, 0, 0}}, {"max", {8, 4, 8}}}}});
+  int on_ground = 0;
+  for (const formats::ChunkView& c : b.chunks)
+    for (std::size_t i = 0; i < c.probes.size(); ++i) {
+      const formats::Probe& pr = c.probes[i];
+      if (pr.lattice[1] != 0 || pr.lattice[0] <= 0 || pr.lattice[0] >= 8 || pr.lattice[2] <= 0 || pr.lattice[2] >= 8)
+        continue;
+      on_ground += 1;
+      EXPECT_NEAR(pr.offset_m[1], 0.15f, 1e-4f);
+      EXPECT_EQ(pr.offset_m[0], 0.0f);
+      EXPECT_EQ(pr.offset_m[2], 0.0f);
+      EXPECT_TRUE(pr.flags & formats::kProbeRelocated);
+      const formats::GBufferTexel& up = c.gbuffers[i].texel[8 * 16 + 8];
+      const formats::GBufferTexel& down = c.gbuffers[i].texel[0];
+      EXPECT_EQ(up.sky_visibility, 255);
+      EXPECT_EQ(down.sky_visibility, 0) << "a probe on the ground sees the sky under it";
+      EXPECT_NEAR(formats::half_to_float(down.depth_half), 0.15f, 0.01f);
+    }
+  EXPECT_EQ(on_ground, 49);  // the 7 x 7 inner lattice corners of the ground
+}
+
 TEST(ProbeBake, BorderProbesAreIdenticalInBothChunks) {
   TempDir dir;
   GltfDocument doc = probeforge::testing::box_scene({60, 1, 1}, {70, 3, 4});

@@ -169,22 +169,24 @@ TEST(ProbeWeights, PcfDropsProbesBehindAWall) {
   ASSERT_TRUE(world.open(dir / "out"));
   world.stream_around({5, 2, 2}, 100);
   const auto snap = world.snapshot();
-  // Points 10 cm from the dividing wall on its +x side, on cells whose corners straddle it.
+  // Points 10 cm from the dividing wall on either side, on cells whose corners straddle it
+  // (the corners at x = 5 lie inside the wall and are relocated to one side or the other).
   int straddling = 0;
-  for (double y = 0.55; y < 3.5; y += 0.5)
-    for (double z = 0.55; z < 3.5; z += 0.5) {
-      const ProbeWeights w = probe_weights(*snap, {5.2, y, z}, {1, 0, 0}, {});
-      ASSERT_GT(w.count, 0);
-      bool other_side = false;
-      for (int i = 0; i < w.count; ++i) {
-        const auto pos = probe_position(*w.taps[std::size_t(i)].chunk, w.taps[std::size_t(i)].probe);
-        if (pos[0] < 4.9) {
-          other_side = true;
-          EXPECT_LT(w.taps[std::size_t(i)].weight, 0.02f) << "a probe behind the wall at x = " << pos[0];
+  for (const double side : {1.0, -1.0})
+    for (double y = 0.55; y < 3.5; y += 0.5)
+      for (double z = 0.55; z < 3.5; z += 0.5) {
+        const ProbeWeights w = probe_weights(*snap, {5 + 0.2 * side, y, z}, {float(side), 0, 0}, {});
+        ASSERT_GT(w.count, 0);
+        bool other_side = false;
+        for (int i = 0; i < w.count; ++i) {
+          const auto pos = probe_position(*w.taps[std::size_t(i)].chunk, w.taps[std::size_t(i)].probe);
+          if ((pos[0] - 5) * side < -0.1) {
+            other_side = true;
+            EXPECT_LT(w.taps[std::size_t(i)].weight, 0.02f) << "a probe behind the wall at x = " << pos[0];
+          }
         }
+        straddling += other_side;
       }
-      straddling += other_side;
-    }
   EXPECT_GT(straddling, 0);
 }
 
