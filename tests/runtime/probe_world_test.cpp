@@ -12,6 +12,7 @@
 #include "../support/test_scenes.h"
 #include "probeforge/bake/bake.h"
 #include "probeforge/formats/file_io.h"
+#include "probeforge/formats/half.h"
 #include "probeforge/runtime/probe_weights.h"
 
 using namespace probeforge;
@@ -188,6 +189,33 @@ TEST(ProbeWeights, PcfDropsProbesBehindAWall) {
         straddling += other_side;
       }
   EXPECT_GT(straddling, 0);
+}
+
+// PCF compares a distance with stored binary16 depths in the half domain (the smallest half
+// at least the distance, against the depth's bits). Exhaustive over every finite
+// non-negative half depth: a point exactly at the depth is visible, the next float beyond it
+// is not, and the float just below it is, exactly as the float comparison says.
+TEST(ProbeWeights, PcfAgreesWithTheFloatComparisonForEveryHalfDepth) {
+  formats::ProbeDepth depth{};
+  const std::array<float, 3> dir{0.3f, 0.8f, -0.52f};
+  int checked = 0;
+  for (std::uint32_t h = 0; h <= 0x7BFFu; ++h) {
+    for (std::uint16_t& v : depth.depth_half) v = std::uint16_t(h);
+    const float d = formats::half_to_float(std::uint16_t(h));
+    for (const float at : {std::nextafter(d, 0.0f), d, std::nextafter(d, 1e30f)}) {
+      const float expected = at <= d ? 1.0f : 0.0f;
+      ASSERT_EQ(pcf_visibility(depth, dir, at, 0.0f), expected) << "depth bits " << h << ", distance " << at;
+      ++checked;
+    }
+  }
+  EXPECT_EQ(checked, 3 * 0x7C00);
+  // Past the largest half (65504, "no hit") nothing is visible; at or before zero, all is.
+  for (std::uint16_t& v : depth.depth_half) v = 0x7BFFu;
+  EXPECT_EQ(pcf_visibility(depth, dir, 65520.0f, 0.0f), 0.0f);
+  EXPECT_EQ(pcf_visibility(depth, dir, 1e30f, 0.0f), 0.0f);
+  for (std::uint16_t& v : depth.depth_half) v = 0;
+  EXPECT_EQ(pcf_visibility(depth, dir, 0.0f, 0.0f), 1.0f);
+  EXPECT_EQ(pcf_visibility(depth, dir, 0.01f, 0.02f), 1.0f);
 }
 
 TEST(ProbeWeights, Fallbacks) {
