@@ -23,6 +23,7 @@ add_library(probeforge_bake STATIC
   src/reference_irradiance.cpp
   src/scene.cpp
   src/settings.cpp
+  src/sliver_fix.cpp
   src/sliver_metrics.cpp
   src/triangle_box_overlap.cpp)
 add_library(probeforge::bake ALIAS probeforge_bake)

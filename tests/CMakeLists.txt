@@ -48,6 +48,7 @@ probeforge_test(bake_tests
   bake/probe_lighting_test.cpp
   bake/reference_irradiance_test.cpp
   bake/settings_test.cpp
+  bake/sliver_fix_test.cpp
   bake/sliver_metrics_test.cpp)
 target_link_libraries(bake_tests PRIVATE probeforge::bake probeforge::formats TBB::tbb OpenEXR::OpenEXR)
 

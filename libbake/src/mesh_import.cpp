@@ -8,6 +8,10 @@
 
 #include "probeforge/bake/error.h"
 #include "probeforge/bake/gltf_import.h"
+#include "probeforge/bake/sliver_fix.h"
+#include "probeforge/formats/file_io.h"
+
+#include <unistd.h>
 
 namespace probeforge::bake {
 namespace {
@@ -33,8 +37,14 @@ Scene import_mesh_file(const std::filesystem::path& path) {
   TriMesh mesh;
   OpenMesh::IO::Options options;
   // OpenMesh prints its complaints to its own log; the result tells us whether it worked.
-  if (!OpenMesh::IO::read_mesh(mesh, file, options))
-    throw Error(file + ": OpenMesh could not read the mesh (malformed, or not OBJ/PLY/OFF/STL)");
+  // (Its complaints about faces it had to give vertices of their own go nowhere: the mesh
+  // keeps those faces either way.)
+  omerr().disable();
+  omlog().disable();
+  const bool read = OpenMesh::IO::read_mesh(mesh, file, options);
+  omerr().enable();
+  omlog().enable();
+  if (!read) throw Error(file + ": OpenMesh could not read the mesh (malformed, or not OBJ/PLY/OFF/STL)");
   Scene scene;
   scene.source = file;
   Material mat;
@@ -73,6 +83,49 @@ Scene import_mesh_file(const std::filesystem::path& path) {
   scene.primitives.push_back(prim);
   update_bounds(scene);
   return scene;
+}
+
+void export_mesh_file(const SliverMesh& mesh, const std::filesystem::path& path) {
+  const std::string ext = lower_extension(path);
+  if (ext != ".obj" && ext != ".ply" && ext != ".off" && ext != ".stl")
+    throw Error(path.string() + ": cannot write this format (OBJ, PLY, OFF or STL; glTF output is not written yet)");
+  TriMesh out;
+  std::vector<TriMesh::VertexHandle> vh;
+  vh.reserve(mesh.positions.size());
+  for (const Vec3d& p : mesh.positions) vh.push_back(out.add_vertex(OpenMesh::Vec3d(p[0], p[1], p[2])));
+  // A triangle OpenMesh cannot connect (a third one on an edge, a repeated vertex) is written
+  // with vertices of its own, as OpenMesh's readers do: same geometry, unshared corners.
+  omerr().disable();
+  for (const auto& t : mesh.triangles)
+    if (!out.add_face(vh[t[0]], vh[t[1]], vh[t[2]]).is_valid()) {
+      std::array<TriMesh::VertexHandle, 3> own;
+      for (int k = 0; k < 3; ++k) own[std::size_t(k)] = out.add_vertex(out.point(vh[t[std::size_t(k)]]));
+      out.add_face(own[0], own[1], own[2]);
+    }
+  omerr().enable();
+  // OpenMesh picks the writer by extension: the temporary file keeps it.
+  const std::filesystem::path tmp =
+      path.parent_path() / ("." + path.stem().string() + ".tmp." + std::to_string(::getpid()) + ext);
+  OpenMesh::IO::Options options;
+  if (ext == ".stl") {
+    options += OpenMesh::IO::Options::Binary;
+    out.request_face_normals();
+    out.update_face_normals();
+  }
+  omlog().disable();
+  const bool written = OpenMesh::IO::write_mesh(out, tmp.string(), options);
+  omlog().enable();
+  if (!written) {
+    std::error_code ec;
+    std::filesystem::remove(tmp, ec);
+    throw Error(path.string() + ": cannot write the mesh");
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) {
+    std::filesystem::remove(tmp, ec);
+    throw Error(path.string() + ": cannot move the written mesh into place");
+  }
 }
 
 Scene import_scene_file(const std::filesystem::path& path) {

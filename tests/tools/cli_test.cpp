@@ -374,6 +374,45 @@ TEST(Cli, SliversFindsNeedlesCapsAndDegenerateTrianglesAndWhatTheyCost) {
   EXPECT_NE(r.out.find("missing.obj"), std::string::npos) << r.out;
 }
 
+// slivers -o: a grid with a fan of needles around a vertex pulled 1 mm from its neighbour,
+// as OFF; the fixed file, in the same format, has none, and the report says what was done.
+TEST(Cli, SliversFixWritesTheFixedMeshInTheInputsFormat) {
+  TempDir dir;
+  std::string off = "OFF\n64 98 0\n";
+  for (int z = 0; z < 8; ++z)
+    for (int x = 0; x < 8; ++x)
+      off += (z == 3 && x == 3 ? std::string("3.999") : std::to_string(x)) + " 0 " + std::to_string(z) + "\n";
+  for (int z = 0; z < 7; ++z)
+    for (int x = 0; x < 7; ++x) {
+      const int a = z * 8 + x, b = a + 1, c = a + 8, d = c + 1;
+      off += "3 " + std::to_string(a) + " " + std::to_string(c) + " " + std::to_string(b) + "\n";
+      off += "3 " + std::to_string(b) + " " + std::to_string(c) + " " + std::to_string(d) + "\n";
+    }
+  probeforge::testing::write_text(dir / "grid.off", off);
+  CliRun r = probeforge_cli("--json slivers " + (dir / "grid.off").string() + " -o " + (dir / "fixed.off").string(), false);
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  const auto slivers = [](const nlohmann::json& s) { return s["needles"].get<int>() + s["caps"].get<int>() + s["degenerate"].get<int>(); };
+  EXPECT_GT(slivers(j["fix"]["before"]), 0);
+  EXPECT_EQ(slivers(j["fix"]["after"]), 0);
+  EXPECT_GE(j["fix"]["collapses"].get<int>(), 1);
+  EXPECT_LT(j["fix"]["after"]["sliver_vertices_at_ramp_in"].get<double>(), j["fix"]["before"]["sliver_vertices_at_ramp_in"].get<double>());
+  r = probeforge_cli("--json slivers " + (dir / "fixed.off").string(), false);
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_EQ(slivers(nlohmann::json::parse(r.out)["summary"]), 0);
+  EXPECT_EQ(probeforge::testing::read_text(dir / "fixed.off").rfind("OFF", 0), 0u);
+  // Another format than the input's, and glTF output: clear errors, nothing written.
+  r = probeforge_cli("slivers " + (dir / "grid.off").string() + " -o " + (dir / "fixed.obj").string());
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.out.find("the input's format (.off)"), std::string::npos) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(dir / "fixed.obj"));
+  probeforge::bake::write_glb(probeforge::testing::box_scene(), dir / "scene.glb");
+  r = probeforge_cli("slivers " + (dir / "scene.glb").string() + " -o " + (dir / "fixed.glb").string());
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.out.find("not supported yet"), std::string::npos) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(dir / "fixed.glb"));
+}
+
 TEST(Cli, TessellateRunsThePassesAndReportsWhatDidNotFit) {
   TempDir dir;
   std::string obj;  // a 4 x 4 m floor of 1 m quads

@@ -1,10 +1,13 @@
 #include <algorithm>
+#include <cctype>
+#include <filesystem>
 #include <cstdio>
 #include <iostream>
 
 #include "commands.h"
 #include "probeforge/bake/error.h"
 #include "probeforge/bake/mesh_import.h"
+#include "probeforge/bake/sliver_fix.h"
 #include "probeforge/bake/sliver_metrics.h"
 #include "probeforge/formats/file_io.h"
 
@@ -14,9 +17,30 @@ namespace {
 struct SliversArgs {
   std::string mesh;
   std::string report;
+  std::string fixed;
   bake::SliverThresholds thresholds;
+  bake::SliverFixSettings fix;
   std::size_t list = 20;
 };
+
+nlohmann::json summary_json(const bake::SliverSummary& s) {
+  return {{"triangles", s.triangles},
+          {"fine", s.fine},
+          {"needles", s.needles},
+          {"caps", s.caps},
+          {"degenerate", s.degenerate},
+          {"worst_waste_factor", s.worst_waste_factor},
+          {"vertices_at_ramp_in", s.vertices_at_ramp_in},
+          {"sliver_vertices_at_ramp_in", s.sliver_vertices_at_ramp_in},
+          {"indices_at_ramp_in", s.indices_at_ramp_in},
+          {"sliver_indices_at_ramp_in", s.sliver_indices_at_ramp_in}};
+}
+
+std::string lower_extension(const std::string& path) {
+  std::string ext = std::filesystem::path(path).extension().string();
+  for (char& ch : ext) ch = char(std::tolower(static_cast<unsigned char>(ch)));
+  return ext;
+}
 
 nlohmann::json metric(double v, bool defined) { return defined ? nlohmann::json(v) : nlohmann::json(nullptr); }
 
@@ -31,7 +55,12 @@ Runner add_slivers_command(CLI::App& app, const GlobalOptions& global) {
       "formulas and their sources), classify it fine / needle / cap / degenerate, and say what\n"
       "the tessellator would spend on it at its ramp-in distance and at its finest LOD.\n"
       "Prints a summary and the worst triangles; --json or --report give every flagged one.\n"
-      "Exit 0 whether or not slivers are found; 1 if the mesh cannot be read.");
+      "-o FIXED also fixes them (libbake/include/probeforge/bake/sliver_fix.h): collapses the\n"
+      "shortest edge of needles, flips the long edge of caps, never moving boundaries, UV seams,\n"
+      "material borders or sharp creases, and moving the surface by at most --tolerance; it\n"
+      "writes FIXED in the input's format (OBJ, PLY, OFF or STL; not glTF yet) and reports the\n"
+      "counts and tessellation cost before and after.\n"
+      "Exit 0 whether or not slivers are found; 1 if the mesh cannot be read or written.");
   cmd->add_option("MESH", args->mesh, "Mesh or scene file")->required();
   cmd->add_option("--report", args->report, "Also write the full JSON report to this file");
   cmd->add_option("--needle-edge-ratio", args->thresholds.needle_edge_ratio, "Needle: longest / shortest edge at least")
@@ -39,6 +68,11 @@ Runner add_slivers_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_option("--cap-angle", args->thresholds.cap_angle_deg, "Cap: largest angle at least (degrees)")
       ->check(CLI::Range(90.0, 180.0));
   cmd->add_option("--list", args->list, "How many of the worst triangles to print");
+  cmd->add_option("-o,--output", args->fixed, "Fix the slivers and write the fixed mesh here (same format as MESH)");
+  cmd->add_option("--crease-angle", args->fix.crease_angle_deg, "Fix: edges sharper than this (degrees) are locked")
+      ->check(CLI::Range(0.0, 180.0));
+  cmd->add_option("--tolerance", args->fix.tolerance_max_m, "Fix: how far the surface may move, metres")
+      ->check(CLI::Range(0.0, 1e3));
   return [args, &global]() {
     const bake::Scene scene = bake::import_scene_file(args->mesh);
     bake::SliverSummary s;
@@ -94,10 +128,37 @@ Runner add_slivers_command(CLI::App& app, const GlobalOptions& global) {
           {"sliver_indices_at_ramp_in", s.sliver_indices_at_ramp_in},
           {"sliver_share_of_vertices_at_ramp_in", share}}},
         {"flagged", flagged}};
+    nlohmann::json full = report;
+    bake::SliverFixReport fix;
+    if (!args->fixed.empty()) {
+      const std::string in_ext = lower_extension(args->mesh), out_ext = lower_extension(args->fixed);
+      if (in_ext == ".gltf" || in_ext == ".glb")
+        throw bake::Error(args->fixed + ": writing a fixed glTF is not supported yet (OBJ, PLY, OFF or STL input)");
+      if (in_ext != out_ext)
+        throw bake::Error(args->fixed + ": the fixed mesh is written in the input's format (" + in_ext + ")");
+      bake::SliverMesh mesh = bake::sliver_mesh_from_scene(scene);
+      args->fix.thresholds = args->thresholds;
+      fix = bake::fix_slivers(mesh, args->fix);
+      bake::export_mesh_file(mesh, args->fixed);
+      full["fix"] = {{"output", args->fixed},
+                     {"before", summary_json(fix.before)},
+                     {"after", summary_json(fix.after)},
+                     {"collapses", fix.collapses},
+                     {"flips", fix.flips},
+                     {"splits", fix.splits},
+                     {"passes", fix.passes},
+                     {"locked_vertices", fix.locked_vertices},
+                     {"unfixable_triangles", fix.unfixable_triangles},
+                     {"max_surface_distance_m", fix.max_surface_distance_m},
+                     {"settings",
+                      {{"crease_angle_deg", args->fix.crease_angle_deg},
+                       {"tolerance_max_m", args->fix.tolerance_max_m},
+                       {"tolerance_relative", args->fix.tolerance_relative}}}};
+    }
     if (!args->report.empty())
-      if (formats::Status st = formats::write_text_atomic(args->report, report.dump(2) + "\n"); !st) throw bake::Error(st.message);
+      if (formats::Status st = formats::write_text_atomic(args->report, full.dump(2) + "\n"); !st) throw bake::Error(st.message);
     if (global.json) {
-      print_json(report);
+      print_json(full);
       return kExitOk;
     }
     if (global.quiet) return kExitOk;
@@ -110,6 +171,15 @@ Runner add_slivers_command(CLI::App& app, const GlobalOptions& global) {
       std::printf("  triangle %zu (%s): %s, W %.4g, edges %.4g .. %.4g m, angles %.3g .. %.4g deg, LOD %u at 15 m\n", order[i],
                   scene.primitives[scene.triangle_primitive[order[i]]].name.c_str(), bake::sliver_class_name(x.cls),
                   x.waste_factor, x.shortest_m, x.longest_m, x.min_angle_deg, x.max_angle_deg, x.lod_at_ramp_in);
+    }
+    if (!args->fixed.empty()) {
+      const auto slivers = [](const bake::SliverSummary& x) { return x.needles + x.caps + x.degenerate; };
+      std::printf("fixed: %zu -> %zu slivers (%zu collapses, %zu flips, %zu locked vertices, %zu triangles left as they were),\n"
+                  "  surface moved by at most %.3g m; sliver vertices at the ramp-in distance %llu -> %llu; wrote %s\n",
+                  slivers(fix.before), slivers(fix.after), fix.collapses, fix.flips, fix.locked_vertices,
+                  fix.unfixable_triangles, fix.max_surface_distance_m,
+                  (unsigned long long)fix.before.sliver_vertices_at_ramp_in,
+                  (unsigned long long)fix.after.sliver_vertices_at_ramp_in, args->fixed.c_str());
     }
     return kExitOk;
   };
