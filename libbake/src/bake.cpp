@@ -17,6 +17,8 @@
 #include "probeforge/bake/probe_placement.h"
 #include "probeforge/bake/error.h"
 #include "probeforge/bake/mesh_import.h"
+#include "probeforge/bake/sliver_fix.h"
+#include "probeforge/bake/sliver_metrics.h"
 #include "probeforge/formats/chunk.h"
 #include "probeforge/formats/crc32.h"
 #include "probeforge/formats/file_io.h"
@@ -69,6 +71,26 @@ BakeResult run_bake(const BakeSettings& settings, const BakeOptions& options) {
     throw Error(scene.source + ": all " + std::to_string(scene.triangles.size()) +
                 " triangles are degenerate (zero area or a repeated vertex): nothing to bake");
   passes.push_back({{"name", "import"}, {"wall_seconds", seconds_since(t)}});
+
+  // Slivers: always measured (cheap), fixed before anything else sees the scene if asked.
+  t = Clock::now();
+  nlohmann::json slivers;
+  {
+    SliverSummary before;
+    (void)scene_quality(scene, settings.slivers.thresholds, before);
+    slivers = {{"before", sliver_summary_to_json(before)}, {"fixed", settings.slivers_fix}};
+    if (settings.slivers_fix) {
+      report_progress(options, "slivers", 0, 1);
+      const SliverFixReport fix = fix_scene_slivers(scene, settings.slivers);
+      slivers["after"] = sliver_summary_to_json(fix.after);
+      slivers["collapses"] = fix.collapses;
+      slivers["flips"] = fix.flips;
+      slivers["locked_vertices"] = fix.locked_vertices;
+      slivers["unfixable_triangles"] = fix.unfixable_triangles;
+      slivers["max_surface_distance_m"] = fix.max_surface_distance_m;
+    }
+  }
+  passes.push_back({{"name", "slivers"}, {"wall_seconds", seconds_since(t)}});
 
   t = Clock::now();
   const BakePlan plan = plan_bake(scene, settings);
@@ -258,6 +280,7 @@ BakeResult run_bake(const BakeSettings& settings, const BakeOptions& options) {
   r["format_version"] = formats::kFormatVersion;
   r["settings"] = settings_to_json(settings);
   r["scene"] = scene_summary(scene);
+  r["slivers"] = slivers;
   r["plan"] = plan_to_json(plan);
   // What the chunks really hold: a planned effect whose data has not been baked yet (the
   // lighting channels, until lighting lands) says so.

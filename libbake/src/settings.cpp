@@ -211,6 +211,15 @@ BakeSettings parse_settings(const nlohmann::json& j, const std::string& source, 
   s.dominant_light = r.boolean("dominant_light", s.dominant_light);
   s.local_light_shadows = r.boolean("local_light_shadows", s.local_light_shadows);
   s.max_memory_gib = r.number("max_memory_gib", s.max_memory_gib, 0.0, 1e6, "from 0 (this machine's memory) to 1e6");
+  if (r.has("slivers")) {
+    Reader v(r.raw("slivers"), source, "slivers", warnings);
+    s.slivers_fix = v.boolean("fix", s.slivers_fix);
+    SliverFixSettings& f = s.slivers;
+    f.thresholds.needle_edge_ratio = v.number("needle_edge_ratio", f.thresholds.needle_edge_ratio, 1.0, 1e12, "from 1 to 1e12");
+    f.thresholds.cap_angle_deg = v.number("cap_angle", f.thresholds.cap_angle_deg, 90.0, 180.0, "from 90 to 180 degrees");
+    f.crease_angle_deg = v.number("crease_angle", f.crease_angle_deg, 0.0, 180.0, "from 0 to 180 degrees");
+    f.tolerance_max_m = v.number("tolerance", f.tolerance_max_m, 0.0, 1e3, "from 0 to 1000 m");
+  }
   if (r.has("area_lights")) {
     const json& list = r.raw("area_lights");
     if (!list.is_array()) r.fail("area_lights", "must be an array of rectangles");
@@ -299,6 +308,11 @@ nlohmann::json settings_to_json(const BakeSettings& s) {
   j["dominant_light"] = s.dominant_light;
   j["local_light_shadows"] = s.local_light_shadows;
   j["max_memory_gib"] = s.max_memory_gib;
+  j["slivers"] = {{"fix", s.slivers_fix},
+                  {"needle_edge_ratio", s.slivers.thresholds.needle_edge_ratio},
+                  {"cap_angle", s.slivers.thresholds.cap_angle_deg},
+                  {"crease_angle", s.slivers.crease_angle_deg},
+                  {"tolerance", s.slivers.tolerance_max_m}};
   j["area_lights"] = nlohmann::json::array();
   for (const AreaLightSettings& a : s.area_lights)
     j["area_lights"].push_back({{"center", a.center}, {"size", a.size_m}, {"rotation", a.rotation}, {"radiance", a.radiance}});

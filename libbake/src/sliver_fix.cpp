@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <tuple>
 
 namespace probeforge::bake {
 namespace {
@@ -226,7 +227,7 @@ SliverMesh sliver_mesh_from_scene(const Scene& scene) {
     std::array<Vec2f, 3> uv{};
     for (int k = 0; k < 3; ++k) uv[std::size_t(k)] = tri[std::size_t(k)] < scene.uvs.size() ? scene.uvs[tri[std::size_t(k)]] : Vec2f{0, 0};
     out.corner_uvs.push_back(uv);
-    out.material.push_back(scene.primitives[scene.triangle_primitive[t]].material);
+    out.group.push_back(scene.triangle_primitive[t]);
   }
   return out;
 }
@@ -247,9 +248,9 @@ SliverFixReport fix_slivers(SliverMesh& mesh, const SliverFixSettings& settings)
   std::vector<Mesh::VertexHandle> vh;
   vh.reserve(mesh.positions.size());
   for (const Vec3d& p : mesh.positions) vh.push_back(m.add_vertex(P(p[0], p[1], p[2])));
-  OpenMesh::FPropHandleT<std::uint32_t> material;
+  OpenMesh::FPropHandleT<std::uint32_t> group;
   OpenMesh::VPropHandleT<std::uint32_t> source_vertex;  // survives garbage collection
-  m.add_property(material);
+  m.add_property(group);
   m.add_property(source_vertex);
   for (auto v : m.vertices()) m.property(source_vertex, v) = std::uint32_t(v.idx());
   Fixer fx{m, settings, OpenMesh::VPropHandleT<bool>(), OpenMesh::EPropHandleT<bool>(),
@@ -271,7 +272,7 @@ SliverFixReport fix_slivers(SliverMesh& mesh, const SliverFixSettings& settings)
       for (std::uint32_t v : tri) m.property(fx.locked, vh[v]) = true;
       continue;
     }
-    m.property(material, f) = mesh.material.empty() ? 0 : mesh.material[t];
+    m.property(group, f) = mesh.group.empty() ? 0 : mesh.group[t];
     for (auto hh : m.fh_range(f)) {
       const auto to = m.to_vertex_handle(hh);
       for (int k = 0; k < 3; ++k)
@@ -292,7 +293,7 @@ SliverFixReport fix_slivers(SliverMesh& mesh, const SliverFixSettings& settings)
       const auto f0 = m.face_handle(h0), f1 = m.face_handle(h1);
       const auto c0 = fx.corners(f0), c1 = fx.corners(f1);
       const P n0 = unit_normal(c0[0], c0[1], c0[2]), n1 = unit_normal(c1[0], c1[1], c1[2]);
-      feature = m.property(material, f0) != m.property(material, f1) ||
+      feature = m.property(group, f0) != m.property(group, f1) ||
                 (n0.norm() > 0 && n1.norm() > 0 && OpenMesh::dot(n0, n1) < crease_cos);
       // A UV seam: either end has a different UV on the two sides.
       // h0 points to a in f0; in f1 the halfedge before h1 points to a.
@@ -349,17 +350,68 @@ SliverFixReport fix_slivers(SliverMesh& mesh, const SliverFixSettings& settings)
     }
     out.triangles.push_back(tri);
     out.corner_uvs.push_back(uv);
-    out.material.push_back(m.property(material, f));
+    out.group.push_back(m.property(group, f));
   }
   for (std::size_t t : unfixable) {
     std::array<std::uint32_t, 3> tri{};  // their vertices are locked, so all still there
     for (int k = 0; k < 3; ++k) tri[std::size_t(k)] = from_source.at(mesh.triangles[t][std::size_t(k)]);
     out.triangles.push_back(tri);
     out.corner_uvs.push_back(mesh.corner_uvs.empty() ? std::array<Vec2f, 3>{} : mesh.corner_uvs[t]);
-    out.material.push_back(mesh.material.empty() ? 0 : mesh.material[t]);
+    out.group.push_back(mesh.group.empty() ? 0 : mesh.group[t]);
   }
   mesh = std::move(out);
   report.after = summarize_slivers(mesh, settings.thresholds);
+  return report;
+}
+
+SliverFixReport fix_scene_slivers(Scene& scene, const SliverFixSettings& settings) {
+  // Normals as the input had them at each (position, UV): every kept vertex keeps its
+  // position (collapses move a vertex onto another, flips move none).
+  std::map<std::pair<Vec3d, Vec2f>, Vec3f> normal_at;
+  for (std::size_t v = 0; v < scene.positions.size(); ++v)
+    normal_at.try_emplace({scene.positions[v], v < scene.uvs.size() ? scene.uvs[v] : Vec2f{0, 0}},
+                          v < scene.normals.size() ? scene.normals[v] : Vec3f{0, 1, 0});
+  SliverMesh m = sliver_mesh_from_scene(scene);
+  const SliverFixReport report = fix_slivers(m, settings);
+  std::vector<std::size_t> order(m.triangles.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return m.group[a] < m.group[b]; });
+  Scene& s = scene;
+  s.positions.clear();
+  s.normals.clear();
+  s.uvs.clear();
+  s.triangles.clear();
+  s.triangle_primitive.clear();
+  for (Primitive& p : s.primitives) p.first_vertex = p.vertex_count = p.first_triangle = p.triangle_count = 0;
+  std::map<std::tuple<std::uint32_t, Vec3d, Vec2f>, std::uint32_t> vertex_of;
+  s.stats.degenerate_triangles = 0;
+  for (std::size_t t : order) {
+    const std::uint32_t prim = m.group[t];
+    Primitive& p = s.primitives[prim];
+    if (p.triangle_count == 0) {
+      p.first_triangle = std::uint32_t(s.triangles.size());
+      p.first_vertex = std::uint32_t(s.positions.size());
+    }
+    std::array<std::uint32_t, 3> tri{};
+    for (int k = 0; k < 3; ++k) {
+      const Vec3d& pos = m.positions[m.triangles[t][std::size_t(k)]];
+      const Vec2f uv = m.corner_uvs[t][std::size_t(k)];
+      auto [it, inserted] = vertex_of.try_emplace({prim, pos, uv}, std::uint32_t(s.positions.size()));
+      if (inserted) {
+        s.positions.push_back(pos);
+        s.uvs.push_back(uv);
+        const auto n = normal_at.find({pos, uv});
+        s.normals.push_back(n != normal_at.end() ? n->second : Vec3f{0, 1, 0});
+        p.vertex_count += 1;
+      }
+      tri[std::size_t(k)] = it->second;
+    }
+    s.triangles.push_back(tri);
+    s.triangle_primitive.push_back(prim);
+    p.triangle_count += 1;
+    if (is_degenerate_triangle(s.positions[tri[0]], s.positions[tri[1]], s.positions[tri[2]])) s.stats.degenerate_triangles += 1;
+  }
+  update_bounds(s);
   return report;
 }
 

@@ -101,4 +101,17 @@ std::vector<TriangleQuality> scene_quality(const Scene& scene, const SliverThres
   return out;
 }
 
+nlohmann::json sliver_summary_to_json(const SliverSummary& s) {
+  return {{"triangles", s.triangles},
+          {"fine", s.fine},
+          {"needles", s.needles},
+          {"caps", s.caps},
+          {"degenerate", s.degenerate},
+          {"worst_waste_factor", s.worst_waste_factor},
+          {"vertices_at_ramp_in", s.vertices_at_ramp_in},
+          {"sliver_vertices_at_ramp_in", s.sliver_vertices_at_ramp_in},
+          {"indices_at_ramp_in", s.indices_at_ramp_in},
+          {"sliver_indices_at_ramp_in", s.sliver_indices_at_ramp_in}};
+}
+
 }  // namespace probeforge::bake

@@ -8,6 +8,7 @@
 #include "../support/temp_dir.h"
 #include "../support/test_scenes.h"
 #include "probeforge/bake/error.h"
+#include "probeforge/bake/gltf_builder.h"
 #include "probeforge/formats/validate.h"
 
 using namespace probeforge::bake;
@@ -130,6 +131,43 @@ TEST(Bake, MemoryEstimateGrowsWithProbesAndCellLuts) {
     EXPECT_GT(estimate, previous) << spacing;
     previous = estimate;
   }
+}
+
+// slivers.fix: the bake measures slivers always and, when asked, fixes them before anything
+// else sees the scene; the report has the counts before and after.
+TEST(Bake, SliversAreMeasuredAlwaysAndFixedWhenSettingsSaySo) {
+  TempDir dir;
+  GltfDocument doc = make_gltf_document();
+  std::vector<Vec3f> p;
+  std::vector<std::uint32_t> idx;
+  for (int z = 0; z < 8; ++z)
+    for (int x = 0; x < 8; ++x) p.push_back({z == 3 && x == 3 ? 3.999f : float(x), 0.0f, float(z)});
+  for (std::uint32_t z = 0; z < 7; ++z)
+    for (std::uint32_t x = 0; x < 7; ++x) {
+      const std::uint32_t a = z * 8 + x, b = a + 1, c = a + 8, d = c + 1;
+      idx.insert(idx.end(), {a, c, b, b, c, d});
+    }
+  append_box(p, idx, {0, 2, 0}, {1, 3, 1});
+  add_node(doc, "floor", add_triangle_mesh(doc, "floor", p, idx));
+  write_glb(doc, dir / "scene.glb");
+  BakeSettings s = default_settings(dir / "scene.glb");
+  s.quality = Quality::draft;
+  const BakeResult plain = run_bake(s, BakeOptions{dir / "a", {}, {}});
+  const nlohmann::json& before = plain.report["slivers"]["before"];
+  EXPECT_GT(before["needles"].get<int>() + before["caps"].get<int>(), 0);
+  EXPECT_FALSE(plain.report["slivers"]["fixed"].get<bool>());
+  EXPECT_FALSE(plain.report["slivers"].contains("after"));
+
+  s.slivers_fix = true;
+  const BakeResult fixed = run_bake(s, BakeOptions{dir / "b", {}, {}});
+  const nlohmann::json& after = fixed.report["slivers"]["after"];
+  EXPECT_EQ(fixed.report["slivers"]["before"], before);
+  EXPECT_EQ(after["needles"].get<int>() + after["caps"].get<int>() + after["degenerate"].get<int>(), 0);
+  EXPECT_GE(fixed.report["slivers"]["collapses"].get<int>(), 1);
+  EXPECT_LT(fixed.report["scene"]["triangles"].get<int>(), plain.report["scene"]["triangles"].get<int>());
+  probeforge::formats::ValidationReport v;
+  probeforge::formats::validate_folder(dir / "b", v);
+  EXPECT_TRUE(v.ok());
 }
 
 TEST(Bake, RebakeRemovesChunksTheNewManifestDoesNotName) {

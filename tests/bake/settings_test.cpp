@@ -94,6 +94,9 @@ TEST(Settings, WrongTypesAndRangesNameTheKey) {
   EXPECT_NE(parse_error({{"scene", "a.glb"}, {"sky", {{"color", {1, -1, 1}}}}}).find("sky.color"), std::string::npos);
   EXPECT_NE(parse_error({{"scene", "a.glb"}, {"max_memory_gib", -4}}).find("max_memory_gib: must be a number"),
             std::string::npos);
+  EXPECT_NE(parse_error({{"scene", "a.glb"}, {"slivers", {{"fix", "yes"}}}}).find("slivers.fix"), std::string::npos);
+  EXPECT_NE(parse_error({{"scene", "a.glb"}, {"slivers", {{"cap_angle", 45}}}}).find("slivers.cap_angle"),
+            std::string::npos);
   EXPECT_NE(parse_error(json::array()).find("must be an object"), std::string::npos);
 }
 

@@ -1,5 +1,5 @@
 // The sliver fix-up on generated hard cases: needles collapse, caps flip, and what must not
-// move (boundaries, UV seams, material borders, creases, locked vertices) does not; each
+// move (boundaries, UV seams, material borders (groups), creases, locked vertices) does not; each
 // guarantee checked on the output.
 #include "probeforge/bake/sliver_fix.h"
 
@@ -30,7 +30,7 @@ SliverMesh grid(int n, Vec3d origin = {0, 0, 0}) {
       uv[std::size_t(k)] = {float(m.positions[t[std::size_t(k)]][0] - origin[0]) / float(n),
                             float(m.positions[t[std::size_t(k)]][2] - origin[2]) / float(n)};
     m.corner_uvs.push_back(uv);
-    m.material.push_back(0);
+    m.group.push_back(0);
   }
   return m;
 }
@@ -113,7 +113,7 @@ TEST(SliverFix, ACapFlipsItsLongEdge) {
   m.positions = {{0, 0, 0}, {2, 0, 0}, {1, 0, 0.0009}, {1, 0, -1}};
   m.triangles = {{0, 2, 1}, {0, 1, 3}};
   m.corner_uvs.assign(2, {});
-  m.material = {0, 0};
+  m.group = {0, 0};
   const SliverSummary before = summarize_slivers(m, {});
   ASSERT_EQ(before.caps, 1u);
   const std::vector<Vec3d> positions = m.positions;
@@ -167,7 +167,7 @@ TEST(SliverFix, ASliverOnAUvSeamStaysWithItsUvs) {
 }
 
 // A vertex the caller locks (the talk's vertex-colour displacement lock) never moves, and a
-// material border and a sharp crease lock theirs.
+// material border (two groups) and a sharp crease lock theirs.
 TEST(SliverFix, LockedVerticesMaterialBordersAndCreasesStay) {
   SliverMesh locked = grid(8);
   locked.positions[3 * 8 + 3] = {3.999, 0, 3.0};
@@ -183,7 +183,7 @@ TEST(SliverFix, LockedVerticesMaterialBordersAndCreasesStay) {
   for (std::size_t t = 0; t < border.triangles.size(); ++t) {
     double cz = 0;
     for (std::uint32_t v : border.triangles[t]) cz += border.positions[v][2] / 3;
-    border.material[t] = cz > 3 ? 1 : 0;  // the row z = 3 is where two materials meet
+    border.group[t] = cz > 3 ? 1 : 0;  // the row z = 3 is where two materials meet
   }
   fix_slivers(border, settings());
   after = std::set<Vec3d>(border.positions.begin(), border.positions.end());
@@ -234,7 +234,7 @@ TEST(SliverFix, CoincidentVerticesStripsAndNonManifoldInput) {
     strip.triangles.push_back({2 * i + 2, 2 * i + 1, 2 * i + 3});
   }
   strip.corner_uvs.assign(strip.triangles.size(), {});
-  strip.material.assign(strip.triangles.size(), 0);
+  strip.group.assign(strip.triangles.size(), 0);
   r = fix_slivers(strip, settings());
   EXPECT_EQ(r.after.triangles, 20u);  // all on the boundary: nothing may go
   EXPECT_EQ(strip.positions.size(), 22u);
@@ -243,7 +243,7 @@ TEST(SliverFix, CoincidentVerticesStripsAndNonManifoldInput) {
   fin.positions.push_back({1, 1, 1});
   fin.triangles.push_back({5, 6, std::uint32_t(fin.positions.size() - 1)});  // a third face on edge 5-6
   fin.corner_uvs.push_back({});
-  fin.material.push_back(0);
+  fin.group.push_back(0);
   r = fix_slivers(fin, settings());
   EXPECT_EQ(r.unfixable_triangles, 1u);
   EXPECT_EQ(fin.triangles.size(), 19u);

@@ -23,19 +23,6 @@ struct SliversArgs {
   std::size_t list = 20;
 };
 
-nlohmann::json summary_json(const bake::SliverSummary& s) {
-  return {{"triangles", s.triangles},
-          {"fine", s.fine},
-          {"needles", s.needles},
-          {"caps", s.caps},
-          {"degenerate", s.degenerate},
-          {"worst_waste_factor", s.worst_waste_factor},
-          {"vertices_at_ramp_in", s.vertices_at_ramp_in},
-          {"sliver_vertices_at_ramp_in", s.sliver_vertices_at_ramp_in},
-          {"indices_at_ramp_in", s.indices_at_ramp_in},
-          {"sliver_indices_at_ramp_in", s.sliver_indices_at_ramp_in}};
-}
-
 std::string lower_extension(const std::string& path) {
   std::string ext = std::filesystem::path(path).extension().string();
   for (char& ch : ext) ch = char(std::tolower(static_cast<unsigned char>(ch)));
@@ -141,8 +128,8 @@ Runner add_slivers_command(CLI::App& app, const GlobalOptions& global) {
       fix = bake::fix_slivers(mesh, args->fix);
       bake::export_mesh_file(mesh, args->fixed);
       full["fix"] = {{"output", args->fixed},
-                     {"before", summary_json(fix.before)},
-                     {"after", summary_json(fix.after)},
+                     {"before", bake::sliver_summary_to_json(fix.before)},
+                     {"after", bake::sliver_summary_to_json(fix.after)},
                      {"collapses", fix.collapses},
                      {"flips", fix.flips},
                      {"splits", fix.splits},

@@ -14,6 +14,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "probeforge/bake/sliver_fix.h"
+
 #include "probeforge/bake/scene.h"
 
 namespace probeforge::bake {
@@ -81,6 +83,8 @@ struct BakeSettings {
   bool local_light_shadows = true;  // shadow point and spot lights by the probes' depths
   std::vector<AreaLightSettings> area_lights;
   double max_memory_gib = 0;  // a bake estimated to need more fails before capture; 0: physical memory
+  bool slivers_fix = false;   // fix slivers (sliver_fix.h) before chunking
+  SliverFixSettings slivers;  // thresholds for the analysis the report always has, and the fix's
 };
 
 // Smallest finest-cell edge a bake accepts: 64 m / 2^8, the deepest cell LUT format v1

@@ -15,7 +15,7 @@
 //
 // Locked (never moved, never removed, their edges never flipped): boundary vertices, both
 // ends of a sharp crease (dihedral angle above crease_angle_deg), vertices where materials
-// meet, UV seam vertices (one position, several UVs), and vertices the caller locks (the
+// meet (groups), UV seam vertices (one position, several UVs), and vertices the caller locks (the
 // talk's vertex-colour displacement locks). Corner UVs of kept vertices are never changed;
 // a split interpolates the UVs of the edge it splits on each side.
 #pragma once
@@ -33,12 +33,13 @@ struct SliverMesh {
   std::vector<Vec3d> positions;
   std::vector<std::array<std::uint32_t, 3>> triangles;
   std::vector<std::array<Vec2f, 3>> corner_uvs;  // per triangle corner
-  std::vector<std::uint32_t> material;           // per triangle
+  std::vector<std::uint32_t> group;              // per triangle: where two groups meet is locked
   std::vector<std::uint8_t> locked;              // per vertex, 1: never move it; may be empty
 };
 
 // The scene's triangles with coincident vertices welded (exactly equal positions), so seams
-// and material borders become shared vertices the fix can see, each corner keeping its UV.
+// and material borders become shared vertices the fix can see, each corner keeping its UV;
+// a triangle's group is its primitive (one material each, so material borders are locked).
 SliverMesh sliver_mesh_from_scene(const Scene& scene);
 
 struct SliverFixSettings {
@@ -62,5 +63,10 @@ struct SliverFixReport {
 SliverSummary summarize_slivers(const SliverMesh& mesh, const SliverThresholds& t);
 
 SliverFixReport fix_slivers(SliverMesh& mesh, const SliverFixSettings& settings);
+
+// The fix on a scene in place (the bake's slivers.fix): welds, fixes, and writes back one
+// vertex per position, UV and primitive, with the normal the input had there; primitives
+// keep their triangles, in their order.
+SliverFixReport fix_scene_slivers(Scene& scene, const SliverFixSettings& settings);
 
 }  // namespace probeforge::bake

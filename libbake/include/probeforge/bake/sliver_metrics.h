@@ -67,4 +67,9 @@ struct SliverSummary {
 
 std::vector<TriangleQuality> scene_quality(const Scene& scene, const SliverThresholds& t, SliverSummary& summary);
 
+// {"triangles", "fine", "needles", "caps", "degenerate", "worst_waste_factor",
+//  "vertices_at_ramp_in", "sliver_vertices_at_ramp_in", "indices_at_ramp_in",
+//  "sliver_indices_at_ramp_in"}: the reports' form of a summary.
+nlohmann::json sliver_summary_to_json(const SliverSummary& s);
+
 }  // namespace probeforge::bake
