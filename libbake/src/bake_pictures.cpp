@@ -70,6 +70,31 @@ struct Canvas {
   }
 };
 
+// Fills the triangle with pixel-space corners (x, y), blended at alpha.
+void fill_triangle(Canvas& c, const double x[3], const double y[3], const std::array<std::uint8_t, 3>& colour, float alpha) {
+  const int x0 = std::max(0, int(std::floor(std::min({x[0], x[1], x[2]})))),
+            x1 = std::min(c.w - 1, int(std::ceil(std::max({x[0], x[1], x[2]}))));
+  const int y0 = std::max(0, int(std::floor(std::min({y[0], y[1], y[2]})))),
+            y1 = std::min(c.h - 1, int(std::ceil(std::max({y[0], y[1], y[2]}))));
+  const double area = (x[1] - x[0]) * (y[2] - y[0]) - (x[2] - x[0]) * (y[1] - y[0]);
+  if (std::fabs(area) < 1e-9) return;
+  for (int py = y0; py <= y1; ++py)
+    for (int px = x0; px <= x1; ++px) {
+      const double sx = px + 0.5, sy = py + 0.5;
+      const double w0 = ((x[1] - sx) * (y[2] - sy) - (x[2] - sx) * (y[1] - sy)) / area;
+      const double w1 = ((x[2] - sx) * (y[0] - sy) - (x[0] - sx) * (y[2] - sy)) / area;
+      if (w0 >= 0 && w1 >= 0 && w0 + w1 <= 1) c.put(px, py, colour, alpha);
+    }
+}
+
+void draw_line(Canvas& c, double xa, double ya, double xb, double yb, const std::array<std::uint8_t, 3>& colour) {
+  const int steps = std::max(1, int(std::ceil(std::max(std::fabs(xb - xa), std::fabs(yb - ya)))));
+  for (int i = 0; i <= steps; ++i) {
+    const double t = double(i) / steps;
+    c.put(int(std::floor(xa + (xb - xa) * t)), int(std::floor(ya + (yb - ya) * t)), colour);
+  }
+}
+
 // One orthographic view: which world axes go right and up on the picture.
 struct View {
   const char* name;
@@ -145,19 +170,7 @@ std::vector<std::filesystem::path> write_orthographic_views(const std::string& p
       for (const auto& tri : silhouette->triangles) {
         double x[3], y[3];
         for (int k = 0; k < 3; ++k) to_px(silhouette->positions[tri[k]], x[k], y[k]);
-        const int x0 = std::max(0, int(std::floor(std::min({x[0], x[1], x[2]})))),
-                  x1 = std::min(c.w - 1, int(std::ceil(std::max({x[0], x[1], x[2]}))));
-        const int y0 = std::max(0, int(std::floor(std::min({y[0], y[1], y[2]})))),
-                  y1 = std::min(c.h - 1, int(std::ceil(std::max({y[0], y[1], y[2]}))));
-        const double area = (x[1] - x[0]) * (y[2] - y[0]) - (x[2] - x[0]) * (y[1] - y[0]);
-        if (std::fabs(area) < 1e-9) continue;
-        for (int py = y0; py <= y1; ++py)
-          for (int px = x0; px <= x1; ++px) {
-            const double sx = px + 0.5, sy = py + 0.5;
-            const double w0 = ((x[1] - sx) * (y[2] - sy) - (x[2] - sx) * (y[1] - sy)) / area;
-            const double w1 = ((x[2] - sx) * (y[0] - sy) - (x[0] - sx) * (y[2] - sy)) / area;
-            if (w0 >= 0 && w1 >= 0 && w0 + w1 <= 1) c.put(px, py, {150, 150, 150}, 0.25f);
-          }
+        fill_triangle(c, x, y, {150, 150, 150}, 0.25f);
       }
     }
     std::vector<const PictureCell*> order;
@@ -196,6 +209,49 @@ std::vector<std::filesystem::path> write_orthographic_views(const std::string& p
     written.push_back(path);
   }
   return written;
+}
+
+std::filesystem::path write_sliver_picture(const std::filesystem::path& path, const std::vector<Vec3d>& positions,
+                                           const std::vector<std::array<std::uint32_t, 3>>& triangles,
+                                           const std::vector<SliverClass>& classes, int pixels) {
+  Vec3d lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
+  for (const auto& t : triangles)
+    for (std::uint32_t v : t)
+      for (int a = 0; a < 3; ++a) {
+        lo[std::size_t(a)] = std::min(lo[std::size_t(a)], positions[v][std::size_t(a)]);
+        hi[std::size_t(a)] = std::max(hi[std::size_t(a)], positions[v][std::size_t(a)]);
+      }
+  if (triangles.empty()) lo = hi = {0, 0, 0};
+  const double span = std::max({hi[0] - lo[0], hi[2] - lo[2], 1e-6});
+  const double scale = double(pixels - 16) / span;
+  Canvas c;
+  c.w = std::max(16, int(std::ceil((hi[0] - lo[0]) * scale)) + 16);
+  c.h = std::max(16, int(std::ceil((hi[2] - lo[2]) * scale)) + 16);
+  c.rgb.assign(std::size_t(c.w) * std::size_t(c.h) * 3, 24);
+  auto to_px = [&](const Vec3d& p, double& x, double& y) {
+    x = 8 + (p[0] - lo[0]) * scale;
+    y = 8 + (p[2] - lo[2]) * scale;  // top view: +z goes down the picture
+  };
+  for (const auto& t : triangles) {
+    double x[3], y[3];
+    for (int k = 0; k < 3; ++k) to_px(positions[t[std::size_t(k)]], x[k], y[k]);
+    fill_triangle(c, x, y, {150, 150, 150}, 0.25f);
+  }
+  // Slivers on top, as outlines and a dot at the centroid: most are thinner than a pixel.
+  for (std::size_t i = 0; i < triangles.size(); ++i) {
+    if (classes[i] == SliverClass::fine) continue;
+    const std::array<std::uint8_t, 3> colour = classes[i] == SliverClass::needle ? std::array<std::uint8_t, 3>{240, 50, 40}
+                                               : classes[i] == SliverClass::cap  ? std::array<std::uint8_t, 3>{250, 210, 40}
+                                                                                 : std::array<std::uint8_t, 3>{230, 60, 230};
+    double x[3], y[3];
+    for (int k = 0; k < 3; ++k) to_px(positions[triangles[i][std::size_t(k)]], x[k], y[k]);
+    for (int k = 0; k < 3; ++k) draw_line(c, x[k], y[k], x[(k + 1) % 3], y[(k + 1) % 3], colour);
+    const int cx = int((x[0] + x[1] + x[2]) / 3), cy = int((y[0] + y[1] + y[2]) / 3);
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -1; dx <= 1; ++dx) c.put(cx + dx, cy + dy, colour);
+  }
+  write_png(path, c.w, c.h, c.rgb);
+  return path;
 }
 
 }  // namespace probeforge::bake

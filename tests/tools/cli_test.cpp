@@ -389,9 +389,23 @@ TEST(Cli, SliversFixWritesTheFixedMeshInTheInputsFormat) {
       off += "3 " + std::to_string(b) + " " + std::to_string(c) + " " + std::to_string(d) + "\n";
     }
   probeforge::testing::write_text(dir / "grid.off", off);
-  CliRun r = probeforge_cli("--json slivers " + (dir / "grid.off").string() + " -o " + (dir / "fixed.off").string(), false);
+  CliRun r = probeforge_cli("--json slivers " + (dir / "grid.off").string() + " -o " + (dir / "fixed.off").string() +
+                                " --image " + (dir / "view").string() + " --obj-flags " + (dir / "flags.obj").string(),
+                            false);
   ASSERT_EQ(r.exit_code, 0) << r.out;
   const nlohmann::json j = nlohmann::json::parse(r.out);
+  // Pictures a person can open, before and after, and a coloured OBJ: 3 vertices a triangle.
+  for (const char* name : {"view_before.png", "view_after.png"}) {
+    const std::vector<std::byte> png = probeforge::testing::read_bytes(dir / name);
+    ASSERT_GT(png.size(), 8u) << name;
+    EXPECT_EQ(std::memcmp(png.data(), "\x89PNG\r\n\x1a\n", 8), 0) << name;
+  }
+  const std::string flags = probeforge::testing::read_text(dir / "flags.obj");
+  std::size_t vertices = 0;
+  for (std::size_t at = flags.find("\nv "); at != std::string::npos; at = flags.find("\nv ", at + 1)) ++vertices;
+  EXPECT_EQ(vertices, 3u * 98u);
+  EXPECT_NE(flags.find(" 0.95 0.2 0.15\n"), std::string::npos);  // needles are red
+  EXPECT_GT(j["histograms"]["waste_factor"][0]["triangles"].get<int>(), 0);
   const auto slivers = [](const nlohmann::json& s) { return s["needles"].get<int>() + s["caps"].get<int>() + s["degenerate"].get<int>(); };
   EXPECT_GT(slivers(j["fix"]["before"]), 0);
   EXPECT_EQ(slivers(j["fix"]["after"]), 0);

@@ -5,6 +5,7 @@
 #include <iostream>
 
 #include "commands.h"
+#include "probeforge/bake/bake_pictures.h"
 #include "probeforge/bake/error.h"
 #include "probeforge/bake/mesh_import.h"
 #include "probeforge/bake/sliver_fix.h"
@@ -18,10 +19,68 @@ struct SliversArgs {
   std::string mesh;
   std::string report;
   std::string fixed;
+  std::string image;
+  std::string obj_flags;
   bake::SliverThresholds thresholds;
   bake::SliverFixSettings fix;
   std::size_t list = 20;
 };
+
+// Histograms of the waste factor (powers of two from 1) and of the minimum angle.
+nlohmann::json histograms(const std::vector<bake::TriangleQuality>& q) {
+  std::vector<std::size_t> w(12, 0), angle(6, 0);
+  static const double kAngleEdges[] = {1, 5, 10, 20, 30};
+  std::size_t degenerate = 0;
+  for (const bake::TriangleQuality& t : q) {
+    if (t.cls == bake::SliverClass::degenerate) {
+      ++degenerate;
+      continue;
+    }
+    std::size_t bin = 0;
+    while (bin + 1 < w.size() && t.waste_factor >= double(2u << bin)) ++bin;
+    ++w[bin];
+    std::size_t a = 0;
+    while (a < 5 && t.min_angle_deg >= kAngleEdges[a]) ++a;
+    ++angle[a];
+  }
+  nlohmann::json wj = nlohmann::json::array(), aj = nlohmann::json::array();
+  for (std::size_t i = 0; i < w.size(); ++i)
+    wj.push_back({{"from", double(1u << i)}, {"to", i + 1 < w.size() ? nlohmann::json(double(2u << i)) : nlohmann::json(nullptr)},
+                  {"triangles", w[i]}});
+  const double edges[] = {0, 1, 5, 10, 20, 30, 60};
+  for (std::size_t i = 0; i < angle.size(); ++i)
+    aj.push_back({{"from_deg", edges[i]}, {"to_deg", edges[i + 1]}, {"triangles", angle[i]}});
+  return {{"waste_factor", wj}, {"min_angle", aj}, {"degenerate", degenerate}};
+}
+
+// OBJ with a colour per vertex ("v x y z r g b", which most viewers read), every triangle
+// with vertices of its own so each can take its class's colour.
+std::string flags_obj(const bake::Scene& scene, const std::vector<bake::TriangleQuality>& q) {
+  std::string out = "# probeforge slivers: grey fine, red needle, yellow cap, magenta degenerate\n";
+  char line[160];
+  for (std::size_t t = 0; t < scene.triangles.size(); ++t) {
+    const char* rgb = q[t].cls == bake::SliverClass::fine     ? "0.6 0.6 0.6"
+                      : q[t].cls == bake::SliverClass::needle ? "0.95 0.2 0.15"
+                      : q[t].cls == bake::SliverClass::cap    ? "0.98 0.82 0.15"
+                                                              : "0.9 0.25 0.9";
+    for (std::uint32_t v : scene.triangles[t]) {
+      const bake::Vec3d& p = scene.positions[v];
+      std::snprintf(line, sizeof line, "v %.9g %.9g %.9g %s\n", p[0], p[1], p[2], rgb);
+      out += line;
+    }
+  }
+  for (std::size_t t = 0; t < scene.triangles.size(); ++t) {
+    std::snprintf(line, sizeof line, "f %zu %zu %zu\n", 3 * t + 1, 3 * t + 2, 3 * t + 3);
+    out += line;
+  }
+  return out;
+}
+
+std::vector<bake::SliverClass> classes_of(const std::vector<bake::TriangleQuality>& q) {
+  std::vector<bake::SliverClass> out;
+  for (const auto& t : q) out.push_back(t.cls);
+  return out;
+}
 
 std::string lower_extension(const std::string& path) {
   std::string ext = std::filesystem::path(path).extension().string();
@@ -60,6 +119,8 @@ Runner add_slivers_command(CLI::App& app, const GlobalOptions& global) {
       ->check(CLI::Range(0.0, 180.0));
   cmd->add_option("--tolerance", args->fix.tolerance_max_m, "Fix: how far the surface may move, metres")
       ->check(CLI::Range(0.0, 1e3));
+  cmd->add_option("--image", args->image, "Write PREFIX_before.png (and PREFIX_after.png with -o): top-down, slivers drawn");
+  cmd->add_option("--obj-flags", args->obj_flags, "Write the mesh as OBJ with vertex colours marking flagged triangles");
   return [args, &global]() {
     const bake::Scene scene = bake::import_scene_file(args->mesh);
     bake::SliverSummary s;
@@ -77,7 +138,11 @@ Runner add_slivers_command(CLI::App& app, const GlobalOptions& global) {
     for (std::size_t t : order) {
       const bake::TriangleQuality& x = q[t];
       const bool defined = x.cls != bake::SliverClass::degenerate;
+      bake::Vec3d centroid{0, 0, 0};
+      for (std::uint32_t v : scene.triangles[t])
+        for (int a = 0; a < 3; ++a) centroid[std::size_t(a)] += scene.positions[v][std::size_t(a)] / 3;
       flagged.push_back({{"triangle", t},
+                         {"centroid_m", centroid},
                          {"primitive", scene.primitives[scene.triangle_primitive[t]].name},
                          {"class", bake::sliver_class_name(x.cls)},
                          {"waste_factor", metric(x.waste_factor, defined)},
@@ -114,6 +179,7 @@ Runner add_slivers_command(CLI::App& app, const GlobalOptions& global) {
           {"indices_at_ramp_in", s.indices_at_ramp_in},
           {"sliver_indices_at_ramp_in", s.sliver_indices_at_ramp_in},
           {"sliver_share_of_vertices_at_ramp_in", share}}},
+        {"histograms", histograms(q)},
         {"flagged", flagged}};
     nlohmann::json full = report;
     bake::SliverFixReport fix;
@@ -142,6 +208,18 @@ Runner add_slivers_command(CLI::App& app, const GlobalOptions& global) {
                        {"tolerance_max_m", args->fix.tolerance_max_m},
                        {"tolerance_relative", args->fix.tolerance_relative}}}};
     }
+    if (!args->image.empty()) {
+      full["images"] = {bake::write_sliver_picture(args->image + "_before.png", scene.positions, scene.triangles, classes_of(q)).string()};
+      if (!args->fixed.empty()) {
+        const bake::Scene fixed_scene = bake::import_scene_file(args->fixed);
+        bake::SliverSummary unused;
+        const auto fq = bake::scene_quality(fixed_scene, args->thresholds, unused);
+        full["images"].push_back(
+            bake::write_sliver_picture(args->image + "_after.png", fixed_scene.positions, fixed_scene.triangles, classes_of(fq)).string());
+      }
+    }
+    if (!args->obj_flags.empty())
+      if (formats::Status st = formats::write_text_atomic(args->obj_flags, flags_obj(scene, q)); !st) throw bake::Error(st.message);
     if (!args->report.empty())
       if (formats::Status st = formats::write_text_atomic(args->report, full.dump(2) + "\n"); !st) throw bake::Error(st.message);
     if (global.json) {

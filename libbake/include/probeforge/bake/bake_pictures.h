@@ -3,7 +3,8 @@
 //    visibility, depth) and one of their bordered weighting depth maps;
 //  - orthographic views (top, front, side) of cells and probes over the scene's
 //    silhouette, as PNG: cell outlines coloured by depth, probes green (kept), orange
-//    (relocated) or red (pruned).
+//    (relocated) or red (pruned);
+//  - a top-down view of a mesh's slivers.
 // Files are written atomically; errors throw bake::Error naming the file.
 #pragma once
 
@@ -12,6 +13,7 @@
 #include <vector>
 
 #include "probeforge/bake/scene.h"
+#include "probeforge/bake/sliver_metrics.h"
 #include "probeforge/formats/chunk.h"
 
 namespace probeforge::bake {
@@ -44,5 +46,11 @@ std::vector<std::filesystem::path> write_orthographic_views(const std::string& p
                                                             const std::vector<PictureProbe>& probes,
                                                             const Vec3d& bounds_min, const Vec3d& bounds_max,
                                                             int pixels = 1024);
+
+// A top-down view (PNG) of a mesh with its slivers drawn over it: outlines and a dot at
+// each flagged triangle's centroid, red needles, yellow caps, magenta degenerate triangles.
+std::filesystem::path write_sliver_picture(const std::filesystem::path& path, const std::vector<Vec3d>& positions,
+                                           const std::vector<std::array<std::uint32_t, 3>>& triangles,
+                                           const std::vector<SliverClass>& classes, int pixels = 1024);
 
 }  // namespace probeforge::bake
