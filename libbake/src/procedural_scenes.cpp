@@ -52,4 +52,43 @@ Scene make_terrain_scene(std::size_t triangles, double size_m) {
   return s;
 }
 
+SliverMesh make_sliver_benchmark_mesh(std::size_t triangles, double sliver_fraction) {
+  const std::size_t n = std::max<std::size_t>(3, std::size_t(std::sqrt(double(triangles) / 2.0)) + 1);
+  SliverMesh m;
+  auto height = [](double x, double z) { return 0.5 * std::sin(x * 0.11) * std::cos(z * 0.07); };
+  for (std::size_t z = 0; z < n; ++z)
+    for (std::size_t x = 0; x < n; ++x) m.positions.push_back({double(x), height(double(x), double(z)), double(z)});
+  for (std::size_t z = 0; z + 1 < n; ++z)
+    for (std::size_t x = 0; x + 1 < n; ++x) {
+      const std::uint32_t a = std::uint32_t(z * n + x), b = a + 1, c = a + std::uint32_t(n), d = c + 1;
+      m.triangles.push_back({a, c, b});
+      m.triangles.push_back({b, c, d});
+    }
+  m.corner_uvs.assign(m.triangles.size(), {});
+  m.group.assign(m.triangles.size(), 0);
+  // A pulled vertex makes two or three slivers of the 2 n^2 triangles, and no two pulled
+  // vertices are neighbours: pulling with probability 1.55 x sliver_fraction lands near it (measured).
+  std::uint64_t state = 0x9E3779B97F4A7C15ull;
+  auto next = [&]() {
+    state ^= state << 13;
+    state ^= state >> 7;
+    state ^= state << 17;
+    return state;
+  };
+  const double p = std::min(0.5, sliver_fraction * 1.55);
+  std::vector<std::uint8_t> pulled(m.positions.size(), 0);
+  for (std::size_t z = 1; z + 1 < n; ++z)
+    for (std::size_t x = 1; x + 1 < n; ++x) {
+      const std::size_t v = z * n + x;
+      if (double(next() % 1000000) / 1e6 >= p || pulled[v - 1] || pulled[v - n] || pulled[v + 1] || pulled[v + n]) continue;
+      pulled[v] = 1;
+      const std::size_t to = (next() & 1) ? v + 1 : v + n;  // towards +x or +z
+      const Vec3d& q = m.positions[to];
+      Vec3d& pv = m.positions[v];
+      pv = {q[0] - (to == v + 1 ? 0.001 : 0.0), q[1], q[2] - (to == v + n ? 0.001 : 0.0)};
+      pulled[to] = 1;
+    }
+  return m;
+}
+
 }  // namespace probeforge::bake

@@ -3,6 +3,8 @@
 // guarantee checked on the output.
 #include "probeforge/bake/sliver_fix.h"
 
+#include "probeforge/bake/procedural_scenes.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -266,4 +268,16 @@ TEST(SliverFix, TheSurfaceMovesByAtMostTheTolerance) {
   EXPECT_LE(measured, settings().tolerance_max_m + 1e-3);  // the sampling's own resolution
   EXPECT_LE(r.max_surface_distance_m, settings().tolerance_max_m);
   EXPECT_GT(r.max_surface_distance_m, 0.0);
+}
+
+// The benchmark's generated mesh has about the sliver share it asks for, and the fix takes
+// out nearly all of them (the benchmark itself, 1M triangles, is `bench --suite slivers`).
+TEST(SliverFix, TheBenchmarkMeshHasItsSliversAndLosesThem) {
+  SliverMesh m = make_sliver_benchmark_mesh(20000, 0.10);
+  const SliverSummary before = summarize_slivers(m, {});
+  const double share = double(before.needles + before.caps + before.degenerate) / double(before.triangles);
+  EXPECT_GT(share, 0.08);
+  EXPECT_LT(share, 0.12);
+  const SliverFixReport r = fix_slivers(m, settings());
+  EXPECT_LT(r.after.needles + r.after.caps + r.after.degenerate, (before.needles + before.caps + before.degenerate) / 20);
 }

@@ -1,5 +1,6 @@
 #include <unistd.h>
 
+#include <chrono>
 #include <iostream>
 
 #include "commands.h"
@@ -21,6 +22,7 @@ struct BenchArgs {
   std::string suite = "capture";
   std::vector<std::string> scenes;
   std::size_t generated_triangles = 100000;
+  bool triangles_given = false;
   std::string quality = "default";
   double min_spacing_m = 1.0;
   int repetitions = 3;
@@ -50,14 +52,17 @@ Runner add_bench_command(CLI::App& app, const GlobalOptions& global) {
       "            batch calls with and without PCF and the direction weight, each variant's\n"
       "            irradiance error against the path-traced reference, and chunk load seconds\n"
       "            per MiB; on the first --scene (default: examples/room.json).\n"
+      "  slivers   sliver analysis and fix-up speed in triangles per second on a generated\n"
+      "            grid of --triangles triangles (default 1M) with 10% slivers.\n"
       "Results: one JSON object per measured variant with --json; a table otherwise.");
-  cmd->add_option("--suite", args->suite, "Which benchmark")->check(CLI::IsMember({"capture", "bake", "sampler"}));
+  cmd->add_option("--suite", args->suite, "Which benchmark")->check(CLI::IsMember({"capture", "bake", "sampler", "slivers"}));
   cmd->add_option("--out", args->out, "bake suite: prefix of the JSON, CSV and SVG files");
   cmd->add_option("--reference-paths", args->reference_paths, "bake suite: paths per reference point")
       ->check(CLI::Range(16, 1 << 20));
   cmd->add_flag("!--no-generated", args->generated, "Skip the generated scene");
   cmd->add_option("--scene", args->scenes, "Scene files to measure (repeatable)");
-  cmd->add_option("--triangles", args->generated_triangles, "Triangles of the generated terrain (0: none)");
+  cmd->add_option("--triangles", args->generated_triangles, "Triangles of the generated terrain (0: none)")
+      ->each([args](const std::string&) { args->triangles_given = true; });
   cmd->add_option("--quality", args->quality, "Capture quality preset")
       ->check(CLI::IsMember({"draft", "default", "high", "reference"}));
   cmd->add_option("--min-spacing", args->min_spacing_m, "Finest cell edge limit, metres")->check(CLI::Range(0.25, 64.0));
@@ -85,6 +90,41 @@ Runner add_bench_command(CLI::App& app, const GlobalOptions& global) {
                     r["samples_per_s_per_core"].get<double>(), 100 * r["median_relative_error"].get<double>(),
                     100 * r["p95_relative_error"].get<double>());
       }
+      return kExitOk;
+    }
+    if (args->suite == "slivers") {
+      // --triangles when given, else the 1M.
+      const std::size_t triangles = args->triangles_given ? args->generated_triangles : 1000000;
+      bake::SliverMesh mesh = bake::make_sliver_benchmark_mesh(triangles, 0.10);
+      const bake::SliverFixSettings settings;
+      auto t0 = std::chrono::steady_clock::now();
+      const bake::SliverSummary before = bake::summarize_slivers(mesh, settings.thresholds);
+      const double analysis = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      t0 = std::chrono::steady_clock::now();
+      const bake::SliverFixReport fix = bake::fix_slivers(mesh, settings);
+      const double fixing = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      const std::size_t slivers_before = before.needles + before.caps + before.degenerate;
+      const std::size_t slivers_after = fix.after.needles + fix.after.caps + fix.after.degenerate;
+      const nlohmann::json row = {{"suite", "slivers"},
+                                  {"triangles", before.triangles},
+                                  {"slivers_before", slivers_before},
+                                  {"slivers_after", slivers_after},
+                                  {"analysis_seconds", analysis},
+                                  {"analysis_triangles_per_s", double(before.triangles) / analysis},
+                                  {"fix_seconds", fixing},
+                                  {"fix_triangles_per_s", double(before.triangles) / fixing},
+                                  {"collapses", fix.collapses},
+                                  {"flips", fix.flips},
+                                  {"passes", fix.passes}};
+      if (global.json) {
+        print_json(nlohmann::json::array({row}));
+        return kExitOk;
+      }
+      std::printf("slivers: %zu triangles, %zu slivers (%.1f%%) -> %zu\n", before.triangles, slivers_before,
+                  100.0 * double(slivers_before) / double(before.triangles), slivers_after);
+      std::printf("analysis %.3f s (%.3g triangles/s), fix %.3f s (%.3g triangles/s, %zu collapses, %zu flips, %zu passes)\n",
+                  analysis, double(before.triangles) / analysis, fixing, double(before.triangles) / fixing, fix.collapses,
+                  fix.flips, fix.passes);
       return kExitOk;
     }
     if (args->suite == "bake") {
