@@ -72,7 +72,9 @@ struct Fixer {
   OpenMesh::VPropHandleT<bool> locked;
   OpenMesh::EPropHandleT<bool> feature;
   OpenMesh::HPropHandleT<OpenMesh::Vec2f> uv;  // UV of to_vertex(h) in face(h)
+  OpenMesh::VPropHandleT<std::uint32_t> source_vertex;  // the input vertex, or kNewVertex
   SliverFixReport& report;
+  static constexpr std::uint32_t kNewVertex = 0xFFFFFFFFu;
 
   TriangleQuality quality(const P& a, const P& b, const P& c) const {
     return triangle_quality(vec(a), vec(b), vec(c), s.thresholds);
@@ -183,6 +185,78 @@ struct Fixer {
     return true;
   }
 
+  // A cap whose long edge cannot flip: split that edge at the foot of the apex and collapse
+  // the apex onto the foot (the apex moves by the cap's height). Undone when the collapse
+  // is refused, so the mesh is as it was.
+  bool try_split_and_collapse(Mesh::HalfedgeHandle long_edge, double tol) {
+    const auto a = m.from_vertex_handle(long_edge), b = m.to_vertex_handle(long_edge);
+    const auto apex = m.to_vertex_handle(m.next_halfedge_handle(long_edge));
+    if (m.property(locked, apex)) return false;
+    const P pa = m.point(a), pb = m.point(b), pc = m.point(apex);
+    const P ab = pb - pa;
+    const double t = OpenMesh::dot(pc - pa, ab) / OpenMesh::dot(ab, ab);
+    if (!(t > 0.02 && t < 0.98)) return false;
+    const P foot = pa + ab * t;
+    if ((pc - foot).norm() > tol) return false;
+    // The triangle across the edge is split in two: a fine one must stay fine.
+    const auto across = m.opposite_halfedge_handle(long_edge);
+    Mesh::VertexHandle d;
+    if (!m.is_boundary(across)) {
+      d = m.to_vertex_handle(m.next_halfedge_handle(across));
+      const P pd = m.point(d);
+      if (quality(pb, pa, pd).cls == SliverClass::fine &&
+          (quality(pb, foot, pd).cls != SliverClass::fine || quality(foot, pa, pd).cls != SliverClass::fine))
+        return false;
+    }
+    // UVs per side, the new vertex's interpolated on each.
+    std::map<int, OpenMesh::Vec2f> cap_side, other_side;
+    for (auto hh : m.fh_range(m.face_handle(long_edge))) cap_side[m.to_vertex_handle(hh).idx()] = m.property(uv, hh);
+    if (d.is_valid())
+      for (auto hh : m.fh_range(m.face_handle(across))) other_side[m.to_vertex_handle(hh).idx()] = m.property(uv, hh);
+    const Mesh::EdgeHandle e = m.edge_handle(long_edge);
+    const bool was_feature = m.property(feature, e);
+    const auto vf = m.split_copy(e, foot);
+    m.property(locked, vf) = was_feature;
+    m.property(source_vertex, vf) = kNewVertex;
+    auto mix = [&](std::map<int, OpenMesh::Vec2f>& side) {
+      side[vf.idx()] = side[a.idx()] * float(1 - t) + side[b.idx()] * float(t);
+    };
+    mix(cap_side);
+    if (d.is_valid()) mix(other_side);
+    for (auto f : m.vf_range(vf)) {
+      bool on_cap_side = false;
+      for (auto v : m.fv_range(f)) on_cap_side |= v == apex;
+      auto& side = on_cap_side ? cap_side : other_side;
+      for (auto hh : m.fh_range(f)) m.property(uv, hh) = side[m.to_vertex_handle(hh).idx()];
+    }
+    for (auto ve : m.ve_range(vf)) {
+      const auto h = m.halfedge_handle(ve, 0);
+      const auto other = m.from_vertex_handle(h) == vf ? m.to_vertex_handle(h) : m.from_vertex_handle(h);
+      m.property(feature, ve) = (other == a || other == b) && was_feature;
+    }
+    const std::size_t collapses = report.collapses;
+    if (try_collapse(m.find_halfedge(apex, vf), tol)) {
+      report.collapses = collapses;  // counted as the split it completes
+      report.splits += 1;
+      return true;
+    }
+    // Undo: collapsing the new vertex into a gives back the two triangles as they were.
+    const auto back = m.find_halfedge(vf, a);
+    if (back.is_valid() && m.is_collapse_ok(back)) {
+      std::vector<std::pair<Mesh::HalfedgeHandle, OpenMesh::Vec2f>> incoming;
+      for (auto f : m.vf_range(vf)) {
+        bool has_a = false, on_cap_side = false;
+        for (auto v : m.fv_range(f)) has_a |= v == a, on_cap_side |= v == apex;
+        if (has_a) continue;
+        for (auto hh : m.fh_range(f))
+          if (m.to_vertex_handle(hh) == vf) incoming.push_back({hh, (on_cap_side ? cap_side : other_side)[a.idx()]});
+      }
+      m.collapse(back);
+      for (const auto& [hh, u] : incoming) m.property(uv, hh) = u;
+    }
+    return false;
+  }
+
   bool fix_face(Mesh::FaceHandle f) {
     const auto c = corners(f);
     const TriangleQuality q = quality(c[0], c[1], c[2]);
@@ -196,7 +270,7 @@ struct Fixer {
         const double len = m.calc_edge_length(hh);
         if (len > best_len) best_len = len, best = hh;
       }
-      if (try_flip(m.edge_handle(best), tol)) return true;
+      if (try_flip(m.edge_handle(best), tol) || try_split_and_collapse(best, tol)) return true;
     }
     // Needles, degenerate triangles, and caps that cannot flip: collapse the shortest edge
     // that may go, shortest first, either way round.
@@ -249,15 +323,14 @@ SliverFixReport fix_slivers(SliverMesh& mesh, const SliverFixSettings& settings)
   vh.reserve(mesh.positions.size());
   for (const Vec3d& p : mesh.positions) vh.push_back(m.add_vertex(P(p[0], p[1], p[2])));
   OpenMesh::FPropHandleT<std::uint32_t> group;
-  OpenMesh::VPropHandleT<std::uint32_t> source_vertex;  // survives garbage collection
   m.add_property(group);
-  m.add_property(source_vertex);
-  for (auto v : m.vertices()) m.property(source_vertex, v) = std::uint32_t(v.idx());
   Fixer fx{m, settings, OpenMesh::VPropHandleT<bool>(), OpenMesh::EPropHandleT<bool>(),
-           OpenMesh::HPropHandleT<OpenMesh::Vec2f>(), report};
+           OpenMesh::HPropHandleT<OpenMesh::Vec2f>(), OpenMesh::VPropHandleT<std::uint32_t>(), report};
   m.add_property(fx.locked);
   m.add_property(fx.feature);
   m.add_property(fx.uv);
+  m.add_property(fx.source_vertex);  // survives garbage collection
+  for (auto v : m.vertices()) m.property(fx.source_vertex, v) = std::uint32_t(v.idx());
   for (auto v : m.vertices()) m.property(fx.locked, v) = !mesh.locked.empty() && mesh.locked[std::size_t(v.idx())];
   // Triangles OpenMesh cannot take (a repeated vertex, a third face on an edge) stay as they
   // are, and so do their vertices.
@@ -333,7 +406,8 @@ SliverFixReport fix_slivers(SliverMesh& mesh, const SliverFixSettings& settings)
   std::map<int, std::uint32_t> index_of;
   std::map<std::uint32_t, std::uint32_t> from_source;  // input vertex -> output vertex
   for (auto v : m.vertices()) {
-    from_source[m.property(source_vertex, v)] = std::uint32_t(out.positions.size());
+    if (m.property(fx.source_vertex, v) != Fixer::kNewVertex)
+      from_source[m.property(fx.source_vertex, v)] = std::uint32_t(out.positions.size());
     index_of[v.idx()] = std::uint32_t(out.positions.size());
     out.positions.push_back(vec(m.point(v)));
     out.locked.push_back(m.property(fx.locked, v) ? 1 : 0);
@@ -365,8 +439,8 @@ SliverFixReport fix_slivers(SliverMesh& mesh, const SliverFixSettings& settings)
 }
 
 SliverFixReport fix_scene_slivers(Scene& scene, const SliverFixSettings& settings) {
-  // Normals as the input had them at each (position, UV): every kept vertex keeps its
-  // position (collapses move a vertex onto another, flips move none).
+  // Normals as the input had them at each (position, UV): collapses move a vertex onto
+  // another and flips move none; a split's new vertex takes its first triangle's normal.
   std::map<std::pair<Vec3d, Vec2f>, Vec3f> normal_at;
   for (std::size_t v = 0; v < scene.positions.size(); ++v)
     normal_at.try_emplace({scene.positions[v], v < scene.uvs.size() ? scene.uvs[v] : Vec2f{0, 0}},
@@ -401,7 +475,13 @@ SliverFixReport fix_scene_slivers(Scene& scene, const SliverFixSettings& setting
         s.positions.push_back(pos);
         s.uvs.push_back(uv);
         const auto n = normal_at.find({pos, uv});
-        s.normals.push_back(n != normal_at.end() ? n->second : Vec3f{0, 1, 0});
+        if (n != normal_at.end()) {
+          s.normals.push_back(n->second);
+        } else {
+          const auto& tr = m.triangles[t];
+          const P g = unit_normal(P(m.positions[tr[0]].data()), P(m.positions[tr[1]].data()), P(m.positions[tr[2]].data()));
+          s.normals.push_back({float(g[0]), float(g[1]), float(g[2])});
+        }
         p.vertex_count += 1;
       }
       tri[std::size_t(k)] = it->second;

@@ -126,6 +126,25 @@ TEST(SliverFix, ACapFlipsItsLongEdge) {
   expect_manifold_and_facing_up(m);
 }
 
+// A cap whose long edge is on the boundary cannot flip: the edge is split at the apex's foot
+// and the apex collapses onto it. The boundary stays where it was (the new vertex is on it).
+TEST(SliverFix, ACapOnABoundaryEdgeIsSplitAndCollapsed) {
+  SliverMesh m = grid(8);
+  m.positions[1 * 8 + 3] = {3.5, 0, 0.0009};  // over the middle of boundary edge (3,0)-(4,0)
+  const SliverSummary before = summarize_slivers(m, {});
+  ASSERT_GT(before.caps, 0u);
+  const SliverFixReport r = fix_slivers(m, settings());
+  EXPECT_GE(r.splits, 1u);
+  EXPECT_EQ(r.after.caps, 0u);
+  EXPECT_LT(r.after.needles + r.after.caps, before.needles + before.caps);
+  EXPECT_LE(r.max_surface_distance_m, 0.001);
+  for (const Vec3d& p : m.positions)
+    if (p[2] < 0.5) {
+      EXPECT_EQ(p[2], 0.0) << "a vertex near the boundary is off it";
+    }
+  expect_manifold_and_facing_up(m);
+}
+
 // Hard case: slivers on the boundary must stay; the boundary does not move.
 TEST(SliverFix, SliversOnABoundaryStay) {
   SliverMesh m = grid(6);

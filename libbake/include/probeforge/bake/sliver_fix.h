@@ -6,8 +6,8 @@
 //   locked into the other (OpenMesh's is_collapse_ok keeps the mesh manifold);
 // - cap: flip the edge opposite its largest angle when the two triangles across it are
 //   nearly coplanar and the flip passes the Delaunay test (opposite angles summing past 180
-//   degrees); otherwise split that edge at the foot of the apex, which leaves a short edge
-//   from apex to foot for the next pass to collapse.
+//   degrees); otherwise split that edge at the foot of the apex and collapse the apex onto the
+//   foot (the apex moves by the cap's height), undoing the split if the collapse is refused.
 // Each move is kept only if, over the triangles it touches, the number of slivers goes down,
 // no triangle that was fine becomes a sliver, no triangle's normal turns by more than 60
 // degrees, and the surface moves by at most the tolerance (the distance from each removed or
