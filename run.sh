@@ -56,12 +56,13 @@ case "${1:-}" in
     ctest --test-dir "$TSAN_DIR" --output-on-failure --timeout 600
     # The same suite under AddressSanitizer + UndefinedBehaviorSanitizer (any report fails a
     # test). The install/consumer chain is left to the plain build: it links the package with
-    # the system compiler.
+    # the system compiler; so are the two slowest numeric checks (the furnace series and the
+    # example scene's three determinism bakes), whose code every other bake test runs too.
     SAN_DIR=${BUILD_DIR}-sanitize
     CC=clang-14 CXX=clang++-14 cmake -S . -B "$SAN_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release \
       -DPROBEFORGE_SANITIZE=ON -DPROBEFORGE_FUZZ=ON -DPROBEFORGE_BUILD_BENCHMARKS=OFF
     cmake --build "$SAN_DIR" -j "$JOBS"
-    ctest --test-dir "$SAN_DIR" -j "$JOBS" --output-on-failure --timeout 900 -E "install_package|consumer_"
+    ctest --test-dir "$SAN_DIR" -j "$JOBS" --output-on-failure --timeout 900 -E "install_package|consumer_|FurnaceBounces|ExampleSceneBakesByteIdentically"
     # Fuzz every target for a fixed, short time (run the script with more seconds for more).
     bash tests/fuzz/run_fuzzers.sh "${PROBEFORGE_FUZZ_SECONDS:-15}" "$SAN_DIR"
     ;;

@@ -100,12 +100,14 @@ nlohmann::json benchmark_bake_accuracy(const BakeSettings& base, const std::stri
   };
   std::vector<Variant> variants;
   for (Quality q : {Quality::draft, Quality::standard, Quality::high, Quality::reference}) {
+    if (options.default_only && q != Quality::standard) continue;
     BakeSettings s = base;
     s.quality = q;
     s.gbuffer_rays_per_texel = s.depth_rays_per_texel = 0;
     variants.push_back({"quality", quality_name(q), s});
   }
   for (int rays_per_texel : {1, 4, 16, 64, 256}) {
+    if (options.default_only) break;
     BakeSettings s = base;
     s.quality = Quality::standard;
     s.gbuffer_rays_per_texel = rays_per_texel;
@@ -113,6 +115,7 @@ nlohmann::json benchmark_bake_accuracy(const BakeSettings& base, const std::stri
     variants.push_back({"gbuffer_rays_per_texel", std::to_string(rays_per_texel), s});
   }
   for (int b : {0, 1, 2, 3}) {
+    if (options.default_only) break;
     BakeSettings s = base;
     s.quality = Quality::standard;
     s.gbuffer_rays_per_texel = s.depth_rays_per_texel = 0;

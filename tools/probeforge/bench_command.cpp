@@ -23,6 +23,7 @@ struct BenchArgs {
   std::vector<std::string> scenes;
   std::size_t generated_triangles = 100000;
   bool triangles_given = false;
+  bool default_only = false;
   std::string quality = "default";
   double min_spacing_m = 1.0;
   int repetitions = 3;
@@ -60,6 +61,7 @@ Runner add_bench_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_option("--reference-paths", args->reference_paths, "bake suite: paths per reference point")
       ->check(CLI::Range(16, 1 << 20));
   cmd->add_flag("!--no-generated", args->generated, "Skip the generated scene");
+  cmd->add_flag("--default-only", args->default_only, "bake suite: only the default preset (one bake a scene)");
   cmd->add_option("--scene", args->scenes, "Scene files to measure (repeatable)");
   cmd->add_option("--triangles", args->generated_triangles, "Triangles of the generated terrain (0: none)")
       ->each([args](const std::string&) { args->triangles_given = true; });
@@ -133,6 +135,7 @@ Runner add_bench_command(CLI::App& app, const GlobalOptions& global) {
       std::filesystem::create_directories(work);
       bake::AccuracyOptions options;
       options.reference_paths = args->reference_paths;
+      options.default_only = args->default_only;
       options.work_dir = work;
       options.progress = [&](const std::string& what) {
         if (!global.quiet) std::cerr << "bench bake: " << what << "\n";

@@ -102,10 +102,10 @@ Runner add_slivers_command(CLI::App& app, const GlobalOptions& global) {
       "the tessellator would spend on it at its ramp-in distance and at its finest LOD.\n"
       "Prints a summary and the worst triangles; --json or --report give every flagged one.\n"
       "-o FIXED also fixes them (libbake/include/probeforge/bake/sliver_fix.h): collapses the\n"
-      "shortest edge of needles, flips the long edge of caps, never moving boundaries, UV seams,\n"
-      "material borders or sharp creases, and moving the surface by at most --tolerance; it\n"
-      "writes FIXED in the input's format (OBJ, PLY, OFF or STL; not glTF yet) and reports the\n"
-      "counts and tessellation cost before and after.\n"
+      "shortest edge of needles, flips (or splits) the long edge of caps, never moving\n"
+      "boundaries, UV seams, material borders or sharp creases, and moving the surface by at\n"
+      "most --tolerance; it writes FIXED in the input's format (OBJ, PLY, OFF or STL; not glTF\n"
+      "yet) and reports the counts and tessellation cost before and after.\n"
       "Exit 0 whether or not slivers are found; 1 if the mesh cannot be read or written.");
   cmd->add_option("MESH", args->mesh, "Mesh or scene file")->required();
   cmd->add_option("--report", args->report, "Also write the full JSON report to this file");
@@ -160,27 +160,17 @@ Runner add_slivers_command(CLI::App& app, const GlobalOptions& global) {
                          {"indices_at_max_lod", x.indices_at_max_lod}});
     }
     const double share = s.vertices_at_ramp_in ? double(s.sliver_vertices_at_ramp_in) / double(s.vertices_at_ramp_in) : 0.0;
-    const nlohmann::json report = {
+    nlohmann::json report = {
         {"mesh", args->mesh},
         {"thresholds",
          {{"needle_edge_ratio", args->thresholds.needle_edge_ratio},
           {"cap_angle_deg", args->thresholds.cap_angle_deg},
           {"degenerate_relative_area", args->thresholds.degenerate_relative_area},
           {"pixels_per_radian", args->thresholds.pixels_per_radian}}},
-        {"summary",
-         {{"triangles", s.triangles},
-          {"fine", s.fine},
-          {"needles", s.needles},
-          {"caps", s.caps},
-          {"degenerate", s.degenerate},
-          {"worst_waste_factor", s.worst_waste_factor},
-          {"vertices_at_ramp_in", s.vertices_at_ramp_in},
-          {"sliver_vertices_at_ramp_in", s.sliver_vertices_at_ramp_in},
-          {"indices_at_ramp_in", s.indices_at_ramp_in},
-          {"sliver_indices_at_ramp_in", s.sliver_indices_at_ramp_in},
-          {"sliver_share_of_vertices_at_ramp_in", share}}},
+        {"summary", bake::sliver_summary_to_json(s)},
         {"histograms", histograms(q)},
         {"flagged", flagged}};
+    report["summary"]["sliver_share_of_vertices_at_ramp_in"] = share;
     nlohmann::json full = report;
     bake::SliverFixReport fix;
     if (!args->fixed.empty()) {

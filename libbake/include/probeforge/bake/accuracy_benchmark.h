@@ -25,6 +25,7 @@ struct AccuracyOptions {
   int reference_paths = 2048;
   int max_points = 40;
   std::filesystem::path work_dir;  // bakes go into work_dir/<variant>; removed afterwards
+  bool default_only = false;       // just the default preset (one bake; a quick check of a scene)
   std::function<void(const std::string&)> progress;
 };
 
