@@ -148,15 +148,14 @@ struct Fixer {
       return std::atan2(OpenMesh::cross(u, v).norm(), OpenMesh::dot(u, v));
     };
     if (angle(pc, pa, pb) + angle(pd, pa, pb) <= kPi) return false;
-    // Faces before: (b, a, c) on h0's side... take them as OpenMesh stores them.
+    // Before: h0 runs b -> a with c after it, face (b, a, c); h1 runs a -> b with d after it,
+    // face (a, b, d). Their outline is a -> c -> b -> d, so the flipped pair, in the same
+    // orientation, is (a, c, d) and (c, b, d).
     const auto f0 = m.face_handle(h0), f1 = m.face_handle(h1);
     const auto c0 = corners(f0), c1 = corners(f1);
     const TriangleQuality q0 = quality(c0[0], c0[1], c0[2]), q1 = quality(c1[0], c1[1], c1[2]);
-    // After the flip: (c, d, b)... orientation: h0 goes b -> a with c after it, so the face
-    // is (b, a, c); h1 goes a -> b with d after it: (a, b, d). The flipped faces are
-    // (c, d, b)... written consistently: (d, c, b)? Use the orientation of the old faces.
     const P n_old = unit_normal(c0[0], c0[1], c0[2]) + unit_normal(c1[0], c1[1], c1[2]);
-    const std::array<P, 3> t0{pb, pd, pc}, t1{pa, pc, pd};  // b -> d -> c and a -> c -> d
+    const std::array<P, 3> t0{pb, pd, pc}, t1{pa, pc, pd};  // (c, b, d) from b, and (a, c, d)
     const TriangleQuality r0 = quality(t0[0], t0[1], t0[2]), r1 = quality(t1[0], t1[1], t1[2]);
     const int before = (q0.cls != SliverClass::fine) + (q1.cls != SliverClass::fine);
     const int after = (r0.cls != SliverClass::fine) + (r1.cls != SliverClass::fine);
@@ -370,12 +369,9 @@ SliverFixReport fix_slivers(SliverMesh& mesh, const SliverFixSettings& settings)
                 (n0.norm() > 0 && n1.norm() > 0 && OpenMesh::dot(n0, n1) < crease_cos);
       // A UV seam: either end has a different UV on the two sides.
       // h0 points to a in f0; in f1 the halfedge before h1 points to a.
-      const auto a = m.to_vertex_handle(h0), b = m.to_vertex_handle(h1);
       const OpenMesh::Vec2f a0 = m.property(fx.uv, h0), b1 = m.property(fx.uv, h1);
       const OpenMesh::Vec2f a1 = m.property(fx.uv, m.prev_halfedge_handle(h1));
       const OpenMesh::Vec2f b0 = m.property(fx.uv, m.prev_halfedge_handle(h0));
-      (void)a;
-      (void)b;
       feature = feature || a0 != a1 || b0 != b1;
     }
     m.property(fx.feature, e) = feature;
