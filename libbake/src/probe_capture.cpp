@@ -485,6 +485,7 @@ Vec3d lift_off_surfaces(const RayScene::Impl& rs, const Vec3f& org, double clear
       if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) continue;
       const std::uint32_t t = rh.hit.primID;
       Vec3d n{rs.normal[t][0], rs.normal[t][1], rs.normal[t][2]};
+      if (n[0] == 0 && n[1] == 0 && n[2] == 0) continue;  // a degenerate triangle has no side to lift to
       const Vec3d& v0 = rs.scene->positions[rs.scene->triangles[t][0]];
       double d = 0;  // signed distance of the probe from the triangle's plane
       for (int a = 0; a < 3; ++a) d += (double(at[a]) + rs.origin[a] - v0[a]) * n[a];
