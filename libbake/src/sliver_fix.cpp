@@ -93,7 +93,8 @@ struct Fixer {
     if (m.property(locked, from) || !m.is_collapse_ok(h)) return false;
     const P moved = m.point(to), old = m.point(from);
     int slivers_before = 0, slivers_after = 0;
-    double distance = 0;
+    // How far the surface moves: the removed vertex from the new triangles around `to`.
+    double distance = std::numeric_limits<double>::infinity();
     std::vector<Mesh::HalfedgeHandle> incoming;  // in surviving faces, pointing to `from`
     for (auto f : m.vf_range(from)) {
       const auto c = corners(f);
@@ -110,21 +111,11 @@ struct Fixer {
       slivers_after += q1.cls != SliverClass::fine;
       const P n0 = unit_normal(c[0], c[1], c[2]), n1 = unit_normal(n[0], n[1], n[2]);
       if (n0.norm() > 0 && OpenMesh::dot(n0, n1) < kMinNormalCos) return false;
+      distance = std::min(distance, point_triangle_distance(old, n[0], n[1], n[2]));
       for (auto hh : m.fh_range(f))
         if (m.to_vertex_handle(hh) == from) incoming.push_back(hh);
     }
     if (slivers_after >= slivers_before) return false;
-    // How far the surface moves: the removed vertex from the new triangles around `to`.
-    distance = std::numeric_limits<double>::infinity();
-    for (auto f : m.vf_range(from)) {
-      bool has_to = false;
-      for (auto v : m.fv_range(f)) has_to |= v == to;
-      if (has_to) continue;
-      std::array<P, 3> n = corners(f);
-      for (P& p : n)
-        if (p == old) p = moved;
-      distance = std::min(distance, point_triangle_distance(old, n[0], n[1], n[2]));
-    }
     if (!std::isfinite(distance)) distance = (old - moved).norm();
     if (distance > tol) return false;
     const OpenMesh::Vec2f uv_to = m.property(uv, h);

@@ -173,16 +173,17 @@ Runner add_slivers_command(CLI::App& app, const GlobalOptions& global) {
     report["summary"]["sliver_share_of_vertices_at_ramp_in"] = share;
     nlohmann::json full = report;
     bake::SliverFixReport fix;
+    bake::SliverMesh fixed_mesh;
     if (!args->fixed.empty()) {
       const std::string in_ext = lower_extension(args->mesh), out_ext = lower_extension(args->fixed);
       if (in_ext == ".gltf" || in_ext == ".glb")
         throw bake::Error(args->fixed + ": writing a fixed glTF is not supported yet (OBJ, PLY, OFF or STL input)");
       if (in_ext != out_ext)
         throw bake::Error(args->fixed + ": the fixed mesh is written in the input's format (" + in_ext + ")");
-      bake::SliverMesh mesh = bake::sliver_mesh_from_scene(scene);
+      fixed_mesh = bake::sliver_mesh_from_scene(scene);
       args->fix.thresholds = args->thresholds;
-      fix = bake::fix_slivers(mesh, args->fix);
-      bake::export_mesh_file(mesh, args->fixed);
+      fix = bake::fix_slivers(fixed_mesh, args->fix);
+      bake::export_mesh_file(fixed_mesh, args->fixed);
       full["fix"] = {{"output", args->fixed},
                      {"before", bake::sliver_summary_to_json(fix.before)},
                      {"after", bake::sliver_summary_to_json(fix.after)},
@@ -201,7 +202,10 @@ Runner add_slivers_command(CLI::App& app, const GlobalOptions& global) {
     if (!args->image.empty()) {
       full["images"] = {bake::write_sliver_picture(args->image + "_before.png", scene.positions, scene.triangles, classes_of(q)).string()};
       if (!args->fixed.empty()) {
-        const bake::Scene fixed_scene = bake::import_scene_file(args->fixed);
+        // The fixed mesh as fix_slivers left it (what was written), measured again.
+        bake::Scene fixed_scene;
+        fixed_scene.positions = fixed_mesh.positions;
+        fixed_scene.triangles = fixed_mesh.triangles;
         bake::SliverSummary unused;
         const auto fq = bake::scene_quality(fixed_scene, args->thresholds, unused);
         full["images"].push_back(
