@@ -18,10 +18,13 @@ option(PROBEFORGE_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(PROBEFORGE_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 option(PROBEFORGE_SANITIZE "Build everything with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(PROBEFORGE_FUZZ "Build the libFuzzer targets in tests/fuzz (needs clang)" OFF)
-# ThreadSanitizer: the runtime (formats, libruntime) and its threading tests only, run on a
-# folder baked beforehand (PROBEFORGE_TSAN_BAKED): the bake side runs on TBB and Embree,
-# which are not built with TSan and would only produce reports about themselves.
-option(PROBEFORGE_TSAN "Build libruntime and its threading tests with ThreadSanitizer" OFF)
+# Precompiled headers for the third-party headers that dominate compile time (CLI11,
+# nlohmann-json, GoogleTest): the CI builds the tree three times on two cores.
+option(PROBEFORGE_PCH "Precompile the heavy third-party headers" ON)
+# ThreadSanitizer: the runtime's threading tests, run on a folder baked beforehand
+# (PROBEFORGE_TSAN_BAKED), and the bake on two threads. TBB is not built with TSan, so in this
+# build libbake's parallel loops run on std::threads (libbake/src/parallel_for.h).
+option(PROBEFORGE_TSAN "Build libruntime, libbake and their threading tests with ThreadSanitizer" OFF)
 set(PROBEFORGE_TSAN_BAKED "" CACHE PATH "PROBEFORGE_TSAN: a folder baked from examples/room.json")
 
 include(GNUInstallDirs)
@@ -35,12 +38,14 @@ target_compile_options(probeforge_warnings INTERFACE -Wall -Wextra -Wpedantic
   $<$<CXX_COMPILER_ID:GNU>:-Wshadow=local>)
 
 if(PROBEFORGE_TSAN)
-  find_package(Threads REQUIRED)
-  find_package(GTest 1.12 REQUIRED)
+  set(PROBEFORGE_BUILD_BENCHMARKS OFF)
+  include(cmake/Dependencies.cmake)
   add_compile_options(-fsanitize=thread -fno-omit-frame-pointer -g1)
   add_link_options(-fsanitize=thread)
   add_subdirectory(formats)
   add_subdirectory(libruntime)
+  add_subdirectory(libbake)
+  target_compile_definitions(probeforge_bake PRIVATE PROBEFORGE_BAKE_STD_THREADS=1)
   enable_testing()
   add_subdirectory(tests/tsan)
   return()

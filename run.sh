@@ -3,7 +3,7 @@
 #   bash run.sh example   install what is missing, build (Release), bake examples/room.json,
 #                         validate what was baked
 #   bash run.sh test      install what is missing, build, run the whole test suite (ctest), then
-#                         again built with ASan + UBSan (clang), then each fuzz target for 30 s
+#                         again built with ASan + UBSan (clang), then each fuzz target for 15 s
 # Both are idempotent: packages already installed and an up-to-date build are skipped.
 set -euo pipefail
 cd "$(dirname "$0")"
@@ -46,7 +46,7 @@ case "${1:-}" in
     build
     ctest --test-dir "$BUILD_DIR" -j "$JOBS" --output-on-failure --timeout 600
     # ThreadSanitizer on the runtime's threading tests, over the example scene baked by the
-    # build above (the bake side runs on TBB and Embree, which are not TSan-instrumented).
+    # build above, and on a two-thread bake of it (libbake's loops on std::threads there).
     TSAN_DIR=${BUILD_DIR}-tsan
     TSAN_BAKED=$(realpath -m "$TSAN_DIR-baked")
     "$BUILD_DIR/tools/probeforge" bake -q examples/room.json -o "$TSAN_BAKED"

@@ -36,3 +36,7 @@ target_link_libraries(probeforge_bake
   PUBLIC probeforge::formats probeforge::runtime nlohmann_json::nlohmann_json
   PRIVATE $<BUILD_INTERFACE:probeforge_warnings> embree TinyGLTF::TinyGLTF OpenMeshCore TBB::tbb
           OpenEXR::OpenEXR PNG::PNG Threads::Threads)
+if(PROBEFORGE_PCH)
+  target_precompile_headers(probeforge_bake PRIVATE <nlohmann/json.hpp> <filesystem> <string>
+                            <vector>)
+endif()

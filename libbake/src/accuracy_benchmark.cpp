@@ -1,7 +1,5 @@
 #include "probeforge/bake/accuracy_benchmark.h"
 
-#include <tbb/parallel_for.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -19,6 +17,7 @@
 #include "probeforge/bake/reference_irradiance.h"
 #include "probeforge/runtime/irradiance_sampler.h"
 #include "probeforge/runtime/probe_world.h"
+#include "parallel_for.h"
 
 namespace probeforge::bake {
 namespace {
@@ -62,7 +61,7 @@ std::vector<Point> free_space_points(const RayScene& rays, const Scene& scene, i
 std::vector<runtime::Rgb> path_traced(const RayScene& rays, const runtime::LightSet& lights,
                                       const std::vector<Point>& points, int bounces, int paths) {
   std::vector<runtime::Rgb> ref(points.size());
-  tbb::parallel_for(std::size_t(0), points.size(), [&](std::size_t i) {
+  detail::parallel_for_each_index(points.size(), [&](std::size_t i) {
     ReferenceOptions ro;
     ro.paths = paths;
     ro.bounces = bounces;

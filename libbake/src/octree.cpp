@@ -1,7 +1,5 @@
 #include "probeforge/bake/octree.h"
 
-#include <tbb/parallel_for.h>
-
 #include <algorithm>
 #include <cmath>
 #include <map>
@@ -9,6 +7,7 @@
 
 #include "probeforge/bake/error.h"
 #include "probeforge/bake/triangle_box_overlap.h"
+#include "parallel_for.h"
 
 namespace probeforge::bake {
 namespace {
@@ -140,7 +139,7 @@ Octree build_octree(const OctreeInput& in) {
     const LeafIndex index = index_leaves(leaves);
     std::vector<std::uint8_t> marked(leaves.size(), 0);
     // Refinement marks: each leaf decides alone, so this is parallel and deterministic.
-    tbb::parallel_for(std::size_t(0), leaves.size(), [&](std::size_t i) {
+    detail::parallel_for_each_index(leaves.size(), [&](std::size_t i) {
       const OctreeLeaf& leaf = leaves[i];
       if (leaf.level >= D) return;
       const Box box = leaf_box(leaf, D);
@@ -170,7 +169,7 @@ Octree build_octree(const OctreeInput& in) {
     // Balance marks: a leaf two or more levels finer than a face neighbour splits that
     // neighbour. Written as flags (idempotent), so the order of discovery does not matter.
     std::vector<std::uint8_t> balance(leaves.size(), 0);
-    tbb::parallel_for(std::size_t(0), leaves.size(), [&](std::size_t i) {
+    detail::parallel_for_each_index(leaves.size(), [&](std::size_t i) {
       const OctreeLeaf& leaf = leaves[i];
       if (leaf.level < 2) return;
       for (const LatticeCoord& p : face_probe_cells(leaf, D))
@@ -194,7 +193,7 @@ Octree build_octree(const OctreeInput& in) {
                   " after this sweep): raise probes.min_spacing or probes.filler_spacing, shrink bounds, or "
                   "add kill volumes");
     std::vector<std::array<std::vector<std::uint32_t>, 8>> child_tris(split.size());
-    tbb::parallel_for(std::size_t(0), split.size(), [&](std::size_t s) {
+    detail::parallel_for_each_index(split.size(), [&](std::size_t s) {
       const OctreeLeaf& leaf = leaves[split[s]];
       const std::int64_t half = leaf_edge(D, leaf.level) / 2;
       for (int c = 0; c < 8; ++c) {

@@ -1,7 +1,6 @@
 #include "probeforge/bake/probe_capture.h"
 
 #include <embree3/rtcore.h>
-#include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <cmath>
@@ -10,6 +9,7 @@
 #include "probeforge/bake/error.h"
 #include "probeforge/formats/half.h"
 #include "probeforge/formats/octahedral.h"
+#include "parallel_for.h"
 #include "transform.h"
 
 namespace probeforge::bake {
@@ -431,7 +431,7 @@ std::uint64_t cast_capture_rays_bare(const RayScene& rays, std::span<const Probe
                                      const CaptureQuality& quality) {
   const RayScene::Impl& rs = rays.impl();
   std::atomic<std::uint64_t> cast{0};
-  tbb::parallel_for(std::size_t(0), probes.size(), [&](std::size_t i) {
+  detail::parallel_for_each_index(probes.size(), [&](std::size_t i) {
     thread_local Scratch s;
     const ProbeToCapture& p = probes[i];
     const std::uint64_t seed = probe_seed(p.key);
@@ -509,7 +509,7 @@ void capture_probes(const RayScene& rays, const Scene& scene, std::span<const Pr
                     const std::function<void(std::size_t)>& progress) {
   const RayScene::Impl& rs = rays.impl();
   std::atomic<std::size_t> done{0};
-  tbb::parallel_for(std::size_t(0), probes.size(), [&](std::size_t i) {
+  detail::parallel_for_each_index(probes.size(), [&](std::size_t i) {
     thread_local Scratch s;
     const ProbeToCapture& p = probes[i];
     CapturedProbe& result = out[i];

@@ -1,7 +1,5 @@
 #include "probeforge/bake/probe_lighting.h"
 
-#include <tbb/parallel_for.h>
-
 #include <atomic>
 #include <cmath>
 #include <map>
@@ -15,6 +13,7 @@
 #include "probeforge/runtime/probe_weights.h"
 #include "probeforge/runtime/probe_world.h"
 #include "probeforge/runtime/spherical_harmonics.h"
+#include "parallel_for.h"
 
 namespace probeforge::bake {
 
@@ -157,7 +156,7 @@ void light_chunks(std::vector<formats::ChunkData>& chunks, const runtime::LightS
         gi_samples.fetch_add(1, std::memory_order_relaxed);
         return runtime::slot_irradiance(world, slots, previous, x, n);
       };
-    tbb::parallel_for(std::size_t(0), slots.slots.size(), [&](std::size_t s) {
+    detail::parallel_for_each_index(slots.slots.size(), [&](std::size_t s) {
       runtime::RelightStats rs;
       current[s] = runtime::relight_probe(*slots.slots[s].gbuffer, slots.slots[s].position, pass_lights, gi, rs);
       lit.fetch_add(rs.texels_lit_by_locals, std::memory_order_relaxed);
