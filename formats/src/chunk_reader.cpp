@@ -23,6 +23,51 @@ Status typed_section(const ContainerView& c, std::uint32_t id, std::span<const T
   return Status::success();
 }
 
+// The four TESS_ sections: all or none; every index and height map range inside its section.
+Status read_tessellation(const ContainerView& c, ChunkView& out) {
+  const int present = int(c.find(kSectionTessMaterials) != nullptr) + int(c.find(kSectionTessVertices) != nullptr) +
+                      int(c.find(kSectionTessTriangles) != nullptr) + int(c.find(kSectionTessHeights) != nullptr);
+  if (present == 0) return Status::success();
+  if (Status s = typed_section(c, kSectionTessMaterials, out.tess_materials); !s) return s;
+  if (Status s = typed_section(c, kSectionTessVertices, out.tess_vertices); !s) return s;
+  if (Status s = typed_section(c, kSectionTessTriangles, out.tess_triangles); !s) return s;
+  if (Status s = typed_section(c, kSectionTessHeights, out.tess_heights); !s) return s;
+  if (out.tess_vertices.size() >= kInvalidIndex || out.tess_materials.size() > 0xFFFF)
+    return Status::fail(ErrorCode::bad_section_size, "TESS_VERTICES or TESS_MATERIALS count exceeds its index type");
+  for (std::size_t i = 0; i < out.tess_materials.size(); ++i) {
+    const TessMaterial& m = out.tess_materials[i];
+    const std::string at = label(kSectionTessMaterials) + ": material " + std::to_string(i);
+    if (m.kind == kTessHeightMap) {
+      if (m.map_width == 0 || m.map_height == 0 || m.map_width > kMaxHeightMapSide || m.map_height > kMaxHeightMapSide)
+        return Status::fail(ErrorCode::bad_value, at + ": height map of " + std::to_string(m.map_width) + " x " +
+                                                      std::to_string(m.map_height) + " texels (1 .. 16384 each)");
+      const std::uint64_t end = std::uint64_t(m.first_height) + std::uint64_t(m.map_width) * m.map_height;
+      if (end > out.tess_heights.size())
+        return Status::fail(ErrorCode::bad_value, at + ": height map ends at element " + std::to_string(end) +
+                                                      ", past TESS_HEIGHTS (" + std::to_string(out.tess_heights.size()) + ")");
+    } else if (m.kind == kTessSine) {
+      if (m.map_width != 0 || m.map_height != 0 || m.first_height != 0)
+        return Status::fail(ErrorCode::bad_value, at + ": a sine material has no height map");
+    } else {
+      return Status::fail(ErrorCode::bad_value, at + ": unknown kind " + std::to_string(m.kind));
+    }
+  }
+  const std::size_t vertex_count = out.tess_vertices.size();
+  for (std::size_t i = 0; i < out.tess_triangles.size(); ++i) {
+    const TessTriangle& t = out.tess_triangles[i];
+    const std::string at = label(kSectionTessTriangles) + ": triangle " + std::to_string(i);
+    for (std::uint32_t v : t.vertex)
+      if (v >= vertex_count)
+        return Status::fail(ErrorCode::bad_value, at + " names vertex " + std::to_string(v) + " (vertex count " +
+                                                      std::to_string(vertex_count) + ")");
+    if (t.material >= out.tess_materials.size())
+      return Status::fail(ErrorCode::bad_value, at + " names material " + std::to_string(t.material) +
+                                                    " (material count " + std::to_string(out.tess_materials.size()) + ")");
+    if (t.flags & ~kTessKnownFlags) return Status::fail(ErrorCode::bad_value, at + " has unknown flags");
+  }
+  return Status::success();
+}
+
 }  // namespace
 
 const char* chunk_section_name(std::uint32_t id) {
@@ -38,6 +83,10 @@ const char* chunk_section_name(std::uint32_t id) {
     case kSectionProbeSh: return "PROBE_SH";
     case kSectionProbeIrradiance: return "PROBE_IRRADIANCE";
     case kSectionProbeDominantLight: return "PROBE_DOMINANT_LIGHT";
+    case kSectionTessMaterials: return "TESS_MATERIALS";
+    case kSectionTessVertices: return "TESS_VERTICES";
+    case kSectionTessTriangles: return "TESS_TRIANGLES";
+    case kSectionTessHeights: return "TESS_HEIGHTS";
   }
   return nullptr;
 }
@@ -166,6 +215,7 @@ Status read_chunk(std::span<const std::byte> file, const ChunkReadOptions& optio
                           label(kSectionCellLut) + ": entry " + std::to_string(i) + " names cell " +
                               std::to_string(cell) + " (cell count " + std::to_string(cell_count) + ")");
   }
+  if (Status s = read_tessellation(c, out); !s) return s;
   for (const SectionView& s : c.sections)
     if (!chunk_section_name(s.entry.id)) out.unknown_sections.push_back(s);
   return Status::success();

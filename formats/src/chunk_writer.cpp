@@ -31,6 +31,12 @@ std::vector<std::byte> encode_chunk(const ChunkData& chunk) {
     sections.push_back(section_of(kSectionProbeIrradiance, std::span<const ProbeIrradiance>(chunk.irradiance)));
   if (!chunk.dominant_light.empty())
     sections.push_back(section_of(kSectionProbeDominantLight, std::span<const ProbeDominantLight>(chunk.dominant_light)));
+  if (!chunk.tess_triangles.empty()) {
+    sections.push_back(section_of(kSectionTessMaterials, std::span<const TessMaterial>(chunk.tess_materials)));
+    sections.push_back(section_of(kSectionTessVertices, std::span<const TessVertex>(chunk.tess_vertices)));
+    sections.push_back(section_of(kSectionTessTriangles, std::span<const TessTriangle>(chunk.tess_triangles)));
+    sections.push_back(section_of(kSectionTessHeights, std::span<const std::uint16_t>(chunk.tess_heights)));
+  }
   return encode_container(FileKind::chunk, chunk.info.coord, chunk.channel_mask, sections);
 }
 

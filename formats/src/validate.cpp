@@ -58,7 +58,7 @@ Problem read_failure(const std::string& file, const Status& s, const char* (*sec
       const char* name = numeric ? section_name(id) : nullptr;
       p.section = name ? name : "id " + digits;
       rest = rest.substr(end + 3);
-      for (const char* kind : {"cell ", "probe ", "entry "})
+      for (const char* kind : {"cell ", "probe ", "entry ", "material ", "triangle ", "vertex "})
         if (rest.rfind(kind, 0) == 0) {
           const std::size_t digits_end = rest.find_first_not_of("0123456789", std::strlen(kind));
           if (digits_end != std::strlen(kind)) p.element = rest.substr(0, digits_end);
@@ -70,6 +70,56 @@ Problem read_failure(const std::string& file, const Status& s, const char* (*sec
 
 bool finite3(const float v[3]) {
   return std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]);
+}
+
+// The TESS_ sections: finite values in range, and the channel bit that says they are there.
+void validate_tessellation(const ChunkView& chunk, const std::string& file, ValidationReport& report) {
+  const bool has_mesh = !chunk.tess_triangles.empty() || !chunk.tess_vertices.empty() || !chunk.tess_materials.empty();
+  if (has_mesh != ((chunk.header.channel_mask & kChannelDisplacement) != 0)) {
+    SectionProblems p{report, file, "header"};
+    p.add("", has_mesh ? "TESS_ sections present without the displacement channel bit"
+                       : "displacement channel bit set without TESS_ sections");
+  }
+  {
+    SectionProblems p{report, file, "TESS_MATERIALS"};
+    for (std::size_t i = 0; i < chunk.tess_materials.size(); ++i) {
+      const TessMaterial& m = chunk.tess_materials[i];
+      const std::string element = "material " + std::to_string(i);
+      const float values[6] = {m.scale_m, m.bias_m, m.amplitude_m, m.wavelength_m, m.min_displacement_m,
+                               m.max_displacement_m};
+      bool finite = true;
+      for (float v : values) finite &= std::isfinite(v);
+      if (!finite) {
+        p.add(element, "NaN or Inf");
+        continue;
+      }
+      if (!(m.min_displacement_m <= m.max_displacement_m) || m.min_displacement_m < -1 || m.max_displacement_m > 1)
+        p.add(element, "displacement range is not an interval within [-1, 1] m");
+      if (m.kind == kTessSine && !(m.wavelength_m > 0)) p.add(element, "sine wavelength is not positive");
+      if (m.reserved != 0) p.add(element, "reserved field is not zero");
+    }
+  }
+  {
+    SectionProblems p{report, file, "TESS_VERTICES"};
+    for (std::size_t i = 0; i < chunk.tess_vertices.size(); ++i) {
+      const TessVertex& v = chunk.tess_vertices[i];
+      const std::string element = "vertex " + std::to_string(i);
+      if (!finite3(v.position_m) || !finite3(v.normal) || !std::isfinite(v.uv[0]) || !std::isfinite(v.uv[1]) ||
+          !std::isfinite(v.displacement_weight)) {
+        p.add(element, "NaN or Inf");
+        continue;
+      }
+      const float length2 = v.normal[0] * v.normal[0] + v.normal[1] * v.normal[1] + v.normal[2] * v.normal[2];
+      if (std::fabs(length2 - 1.0f) > 1e-3f) p.add(element, "normal is not unit length");
+      if (!(v.displacement_weight >= 0 && v.displacement_weight <= 1)) p.add(element, "displacement weight outside [0, 1]");
+      for (float x : v.position_m)
+        if (x != std::nearbyint(x / kTessPositionQuantumM) * kTessPositionQuantumM) {
+          p.add(element, "position is not on the 1/4096 m grid");
+          break;
+        }
+      if (v.reserved != 0) p.add(element, "reserved field is not zero");
+    }
+  }
 }
 
 }  // namespace
@@ -204,6 +254,7 @@ void validate_chunk(const ChunkView& chunk, const std::string& file, ValidationR
       if (!any) p.add("cell " + std::to_string(i), "no valid corner probe (such cells are pruned)");
     }
   }
+  validate_tessellation(chunk, file, report);
   {
     SectionProblems p{report, file, "CELL_LUT"};
     const std::int64_t side = std::int64_t(1) << info.cell_lut_depth;

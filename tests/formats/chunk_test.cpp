@@ -253,6 +253,81 @@ TEST(ChunkFormat, IndicesOutOfRangeAreRejected) {
   EXPECT_EQ(parse(encode_chunk(c), v).code, ErrorCode::bad_value);
 }
 
+TEST(ChunkFormat, TessellationSectionsRoundTrip) {
+  const ChunkData in = probeforge::testing::sample_chunk_with_tessellation();
+  const std::vector<std::byte> file = encode_chunk(in);
+  ChunkView v;
+  ASSERT_TRUE(parse(file, v)) << parse(file, v).message;
+  ASSERT_EQ(v.tess_materials.size(), 2u);
+  ASSERT_EQ(v.tess_vertices.size(), 9u);
+  ASSERT_EQ(v.tess_triangles.size(), 8u);
+  ASSERT_EQ(v.tess_heights.size(), 8u);
+  EXPECT_EQ(std::memcmp(v.tess_materials.data(), in.tess_materials.data(), 2 * sizeof(TessMaterial)), 0);
+  EXPECT_EQ(std::memcmp(v.tess_vertices.data(), in.tess_vertices.data(), 9 * sizeof(TessVertex)), 0);
+  EXPECT_EQ(std::memcmp(v.tess_triangles.data(), in.tess_triangles.data(), 8 * sizeof(TessTriangle)), 0);
+  EXPECT_TRUE(std::equal(v.tess_heights.begin(), v.tess_heights.end(), in.tess_heights.begin()));
+  EXPECT_TRUE(v.unknown_sections.empty());
+  // A chunk without displaced triangles writes none of the four.
+  ChunkView plain;
+  ASSERT_TRUE(parse(encode_chunk(sample_chunk()), plain));
+  EXPECT_TRUE(plain.tess_triangles.empty() && plain.tess_vertices.empty() && plain.tess_materials.empty());
+}
+
+TEST(ChunkFormat, TessellationIndicesAndRangesAreChecked) {
+  using probeforge::testing::sample_chunk_with_tessellation;
+  ChunkView v;
+  ChunkData c = sample_chunk_with_tessellation();
+  c.tess_triangles[5].vertex[2] = 9;  // one past the last vertex
+  Status s = parse(encode_chunk(c), v);
+  EXPECT_EQ(s.code, ErrorCode::bad_value);
+  EXPECT_NE(s.message.find("triangle 5 names vertex 9 (vertex count 9)"), std::string::npos) << s.message;
+
+  c = sample_chunk_with_tessellation();
+  c.tess_triangles[0].material = 2;
+  s = parse(encode_chunk(c), v);
+  EXPECT_NE(s.message.find("triangle 0 names material 2"), std::string::npos) << s.message;
+
+  c = sample_chunk_with_tessellation();
+  c.tess_triangles[1].flags = 8;
+  EXPECT_EQ(parse(encode_chunk(c), v).code, ErrorCode::bad_value);
+
+  c = sample_chunk_with_tessellation();
+  c.tess_heights.pop_back();  // the 4 x 2 map now ends past the section
+  s = parse(encode_chunk(c), v);
+  EXPECT_NE(s.message.find("material 1: height map ends at element 8, past TESS_HEIGHTS (7)"), std::string::npos)
+      << s.message;
+
+  c = sample_chunk_with_tessellation();
+  c.tess_materials[1].first_height = 0xFFFFFFFFu;  // would wrap in 32 bits
+  EXPECT_EQ(parse(encode_chunk(c), v).code, ErrorCode::bad_value);
+
+  c = sample_chunk_with_tessellation();
+  c.tess_materials[1].map_width = 0x80000000u;
+  EXPECT_EQ(parse(encode_chunk(c), v).code, ErrorCode::bad_value);
+
+  c = sample_chunk_with_tessellation();
+  c.tess_materials[0].kind = 7;
+  s = parse(encode_chunk(c), v);
+  EXPECT_NE(s.message.find("material 0: unknown kind 7"), std::string::npos) << s.message;
+
+  c = sample_chunk_with_tessellation();
+  c.tess_materials[0].map_width = 4;  // a sine has no map
+  EXPECT_EQ(parse(encode_chunk(c), v).code, ErrorCode::bad_value);
+
+  // One of the four missing: the others name it.
+  c = sample_chunk_with_tessellation();
+  std::vector<std::byte> file = encode_chunk(c);
+  std::vector<SectionData> sections;
+  ContainerView container;
+  ASSERT_TRUE(parse_container(file, FileKind::chunk, ParseOptions{true}, container));
+  for (const SectionView& sv : container.sections)
+    if (sv.entry.id != kSectionTessHeights)
+      sections.push_back({sv.entry.id, sv.entry.element_size, sv.entry.element_count, sv.bytes.data()});
+  s = parse(encode_container(FileKind::chunk, c.info.coord, c.channel_mask, sections), v);
+  EXPECT_EQ(s.code, ErrorCode::missing_section);
+  EXPECT_NE(s.message.find("TESS_HEIGHTS"), std::string::npos) << s.message;
+}
+
 TEST(ChunkFormat, ChecksumsCanBeSkippedAtLoad) {
   std::vector<std::byte> file = encode_chunk(sample_chunk());
   std::uint64_t probes_offset;

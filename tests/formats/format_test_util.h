@@ -62,6 +62,50 @@ inline formats::ChunkData sample_chunk(const std::int32_t coord[3] = nullptr) {
   return c;
 }
 
+// sample_chunk() with a displaced base mesh: a 2 x 2 quad grid (8 triangles, 9 vertices) on a
+// 1/4096 m grid, one sine material and one 4 x 2 height map, channel bit displacement set.
+inline formats::ChunkData sample_chunk_with_tessellation() {
+  formats::ChunkData c = sample_chunk();
+  c.channel_mask |= formats::kChannelDisplacement;
+  formats::TessMaterial sine{};
+  sine.kind = formats::kTessSine;
+  sine.amplitude_m = 0.05f;
+  sine.wavelength_m = 0.5f;
+  sine.min_displacement_m = -0.05f;
+  sine.max_displacement_m = 0.05f;
+  formats::TessMaterial map{};
+  map.kind = formats::kTessHeightMap;
+  map.map_width = 4;
+  map.map_height = 2;
+  map.scale_m = 0.1f;
+  map.bias_m = -0.05f;
+  map.min_displacement_m = -0.05f;
+  map.max_displacement_m = 0.05f;
+  map.source_material = 3;
+  c.tess_materials = {sine, map};
+  for (int i = 0; i < 8; ++i) c.tess_heights.push_back(std::uint16_t(i * 8191));
+  for (int j = 0; j < 3; ++j)
+    for (int i = 0; i < 3; ++i) {
+      formats::TessVertex v{};
+      v.position_m[0] = 10.0f + float(i) * 0.25f;
+      v.position_m[1] = 1.0f;
+      v.position_m[2] = 20.0f + float(j) * 0.25f;
+      v.normal[1] = 1;
+      v.uv[0] = float(i) / 2;
+      v.uv[1] = float(j) / 2;
+      v.displacement_weight = (i == 0) ? 0.0f : 1.0f;
+      c.tess_vertices.push_back(v);
+    }
+  for (std::uint32_t j = 0; j < 2; ++j)
+    for (std::uint32_t i = 0; i < 2; ++i) {
+      const std::uint32_t a = j * 3 + i, b = a + 1, d = a + 3, e = d + 1;
+      const std::uint16_t material = std::uint16_t(i);
+      c.tess_triangles.push_back({{a, d, b}, material, 0});
+      c.tess_triangles.push_back({{b, d, e}, material, formats::kTessNeedle});
+    }
+  return c;
+}
+
 // Recomputes the section table's and the header's CRCs (FORMAT.md offsets 48 and 52).
 inline void reseal(std::vector<std::byte>& file) {
   if (file.size() < 64) return;

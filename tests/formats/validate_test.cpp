@@ -58,6 +58,38 @@ TEST(Validate, SampleChunkIsClean) {
   EXPECT_EQ(r.cells_checked, 8u);
 }
 
+TEST(Validate, TessellationValuesAreChecked) {
+  using probeforge::testing::sample_chunk_with_tessellation;
+  EXPECT_TRUE(validate(sample_chunk_with_tessellation()).ok());
+  ChunkData c = sample_chunk_with_tessellation();
+  c.tess_vertices[3].uv[1] = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_TRUE(mentions(validate(c), "TESS_VERTICES", "vertex 3"));
+  c = sample_chunk_with_tessellation();
+  c.tess_vertices[2].position_m[0] += 1e-5f;  // off the 1/4096 m grid
+  EXPECT_TRUE(mentions(validate(c), "TESS_VERTICES", "1/4096 m grid"));
+  c = sample_chunk_with_tessellation();
+  c.tess_vertices[4].normal[1] = 0.9f;
+  EXPECT_TRUE(mentions(validate(c), "TESS_VERTICES", "unit length"));
+  c = sample_chunk_with_tessellation();
+  c.tess_vertices[5].displacement_weight = 1.5f;
+  EXPECT_TRUE(mentions(validate(c), "TESS_VERTICES", "outside [0, 1]"));
+  c = sample_chunk_with_tessellation();
+  c.tess_materials[1].max_displacement_m = 1.25f;  // past the SubD vertex's +/- 1 m
+  EXPECT_TRUE(mentions(validate(c), "TESS_MATERIALS", "material 1"));
+  c = sample_chunk_with_tessellation();
+  c.tess_materials[0].wavelength_m = 0;
+  EXPECT_TRUE(mentions(validate(c), "TESS_MATERIALS", "wavelength"));
+  c = sample_chunk_with_tessellation();
+  c.tess_materials[0].scale_m = std::numeric_limits<float>::infinity();
+  EXPECT_TRUE(mentions(validate(c), "TESS_MATERIALS", "NaN or Inf"));
+  c = sample_chunk_with_tessellation();
+  c.channel_mask &= ~kChannelDisplacement;
+  EXPECT_TRUE(mentions(validate(c), "header", "without the displacement channel bit"));
+  c = sample_chunk();
+  c.channel_mask |= kChannelDisplacement;
+  EXPECT_TRUE(mentions(validate(c), "header", "without TESS_ sections"));
+}
+
 TEST(Validate, NaNAndInfAreReported) {
   ChunkData c = sample_chunk();
   c.probes[4].offset_m[1] = std::numeric_limits<float>::quiet_NaN();

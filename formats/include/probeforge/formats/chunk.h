@@ -33,6 +33,11 @@ enum ChunkSectionId : std::uint32_t {
   kSectionProbeSh = 9,  // optional: present when the bake lit the probes
   kSectionProbeIrradiance = 10,     // optional: settings "irradiance_map"
   kSectionProbeDominantLight = 11,  // optional: settings "dominant_light"
+  // Optional, all four or none (channel bit displacement): the tessellator's base meshes.
+  kSectionTessMaterials = 12,
+  kSectionTessVertices = 13,
+  kSectionTessTriangles = 14,
+  kSectionTessHeights = 15,
 };
 
 // The name FORMAT.md uses for a section id ("CHUNK_INFO"), or nullptr when unknown.
@@ -150,6 +155,58 @@ static_assert(sizeof(PrunedProbe) == 16);
 inline constexpr std::uint32_t kPrunedInsideGeometry = 1;
 inline constexpr std::uint32_t kPrunedKillVolume = 2;
 
+// The tessellator's base meshes (FORMAT.md, "Tessellation sections"): the triangles of
+// displaced materials whose centroid lies in this chunk, their vertices, and each displaced
+// material's displacement. Displacement moves a point along its interpolated normal by
+//   weight x (height map: bias_m + scale_m x h / 65535, h bilinear at the UV, repeating;
+//             sine: amplitude_m x sin(2 pi x / wavelength_m) x sin(2 pi z / wavelength_m),
+//             x and z world metres)
+// where weight interpolates the vertices' displacement_weight (0 locks a vertex in place).
+inline constexpr std::uint32_t kTessHeightMap = 1;
+inline constexpr std::uint32_t kTessSine = 2;
+inline constexpr std::uint32_t kMaxHeightMapSide = 16384;
+
+// TESS_MATERIALS: one element per displaced material used by this chunk's triangles.
+struct TessMaterial {
+  std::uint32_t kind;            // kTessHeightMap or kTessSine
+  std::uint32_t map_width;       // height map texels; 0 for sine
+  std::uint32_t map_height;
+  std::uint32_t first_height;    // TESS_HEIGHTS element of texel (0, 0); rows of map_width
+  float scale_m, bias_m;         // height map
+  float amplitude_m, wavelength_m;  // sine
+  float min_displacement_m;      // the least and most the function displaces (weight 1),
+  float max_displacement_m;      // within [-1, 1] m: the SubD vertex's range
+  std::uint32_t source_material; // the scene's material index (glTF materials[i])
+  std::uint32_t reserved;        // zero
+};
+static_assert(sizeof(TessMaterial) == 48);
+
+// TESS_VERTICES: one element per base-mesh vertex.
+struct TessVertex {
+  float position_m[3];        // chunk-local metres, on a 1/4096 m grid (see FORMAT.md)
+  float normal[3];            // unit
+  float uv[2];                // the material's TEXCOORD_0
+  float displacement_weight;  // [0, 1]: the glTF COLOR_0 red channel, 1 without colours
+  std::uint32_t reserved;     // zero
+};
+static_assert(sizeof(TessVertex) == 40);
+
+// TESS_TRIANGLES: one element per base triangle, counter-clockwise seen from the front.
+struct TessTriangle {
+  std::uint32_t vertex[3];  // TESS_VERTICES indices
+  std::uint16_t material;   // TESS_MATERIALS index
+  std::uint16_t flags;      // kTessNeedle, kTessCap, kTessDegenerate (the sliver classes)
+};
+static_assert(sizeof(TessTriangle) == 16);
+inline constexpr std::uint16_t kTessNeedle = 1u << 0;
+inline constexpr std::uint16_t kTessCap = 1u << 1;
+inline constexpr std::uint16_t kTessDegenerate = 1u << 2;
+inline constexpr std::uint16_t kTessKnownFlags = 7;
+
+// The grid base-mesh positions are snapped to: 1/4096 m, so a vertex shared by two chunks
+// converts to any common frame within 4 km exactly, and both sides tessellate it alike.
+inline constexpr float kTessPositionQuantumM = 1.0f / 4096.0f;
+
 // A parsed chunk; the spans point into the buffer given to read_chunk.
 struct ChunkView {
   Header header;
@@ -164,6 +221,10 @@ struct ChunkView {
   std::span<const ProbeSh> sh;  // empty when the chunk has no PROBE_SH section
   std::span<const ProbeIrradiance> irradiance;        // empty unless baked
   std::span<const ProbeDominantLight> dominant_light;  // empty unless baked
+  std::span<const TessMaterial> tess_materials;  // all four empty unless displacement
+  std::span<const TessVertex> tess_vertices;
+  std::span<const TessTriangle> tess_triangles;
+  std::span<const std::uint16_t> tess_heights;
   std::vector<SectionView> unknown_sections;  // ids this reader does not know
 };
 
@@ -172,7 +233,8 @@ struct ChunkReadOptions {
 };
 
 // Parses and checks a chunk: the container, every required section's element size and
-// count, and every index (cell levels and extents, LUT entries, corner probes) so nothing
+// count, and every index (cell levels and extents, LUT entries, corner probes, base-mesh
+// vertices and materials, height map ranges) so nothing
 // read through the view can go out of range. Values (NaN, geometry) are checked by
 // validate_chunk() in validate.h.
 Status read_chunk(std::span<const std::byte> file, const ChunkReadOptions& options,
@@ -192,6 +254,11 @@ struct ChunkData {
   std::vector<ProbeSh> sh;  // written as PROBE_SH when non-empty (one per probe)
   std::vector<ProbeIrradiance> irradiance;        // likewise PROBE_IRRADIANCE
   std::vector<ProbeDominantLight> dominant_light;  // likewise PROBE_DOMINANT_LIGHT
+  // Written, all four, when tess_triangles is non-empty.
+  std::vector<TessMaterial> tess_materials;
+  std::vector<TessVertex> tess_vertices;
+  std::vector<TessTriangle> tess_triangles;
+  std::vector<std::uint16_t> tess_heights;
 };
 
 // A chunk with no cells and no probes: a valid file for a region nothing was baked in.
