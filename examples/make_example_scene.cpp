@@ -5,7 +5,8 @@
 //   a thin interior wall (5 cm) that splits it into a lit room (window, point light, water)
 //   and a dark room, for light-leak tests;
 //   a water plane (material extras {"water": true}) in the lit room;
-//   three boxes; and a floor whose material is displaced (material extras "displacement").
+//   three boxes; and a floor whose material is displaced (material extras "displacement": the
+//   documented sine, 5 cm), its border vertices locked by vertex colour (COLOR_0 red 0).
 //
 // Usage: make_example_scene OUT.glb
 #include <cmath>
@@ -77,10 +78,24 @@ int main(int argc, char** argv) {
         const std::uint32_t a = std::uint32_t(j * (n + 1) + i), b = a + 1, c = a + std::uint32_t(n + 1), d = c + 1;
         idx.insert(idx.end(), {a, c, b, b, c, d});  // counter-clockwise seen from +Y
       }
-    add_node(doc, "floor_surface", add_triangle_mesh(doc, "floor_surface", p, idx, floor_mat));
+    const int floor_mesh = add_triangle_mesh(doc, "floor_surface", p, idx, floor_mat);
+    // Vertex colours: red 0 locks the border vertices (where the floor meets the walls) so
+    // the displaced floor opens no gap there; UVs span the floor once.
+    std::vector<float> colors, uvs;
+    for (int j = 0; j <= n; ++j)
+      for (int i = 0; i <= n; ++i) {
+        const bool border = i == 0 || j == 0 || i == n || j == n;
+        colors.insert(colors.end(), {border ? 0.0f : 1.0f, 1, 1});
+        uvs.insert(uvs.end(), {float(i) / n, float(j) / n});
+      }
+    add_float_attribute(doc, floor_mesh, "COLOR_0", colors, 3);
+    add_float_attribute(doc, floor_mesh, "TEXCOORD_0", uvs, 2);
+    add_node(doc, "floor_surface", floor_mesh);
+    // The slab under it stays below the floor's deepest displacement (5 cm), which is where
+    // the bake puts the floor for shadows and GI (forced min displacement).
     p.clear();
     idx.clear();
-    append_box(p, idx, {x0, y0, z0}, {x1, y0 + t - 0.01f, z1});
+    append_box(p, idx, {x0, y0, z0}, {x1, y0 + t - 0.06f, z1});
     add_node(doc, "floor_slab", add_triangle_mesh(doc, "floor_slab", p, idx, wall_mat));
 
     // The 5 cm interior wall at x = 66 m (2 m into chunk 1), floor to ceiling, no door.

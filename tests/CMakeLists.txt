@@ -52,7 +52,8 @@ probeforge_test(bake_tests
   bake/reference_irradiance_test.cpp
   bake/settings_test.cpp
   bake/sliver_fix_test.cpp
-  bake/sliver_metrics_test.cpp)
+  bake/sliver_metrics_test.cpp
+  bake/tessellation_base_mesh_test.cpp)
 target_link_libraries(bake_tests PRIVATE probeforge::bake probeforge::formats TBB::tbb OpenEXR::OpenEXR)
 
 probeforge_test(cli_tests tools/cli_test.cpp)

@@ -6,6 +6,7 @@
 #include <cerrno>
 #include <chrono>
 #include <cmath>
+#include <map>
 #include <mutex>
 #include <set>
 
@@ -19,6 +20,7 @@
 #include "probeforge/bake/mesh_import.h"
 #include "probeforge/bake/sliver_fix.h"
 #include "probeforge/bake/sliver_metrics.h"
+#include "probeforge/bake/tessellation_base_mesh.h"
 #include "probeforge/formats/chunk.h"
 #include "probeforge/formats/crc32.h"
 #include "probeforge/formats/file_io.h"
@@ -97,6 +99,10 @@ BakeResult run_bake(const BakeSettings& settings, const BakeOptions& options) {
   passes.push_back({{"name", "plan"}, {"wall_seconds", seconds_since(t)}});
 
   const runtime::LightSet lights = collect_lights(scene, settings);
+  // Displaced materials: checked now, before any ray, so a bad description fails early.
+  const std::vector<DisplacedMaterial> displaced =
+      plan.enabled(formats::kChannelDisplacement) ? displaced_materials(scene, scene.stats.warnings)
+                                                  : std::vector<DisplacedMaterial>{};
 
   // Octree by mark and sweep, probes at its corners, kill volumes.
   report_progress(options, "octree", 0, 1);
@@ -114,6 +120,15 @@ BakeResult run_bake(const BakeSettings& settings, const BakeOptions& options) {
   passes.push_back({{"name", "octree"}, {"wall_seconds", placed.octree_seconds}, {"sweeps", octree.sweeps},
                     {"leaves", octree.leaves.size()}});
   passes.push_back({{"name", "probes"}, {"wall_seconds", placed.probes_seconds}});
+
+  // The tessellator's base meshes from the surface as modelled; then shadows and GI see it
+  // at the talk's "forced min displacement" (tessellation_base_mesh.h).
+  t = Clock::now();
+  TessellationStats tess_stats;
+  std::map<ChunkCoord, TessellationChunk> tess_chunks =
+      build_tessellation_chunks(scene, displaced, settings.slivers.thresholds, coords, tess_stats);
+  const std::size_t forced_vertices = force_min_displacement(scene, displaced);
+  passes.push_back({{"name", "tessellation"}, {"wall_seconds", seconds_since(t)}});
 
   // Memory: fail now, with what to change, rather than after minutes of capture.
   const BakeMemoryEstimate memory = estimate_bake_memory(scene, placed);
@@ -198,9 +213,17 @@ BakeResult run_bake(const BakeSettings& settings, const BakeOptions& options) {
   // The chunks hold their own copies now: free the captures before lighting allocates.
   for (ProbeOutcome& o : outcomes) o.gbuffer = nullptr, o.depth = nullptr;
   std::vector<CapturedProbe>().swap(captured);
-  // The chunks hold their own copies now: free the captures before lighting allocates.
-  for (ProbeOutcome& o : outcomes) o.gbuffer = nullptr, o.depth = nullptr;
-  std::vector<CapturedProbe>().swap(captured);
+  for (formats::ChunkData& chunk : chunk_data) {
+    const auto it = tess_chunks.find({chunk.info.coord[0], chunk.info.coord[1], chunk.info.coord[2]});
+    if (it == tess_chunks.end()) continue;
+    chunk.tess_materials = std::move(it->second.materials);
+    chunk.tess_vertices = std::move(it->second.vertices);
+    chunk.tess_triangles = std::move(it->second.triangles);
+    chunk.tess_heights = std::move(it->second.heights);
+    chunk.channel_mask |= formats::kChannelDisplacement;
+    channel_mask |= formats::kChannelDisplacement;
+  }
+  std::map<ChunkCoord, TessellationChunk>().swap(tess_chunks);
   passes.push_back({{"name", "prune"}, {"wall_seconds", seconds_since(t)}});
 
   // Lighting: only when something emits light.
@@ -281,6 +304,14 @@ BakeResult run_bake(const BakeSettings& settings, const BakeOptions& options) {
   r["settings"] = settings_to_json(settings);
   r["scene"] = scene_summary(scene);
   r["slivers"] = slivers;
+  r["tessellation"] = {{"displaced_materials", displaced.size()},
+                       {"triangles", tess_stats.triangles},
+                       {"vertices", tess_stats.vertices},
+                       {"needles", tess_stats.needles},
+                       {"caps", tess_stats.caps},
+                       {"degenerate", tess_stats.degenerate},
+                       {"outside_baked_chunks", tess_stats.outside_baked_chunks},
+                       {"forced_min_displacement_vertices", forced_vertices}};
   r["plan"] = plan_to_json(plan);
   // What the chunks really hold: a planned effect whose data has not been baked yet (the
   // lighting channels, until lighting lands) says so.

@@ -4,6 +4,8 @@
 #include <cstring>
 #include <limits>
 
+#include <png.h>
+
 #include "probeforge/bake/error.h"
 #include "probeforge/formats/file_io.h"
 
@@ -70,6 +72,39 @@ int add_material(GltfDocument& doc, const std::string& name, const std::array<fl
   if (!extras.is_null()) m["extras"] = extras;
   append_array(doc.json, "materials", m);
   return int(doc.json["materials"].size() - 1);
+}
+
+void add_float_attribute(GltfDocument& doc, int mesh, const std::string& attribute, const std::vector<float>& values,
+                         int components) {
+  static const char* const kTypes[] = {"", "SCALAR", "VEC2", "VEC3", "VEC4"};
+  if (components < 1 || components > 4 || values.size() % std::size_t(components) != 0)
+    throw Error("add_float_attribute: " + attribute + " needs a whole number of 1 .. 4 component vertices");
+  const int view = add_buffer_view(doc, values.data(), values.size() * sizeof(float), 34962);
+  append_array(doc.json, "accessors",
+               {{"bufferView", view}, {"componentType", 5126}, {"count", values.size() / std::size_t(components)},
+                {"type", kTypes[components]}});
+  const int accessor = int(doc.json["accessors"].size() - 1);
+  for (json& prim : doc.json["meshes"][std::size_t(mesh)]["primitives"]) prim["attributes"][attribute] = accessor;
+}
+
+int add_grey16_texture(GltfDocument& doc, int width, int height, const std::vector<std::uint16_t>& texels) {
+  if (width <= 0 || height <= 0 || texels.size() != std::size_t(width) * std::size_t(height))
+    throw Error("add_grey16_texture: texels must be width x height");
+  png_image image{};
+  image.version = PNG_IMAGE_VERSION;
+  image.width = png_uint_32(width);
+  image.height = png_uint_32(height);
+  image.format = PNG_FORMAT_LINEAR_Y;  // 16-bit samples, written as a 16-bit greyscale PNG
+  png_alloc_size_t size = 0;
+  if (!png_image_write_to_memory(&image, nullptr, &size, 0, texels.data(), 0, nullptr))
+    throw Error(std::string("add_grey16_texture: libpng: ") + image.message);
+  std::vector<std::uint8_t> png(size);
+  if (!png_image_write_to_memory(&image, png.data(), &size, 0, texels.data(), 0, nullptr))
+    throw Error(std::string("add_grey16_texture: libpng: ") + image.message);
+  const int view = add_buffer_view(doc, png.data(), size);
+  append_array(doc.json, "images", {{"bufferView", view}, {"mimeType", "image/png"}});
+  append_array(doc.json, "textures", {{"source", int(doc.json["images"].size() - 1)}});
+  return int(doc.json["textures"].size() - 1);
 }
 
 int add_triangle_mesh(GltfDocument& doc, const std::string& name, const std::vector<Vec3f>& positions,

@@ -2,6 +2,7 @@
 
 #include <tiny_gltf.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -205,7 +206,20 @@ class Importer {
       if (mat.extras.is_object() && mat.extras.contains("water") && mat.extras["water"].is_boolean())
         mat.water = mat.extras["water"].get<bool>();
       const int tex = src.pbrMetallicRoughness.baseColorTexture.index;
-      if (tex >= 0) mat.base_color_texture = import_texture(tex, where, texture_of_image);
+      if (tex >= 0) mat.base_color_texture = import_texture(tex, where, "baseColorTexture", texture_of_image);
+      // A height map for the tessellator (libbake/SETTINGS.md, "Displaced materials"): its
+      // values are checked where the bake reads them; here only the texture itself.
+      if (mat.extras.is_object() && mat.extras.contains("displacement") && mat.extras["displacement"].is_object() &&
+          mat.extras["displacement"].contains("texture") && !mat.extras["displacement"].contains("procedural")) {
+        const nlohmann::json& t = mat.extras["displacement"]["texture"];
+        if (!t.is_number_integer() || t.get<long long>() < 0 || t.get<long long>() >= (long long)m_.textures.size())
+          fail(file_, where, "extras displacement.texture must be the index of one of the file's " +
+                                 std::to_string(m_.textures.size()) + " textures");
+        mat.displacement_texture = import_texture(t.get<int>(), where, "displacement.texture", texture_of_image);
+        if (mat.displacement_texture < 0)
+          fail(file_, where, "displacement.texture " + std::to_string(t.get<int>()) + " has no decoded pixels");
+        keep_height16(t.get<int>(), scene_.textures[std::size_t(mat.displacement_texture)]);
+      }
       scene_.materials.push_back(std::move(mat));
     }
     default_material_ = std::uint32_t(scene_.materials.size());
@@ -214,9 +228,24 @@ class Importer {
     scene_.materials.push_back(fallback);
   }
 
-  int import_texture(int tex, const std::string& where, std::map<int, int>& texture_of_image) {
+  // The first channel of texture `tex`'s image at 16 bits (tinygltf stores 16-bit images
+  // little-endian), once.
+  void keep_height16(int tex, Texture& t) {
+    if (!t.height16.empty()) return;
+    const tinygltf::Image& img = m_.images[std::size_t(m_.textures[std::size_t(tex)].source)];
+    const std::size_t bytes_per_component = img.bits == 16 ? 2 : 1;
+    const std::size_t texels = std::size_t(t.width) * std::size_t(t.height);
+    t.height16.resize(texels);
+    for (std::size_t p = 0; p < texels; ++p) {
+      const std::size_t at = p * std::size_t(img.component) * bytes_per_component;
+      t.height16[p] = bytes_per_component == 2 ? std::uint16_t(img.image[at] | (img.image[at + 1] << 8))
+                                               : std::uint16_t(img.image[at] * 257);
+    }
+  }
+
+  int import_texture(int tex, const std::string& where, const char* role, std::map<int, int>& texture_of_image) {
     if (std::size_t(tex) >= m_.textures.size())
-      fail(file_, where, "baseColorTexture names texture " + std::to_string(tex) + ", which does not exist");
+      fail(file_, where, std::string(role) + " names texture " + std::to_string(tex) + ", which does not exist");
     const int source = m_.textures[tex].source;
     if (source < 0 || std::size_t(source) >= m_.images.size())
       fail(file_, "texture " + std::to_string(tex), "source image " + std::to_string(source) + " does not exist");
@@ -224,8 +253,9 @@ class Importer {
     const tinygltf::Image& img = m_.images[source];
     const std::string img_at = "image " + std::to_string(source);
     if (img.image.empty() || img.width <= 0 || img.height <= 0 || img.component < 1 || img.component > 4) {
-      scene_.stats.warnings.push_back(file_ + ": " + img_at + ": no decoded pixels; " + where +
-                                      " uses its baseColorFactor only");
+      if (std::string(role) == "baseColorTexture")
+        scene_.stats.warnings.push_back(file_ + ": " + img_at + ": no decoded pixels; " + where +
+                                        " uses its baseColorFactor only");
       texture_of_image[source] = -1;
       return -1;
     }
@@ -473,6 +503,18 @@ class Importer {
     const std::size_t n = out.vertex_count;
     scene_.normals.resize(out.first_vertex + n, Vec3f{0, 0, 0});
     scene_.uvs.resize(out.first_vertex + n, Vec2f{0, 0});
+    scene_.color_red.resize(out.first_vertex + n, 1.0f);
+    if (auto it = prim.attributes.find("COLOR_0"); it != prim.attributes.end()) {
+      const AccessorData ca = resolve_accessor(m_, it->second, file_, where + " COLOR_0");
+      const bool unit = ca.component_type == TINYGLTF_COMPONENT_TYPE_FLOAT || ca.normalized;
+      if ((ca.components != 3 && ca.components != 4) || ca.count != n || !unit)
+        fail(file_, where, "COLOR_0 must be VEC3 or VEC4 (float, or normalized unsigned byte or short) with one per vertex");
+      for (std::size_t i = 0; i < n; ++i) {
+        const double r = read_component(ca, i, 0);
+        if (!std::isfinite(r)) fail(file_, where, "COLOR_0 " + std::to_string(i) + " is NaN or Inf");
+        scene_.color_red[out.first_vertex + i] = float(std::clamp(r, 0.0, 1.0));
+      }
+    }
     if (auto it = prim.attributes.find("NORMAL"); it != prim.attributes.end()) {
       const AccessorData na = resolve_accessor(m_, it->second, file_, where + " NORMAL");
       if (na.components != 3 || na.count != n) fail(file_, where, "NORMAL must be VEC3 with one per vertex");

@@ -76,6 +76,7 @@ Scene import_mesh_file(const std::filesystem::path& path) {
     scene.normals.push_back({float(n[0]), float(n[1]), float(n[2])});
   }
   scene.uvs.assign(scene.positions.size(), Vec2f{0, 0});
+  scene.color_red.assign(scene.positions.size(), 1.0f);
   Primitive prim;
   prim.name = path.filename().string();
   prim.vertex_count = std::uint32_t(scene.positions.size());

@@ -40,6 +40,7 @@ Scene make_terrain_scene(std::size_t triangles, double size_m) {
     }
   s.normals.assign(s.positions.size(), Vec3f{0, 1, 0});
   s.uvs.assign(s.positions.size(), Vec2f{0, 0});
+  s.color_red.assign(s.positions.size(), 1.0f);
   s.triangle_primitive.assign(s.triangles.size(), 0);
   Primitive prim;
   prim.name = "terrain";

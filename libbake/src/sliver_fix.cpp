@@ -282,8 +282,14 @@ SliverMesh sliver_mesh_from_scene(const Scene& scene) {
   std::vector<std::uint32_t> remap(scene.positions.size());
   for (std::size_t i = 0; i < scene.positions.size(); ++i) {
     auto [it, inserted] = welded.try_emplace(scene.positions[i], std::uint32_t(out.positions.size()));
-    if (inserted) out.positions.push_back(scene.positions[i]);
+    if (inserted) {
+      out.positions.push_back(scene.positions[i]);
+      out.locked.push_back(0);
+    }
     remap[i] = it->second;
+    // The talk's vertex-colour displacement lock: a vertex painted below full displacement
+    // marks a seam or hard edge the displaced surface must keep, so the fix-up leaves it.
+    if (i < scene.color_red.size() && scene.color_red[i] < 1.0f) out.locked[it->second] = 1;
   }
   for (std::size_t t = 0; t < scene.triangles.size(); ++t) {
     const auto& tri = scene.triangles[t];
@@ -428,10 +434,13 @@ SliverFixReport fix_slivers(SliverMesh& mesh, const SliverFixSettings& settings)
 SliverFixReport fix_scene_slivers(Scene& scene, const SliverFixSettings& settings) {
   // Normals as the input had them at each (position, UV): collapses move a vertex onto
   // another and flips move none; a split's new vertex takes its first triangle's normal.
-  std::map<std::pair<Vec3d, Vec2f>, Vec3f> normal_at;
+  // Colours likewise; locked vertices (painted below 1) are never moved, so only a split's
+  // new vertex lacks one, and it takes its first triangle's lowest (the safer: less motion).
+  std::map<std::pair<Vec3d, Vec2f>, std::pair<Vec3f, float>> normal_at;
   for (std::size_t v = 0; v < scene.positions.size(); ++v)
     normal_at.try_emplace({scene.positions[v], v < scene.uvs.size() ? scene.uvs[v] : Vec2f{0, 0}},
-                          v < scene.normals.size() ? scene.normals[v] : Vec3f{0, 1, 0});
+                          v < scene.normals.size() ? scene.normals[v] : Vec3f{0, 1, 0},
+                          v < scene.color_red.size() ? scene.color_red[v] : 1.0f);
   SliverMesh m = sliver_mesh_from_scene(scene);
   const SliverFixReport report = fix_slivers(m, settings);
   std::vector<std::size_t> order(m.triangles.size());
@@ -441,6 +450,7 @@ SliverFixReport fix_scene_slivers(Scene& scene, const SliverFixSettings& setting
   s.positions.clear();
   s.normals.clear();
   s.uvs.clear();
+  s.color_red.clear();
   s.triangles.clear();
   s.triangle_primitive.clear();
   for (Primitive& p : s.primitives) p.first_vertex = p.vertex_count = p.first_triangle = p.triangle_count = 0;
@@ -463,11 +473,18 @@ SliverFixReport fix_scene_slivers(Scene& scene, const SliverFixSettings& setting
         s.uvs.push_back(uv);
         const auto n = normal_at.find({pos, uv});
         if (n != normal_at.end()) {
-          s.normals.push_back(n->second);
+          s.normals.push_back(n->second.first);
+          s.color_red.push_back(n->second.second);
         } else {
           const auto& tr = m.triangles[t];
           const P g = unit_normal(P(m.positions[tr[0]].data()), P(m.positions[tr[1]].data()), P(m.positions[tr[2]].data()));
           s.normals.push_back({float(g[0]), float(g[1]), float(g[2])});
+          float lowest = 1.0f;
+          for (int c = 0; c < 3; ++c) {
+            const auto corner = normal_at.find({m.positions[tr[std::size_t(c)]], m.corner_uvs[t][std::size_t(c)]});
+            if (corner != normal_at.end()) lowest = std::min(lowest, corner->second.second);
+          }
+          s.color_red.push_back(lowest);
         }
         p.vertex_count += 1;
       }

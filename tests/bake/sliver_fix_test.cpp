@@ -220,6 +220,38 @@ TEST(SliverFix, LockedVerticesMaterialBordersAndCreasesStay) {
   EXPECT_GT(r.after.needles, 0u);
 }
 
+// The talk's vertex-colour displacement lock: in a scene, a vertex painted below 1 (COLOR_0
+// red) stays where it is, and every vertex keeps its colour through the rebuild.
+TEST(SliverFix, AVertexPaintedBelowOneIsLockedAndColoursSurvive) {
+  for (const float paint : {1.0f, 0.5f}) {
+    const SliverMesh g = grid(8);
+    Scene s;
+    s.source = "test";
+    s.materials.push_back(Material{});
+    Primitive p;
+    p.vertex_count = std::uint32_t(g.positions.size());
+    p.triangle_count = std::uint32_t(g.triangles.size());
+    s.primitives.push_back(p);
+    s.positions = g.positions;
+    s.positions[3 * 8 + 3] = {3.999, 0, 3.0};  // a fan of needles around it
+    s.triangles = g.triangles;
+    s.triangle_primitive.assign(g.triangles.size(), 0);
+    s.normals.assign(s.positions.size(), Vec3f{0, 1, 0});
+    for (const Vec3d& q : g.positions) s.uvs.push_back({float(q[0]) / 8, float(q[2]) / 8});
+    s.color_red.assign(s.positions.size(), 1.0f);
+    s.color_red[3 * 8 + 3] = paint;
+    fix_scene_slivers(s, settings());
+    ASSERT_EQ(s.color_red.size(), s.positions.size());
+    bool kept = false;
+    for (std::size_t v = 0; v < s.positions.size(); ++v) {
+      const bool pulled = s.positions[v] == Vec3d{3.999, 0, 3.0};
+      kept |= pulled;
+      EXPECT_EQ(s.color_red[v], pulled ? paint : 1.0f);
+    }
+    EXPECT_EQ(kept, paint < 1.0f) << "paint " << paint;  // unpainted, the needles collapse it
+  }
+}
+
 // Hard case: 10 km from the origin the same mesh fixes the same way.
 TEST(SliverFix, TenKilometresOutFixesLikeAtTheOrigin) {
   SliverMesh near = grid(8), far = grid(8, {1e4, 0, -1e4});

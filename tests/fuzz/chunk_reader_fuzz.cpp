@@ -24,6 +24,13 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         if (p != kInvalidIndex) sink += v.probes[p].flags + v.gbuffers[p].texel[0].sky_visibility + v.depths[p].depth_half[0];
     for (std::uint32_t cell : v.cell_lut)
       if (cell != kInvalidIndex) sink += v.cells[cell].level;
+    for (const TessTriangle& t : v.tess_triangles) {
+      const TessMaterial& m = v.tess_materials[t.material];
+      for (std::uint32_t i : t.vertex) sink += std::uint64_t(v.tess_vertices[i].reserved);
+      if (m.kind == kTessHeightMap)  // the map's first and last texel
+        sink += v.tess_heights[m.first_height] +
+                v.tess_heights[std::size_t(m.first_height) + std::size_t(m.map_width) * m.map_height - 1];
+    }
     ValidationReport report;
     validate_chunk(v, "fuzz", report);
     if (sink == 0xFFFFFFFFFFFFFFFFull) return 1;  // keep `sink` alive

@@ -18,6 +18,8 @@ int main(int argc, char** argv) {
   const std::int32_t a[3] = {0, 0, 0}, b[3] = {-3, 1, 156};
   (void)formats::write_file_atomic(out / "chunk_reader_fuzz/sample.pfc", formats::encode_chunk(testing::sample_chunk(a)));
   (void)formats::write_file_atomic(out / "chunk_reader_fuzz/empty.pfc", formats::encode_chunk(formats::make_empty_chunk(b, 6)));
+  (void)formats::write_file_atomic(out / "chunk_reader_fuzz/tessellation.pfc",
+                                   formats::encode_chunk(testing::sample_chunk_with_tessellation()));
   formats::Manifest m;
   m.lattice_depth = 6;
   for (int i = 0; i < 3; ++i) {

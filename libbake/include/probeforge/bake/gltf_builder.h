@@ -35,6 +35,15 @@ int add_material(GltfDocument& doc, const std::string& name, const std::array<fl
 int add_triangle_mesh(GltfDocument& doc, const std::string& name, const std::vector<Vec3f>& positions,
                       const std::vector<std::uint32_t>& indices, int material = -1);
 
+// Adds a float vertex attribute to every primitive of `mesh`: "TEXCOORD_0" (2 components),
+// "COLOR_0" (3 or 4), "NORMAL" (3); values holds components per vertex.
+void add_float_attribute(GltfDocument& doc, int mesh, const std::string& attribute, const std::vector<float>& values,
+                         int components);
+
+// A texture whose image is a 16-bit greyscale PNG of `texels` (row 0 first), embedded in the
+// buffer; returns the texture index (for a material's extras displacement.texture).
+int add_grey16_texture(GltfDocument& doc, int width, int height, const std::vector<std::uint16_t>& texels);
+
 // A node (mesh -1 for none) under the default scene's roots (or under `parent`); returns its index.
 int add_node(GltfDocument& doc, const std::string& name, int mesh, const Vec3d& translation = {0, 0, 0},
              int parent = -1, const nlohmann::json& extras = nlohmann::json());

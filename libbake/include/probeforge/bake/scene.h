@@ -21,12 +21,16 @@ struct Texture {
   int width = 0;
   int height = 0;
   std::vector<std::uint8_t> rgba8;  // width * height * 4, sRGB as stored
+  // The first channel at full precision (8-bit images scaled by 257), for textures a
+  // material's displacement names as its height map; empty for the others.
+  std::vector<std::uint16_t> height16;
 };
 
 struct Material {
   std::string name;
   std::array<float, 4> base_color{1, 1, 1, 1};  // linear, the glTF baseColorFactor
   int base_color_texture = -1;                  // index into Scene::textures, or -1
+  int displacement_texture = -1;  // extras displacement.texture, imported with height16
   bool double_sided = false;
   bool water = false;  // from material extras {"water": true} or settings water_materials
   nlohmann::json extras = nlohmann::json::object();
@@ -79,6 +83,7 @@ struct Scene {
   std::vector<Vec3d> positions;
   std::vector<Vec3f> normals;  // one per position (computed from faces when the file has none)
   std::vector<Vec2f> uvs;      // one per position (0, 0 when the file has none)
+  std::vector<float> color_red;  // COLOR_0's red channel per position (1 when the file has none)
   std::vector<std::array<std::uint32_t, 3>> triangles;
   std::vector<std::uint32_t> triangle_primitive;  // index into primitives
   std::vector<Primitive> primitives;

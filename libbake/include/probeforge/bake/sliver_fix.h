@@ -40,6 +40,7 @@ struct SliverMesh {
 // The scene's triangles with coincident vertices welded (exactly equal positions), so seams
 // and material borders become shared vertices the fix can see, each corner keeping its UV;
 // a triangle's group is its primitive (one material each, so material borders are locked).
+// A vertex whose COLOR_0 red is below 1 (a displacement lock) is locked.
 SliverMesh sliver_mesh_from_scene(const Scene& scene);
 
 struct SliverFixSettings {
