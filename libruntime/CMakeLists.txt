@@ -17,6 +17,7 @@ add_library(probeforge_runtime STATIC
   src/spherical_harmonics.cpp
   src/tessellate_triangles.cpp
   src/tessellation_allocate.cpp
+  src/tessellation_chunks.cpp
   src/tessellation_lod.cpp
   src/tessellation_morph.cpp)
 add_library(probeforge::runtime ALIAS probeforge_runtime)

@@ -35,6 +35,7 @@ probeforge_test(runtime_tests
   runtime/probe_world_test.cpp
   runtime/sound_occlusion_test.cpp
   runtime/spherical_harmonics_test.cpp
+  runtime/tessellation_chunks_test.cpp
   runtime/tessellation_grid_test.cpp
   runtime/tessellation_morph_test.cpp
   runtime/tessellator_test.cpp)

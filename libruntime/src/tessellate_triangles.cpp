@@ -51,33 +51,46 @@ void tessellate(const TessellationMesh& mesh, const std::vector<TriangleTally>& 
   }
 }
 
-std::array<float, 3> base_position(const TessellationMesh& mesh, std::uint32_t triangle, float u, float v) {
-  if (triangle >= mesh.triangle_count) return {0, 0, 0};
+CornerBlend corner_blend(const TessellationMesh& mesh, std::uint32_t triangle, float u, float v) {
+  CornerBlend b;
+  if (triangle >= mesh.triangle_count) return b;
   std::uint32_t id[3];
   for (int k = 0; k < 3; ++k) {
     id[k] = mesh.indices[3 * std::size_t(triangle) + std::size_t(k)];
-    if (id[k] >= mesh.vertex_count) return {0, 0, 0};
+    if (id[k] >= mesh.vertex_count) return b;
   }
   const float w[3] = {u, v, 1.0f - u - v};
   for (int k = 0; k < 3; ++k)
-    if (w[k] == 1.0f) return mesh.positions[id[k]];  // a corner is the base vertex itself, exactly
-  std::array<float, 3> p{};
-  int zero = -1;
-  for (int k = 0; k < 3; ++k)
-    if (w[k] == 0.0f) zero = k;
-  if (zero >= 0) {
-    // On the edge opposite corner `zero`: from its lower-index end toward the other.
-    int a = (zero + 1) % 3, b = (zero + 2) % 3;
-    if (id[b] < id[a]) std::swap(a, b);
-    const auto& pa = mesh.positions[id[a]];
-    const auto& pb = mesh.positions[id[b]];
-    for (int c = 0; c < 3; ++c) p[std::size_t(c)] = pa[std::size_t(c)] + w[b] * (pb[std::size_t(c)] - pa[std::size_t(c)]);
-    return p;
+    if (w[k] == 1.0f) {  // a corner is the base vertex itself, exactly
+      b.vertex[0] = id[k];
+      b.weight[0] = 1;
+      b.count = 1;
+      return b;
+    }
+  for (int zero = 0; zero < 3; ++zero)
+    if (w[zero] == 0.0f) {
+      // On the edge opposite corner `zero`: from the end whose position is smaller (x, then
+      // y, then z; ties by index) toward the other. By position rather than index, so two
+      // copies of an edge (a UV seam, two chunks' vertices) run the same way too.
+      int a = (zero + 1) % 3, c = (zero + 2) % 3;
+      if (!edge_starts_at(mesh, id[a], id[c])) std::swap(a, c);
+      b.vertex[0] = id[a];
+      b.vertex[1] = id[c];
+      b.weight[0] = w[a];
+      b.weight[1] = w[c];
+      b.count = 2;
+      return b;
+    }
+  for (int k = 0; k < 3; ++k) {
+    b.vertex[k] = id[k];
+    b.weight[k] = w[k];
   }
-  for (int c = 0; c < 3; ++c)
-    p[std::size_t(c)] = w[0] * mesh.positions[id[0]][std::size_t(c)] + w[1] * mesh.positions[id[1]][std::size_t(c)] +
-                        w[2] * mesh.positions[id[2]][std::size_t(c)];
-  return p;
+  b.count = 3;
+  return b;
+}
+
+std::array<float, 3> base_position(const TessellationMesh& mesh, std::uint32_t triangle, float u, float v) {
+  return blend_values(corner_blend(mesh, triangle, u, v), mesh.positions);
 }
 
 std::array<float, 3> subd_position(const TessellationMesh& mesh, const formats::SubdVertex& s) {
@@ -95,7 +108,7 @@ formats::SubdVertex make_subd_vertex(const TessellationMesh& mesh, std::uint32_t
   value.v = v;
   if (!displace) return formats::encode_subd_vertex(value);
   const formats::SubdVertexValue q = formats::decode_subd_vertex(formats::encode_subd_vertex(value));
-  value.displacement_m = displace(base_position(mesh, triangle, q.u, q.v));
+  value.displacement_m = displace(triangle, q.u, q.v, base_position(mesh, triangle, q.u, q.v));
   return formats::encode_subd_vertex(value);
 }
 

@@ -16,7 +16,7 @@ std::array<double, 2> morph_interior(std::uint32_t x, std::uint32_t y, double m)
 double morph_edge(std::uint32_t j, std::uint32_t lod, float edge_lod) {
   const float e = std::clamp(std::isfinite(edge_lod) ? edge_lod : 0.0f, 0.0f, float(lod));
   const std::uint32_t level = std::min(lod, std::uint32_t(std::ceil(e)));
-  const std::uint32_t k = j >> (lod - level);  // snapped toward the lower-index end
+  const std::uint32_t k = j >> (lod - level);  // snapped toward the edge's start
   const double m = double(level) - double(e);
   const double t = (k & 1u) ? (double(k) - m) / double(1u << level) : double(k) / double(1u << level);
   // Rounded to the SubD vertex's 1/2048 here, once, so both sides split the same value.
@@ -48,7 +48,7 @@ void morph(const TessellationMesh& mesh, const std::vector<TriangleTally>& talli
         else if (x == 0) edge = 2, step = n - y;   // corner 2 -> corner 0
         if (edge >= 0) {
           const int ca = edge, cb = (edge + 1) % 3;
-          const bool forward = id[ca] < id[cb];  // counted from the lower-index end
+          const bool forward = edge_starts_at(mesh, id[ca], id[cb]);  // counted from the edge's start
           const double s = morph_edge(forward ? step : n - step, tally.lod, tally.edge_lods[std::size_t(edge)]);
           const int low = forward ? ca : cb, high = forward ? cb : ca;
           w[low] = float(1.0 - s);

@@ -116,7 +116,7 @@ TEST(TessellationMorph, NeighboursAtDifferentLodsShareEveryEdgePointBitForBit) {
   const PoolAllocation a = allocate_pools(t, {1u << 16, 3u << 16});
   std::vector<formats::SubdVertex> vertices(a.vertices_used);
   std::vector<std::uint32_t> idx(a.indices_used);
-  const Displacement wave = [](const std::array<float, 3>& p) {
+  const Displacement wave = [](std::uint32_t, float, float, const std::array<float, 3>& p) {
     return std::array<float, 3>{0, 0.05f * std::sin(3.0f * p[0]) * std::cos(2.0f * p[2]), 0};
   };
   tessellate(mesh, t, a, setup_work(t, a), wave, vertices, idx);

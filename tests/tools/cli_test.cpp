@@ -7,6 +7,7 @@
 #include <fstream>
 #include <map>
 #include <cstdio>
+#include <sstream>
 #include <nlohmann/json.hpp>
 
 #include <ImfChannelList.h>
@@ -303,6 +304,49 @@ TEST(Cli, ExampleSceneBakesByteIdenticallyWhateverTheThreadCount) {
           << runs[i] << ": " << n;
     EXPECT_EQ(reports[std::size_t(i)], reports[0]) << runs[i];
   }
+}
+
+// The example's displaced floor, from the baked folder: loaded from both chunks, culled to
+// the view, tessellated and displaced by its sine (5 cm), its border locked.
+TEST(Cli, TessellateABakedFolderDisplacesTheExampleFloor) {
+  TempDir dir;
+  const std::string settings = std::string(PROBEFORGE_EXAMPLES_DIR) + "/room.json";
+  const std::string out = (dir / "baked").string();
+  ASSERT_EQ(probeforge_cli("bake -q --quality draft " + settings + " -o " + out).exit_code, 0);
+  const std::string obj = (dir / "floor.obj").string();
+  CliRun r = probeforge_cli("--json tessellate " + out + " --camera 63 1.7 5 --look 1 -0.3 0.1 --fov 70 --obj " + obj, false);
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["chunks"], 2);
+  EXPECT_EQ(j["displaced_materials"], 1);
+  EXPECT_EQ(j["triangles"], 1152);  // the floor's 24 x 24 quads
+  EXPECT_GT(j["culled_frustum"].get<int>(), 0);
+  EXPECT_GT(j["visible"].get<int>(), 0);
+  EXPECT_EQ(j["dropped"], 0);
+  EXPECT_EQ(j["passes"].size(), 5u);
+  EXPECT_GT(j["output_triangles"].get<int>(), j["visible"].get<int>());
+  // The floor lies at y = 0.2 m; displaced, between 0.15 and 0.25, reaching both sides.
+  std::istringstream lines(probeforge::testing::read_text(obj));
+  double lo = 1e9, hi = -1e9;
+  std::size_t vertices = 0;
+  for (std::string line; std::getline(lines, line);) {
+    if (line.rfind("v ", 0) != 0) continue;
+    double x, y, z;
+    ASSERT_EQ(std::sscanf(line.c_str(), "v %lf %lf %lf", &x, &y, &z), 3) << line;
+    lo = std::min(lo, y), hi = std::max(hi, y);
+    ++vertices;
+  }
+  EXPECT_EQ(vertices, j["vertices_used"].get<std::size_t>());
+  EXPECT_GE(lo, 0.15 - 1e-4);
+  EXPECT_LE(hi, 0.25 + 1e-4);
+  EXPECT_LT(lo, 0.17);
+  EXPECT_GT(hi, 0.23);
+  // A bake without displaced materials has nothing to tessellate: said, exit 1.
+  probeforge::bake::write_glb(probeforge::testing::box_scene(), dir / "box.glb");
+  ASSERT_EQ(probeforge_cli("bake -q --quality draft " + (dir / "box.glb").string() + " -o " + (dir / "box").string()).exit_code, 0);
+  r = probeforge_cli("tessellate " + (dir / "box").string() + " --camera 2 1.5 2");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.out.find("no chunk holds tessellation data"), std::string::npos) << r.out;
 }
 
 TEST(Cli, ABakeKilledAfterAnyFileLeavesThePreviousBakeOrTheNewOne) {

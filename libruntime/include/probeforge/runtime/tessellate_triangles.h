@@ -14,9 +14,10 @@
 //
 // subd_position() is what a vertex shader does with a SubD vertex. A corner (a weight of 1)
 // is the base vertex itself; on an edge of the base triangle (one weight zero) it
-// interpolates from the end with the lower mesh index toward the other. So triangles
-// sharing an edge or a corner, which list them in different orders, decode the same grid
-// points to the same bits (no cracks from rounding).
+// interpolates from the end with the smaller position (x, then y, then z; ties by index)
+// toward the other. So triangles sharing an edge or a corner, which list them in different
+// orders or hold copies of its vertices, decode the same grid points to the same bits (no
+// cracks from rounding).
 #pragma once
 
 #include <array>
@@ -38,7 +39,49 @@ struct TessellationWork {
 std::vector<TessellationWork> setup_work(const std::vector<TriangleTally>& tallies, const PoolAllocation& allocation,
                                          std::uint32_t workers_per_item = 256);
 
-using Displacement = std::function<std::array<float, 3>(const std::array<float, 3>& position)>;
+// The displacement of the point at weights (u, v, 1 - u - v) of base triangle `triangle`,
+// whose undisplaced point is `base_point`. Whatever it reads per vertex it should blend with
+// corner_blend(), the rule base_position() uses, so a point on an edge two triangles share
+// gets the same displacement from both.
+using Displacement = std::function<std::array<float, 3>(std::uint32_t triangle, float u, float v,
+                                                        const std::array<float, 3>& base_point)>;
+
+// How a point of a base triangle blends its corners' per-vertex values: a corner (a weight
+// of 1) is that vertex's value exactly (count 1); on an edge (one weight zero) it runs from
+// the end with the smaller position, vertex[0], toward vertex[1] by weight[1] (count 2);
+// inside, weight[k] of vertex[k] (count 3). count 0 for a bad triangle.
+struct CornerBlend {
+  std::uint32_t vertex[3] = {0, 0, 0};
+  float weight[3] = {0, 0, 0};
+  int count = 0;
+};
+CornerBlend corner_blend(const TessellationMesh& mesh, std::uint32_t triangle, float u, float v);
+
+// True when base vertex a is the end an edge runs from (the smaller position, x then y then
+// z, ties by the smaller index): the one direction base_position and morph use for an edge.
+inline bool edge_starts_at(const TessellationMesh& mesh, std::uint32_t a, std::uint32_t b) {
+  const auto& pa = mesh.positions[a];
+  const auto& pb = mesh.positions[b];
+  return pa < pb || (pa == pb && a < b);
+}
+
+// Blends per-vertex values (values[vertex]) by `blend`, the same arithmetic as base_position.
+template <std::size_t N>
+std::array<float, N> blend_values(const CornerBlend& blend, const std::array<float, N>* values) {
+  std::array<float, N> out{};
+  if (blend.count == 1) return values[blend.vertex[0]];
+  if (blend.count == 2) {
+    const auto& a = values[blend.vertex[0]];
+    const auto& b = values[blend.vertex[1]];
+    for (std::size_t c = 0; c < N; ++c) out[c] = a[c] + blend.weight[1] * (b[c] - a[c]);
+    return out;
+  }
+  if (blend.count == 3)
+    for (std::size_t c = 0; c < N; ++c)
+      out[c] = blend.weight[0] * values[blend.vertex[0]][c] + blend.weight[1] * values[blend.vertex[1]][c] +
+               blend.weight[2] * values[blend.vertex[2]][c];
+  return out;
+}
 
 // Runs every work item (any order gives the same pools). The pools must hold pools.vertices
 // and pools.indices entries (allocate_pools never places anything past them).

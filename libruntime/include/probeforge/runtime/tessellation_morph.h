@@ -10,11 +10,13 @@
 //   both even: stays (it exists at L - 1). At m = 1 the fine triangles collapse onto exactly
 //   the coarse grid's triangles (test: AtFullMorphTheGridIsTheCoarserGrid); between, none
 //   flips.
-// Edge vertex at step j of the edge's N steps, counted from the end with the lower mesh
-// index (the talk: "choose morph direction using index order"), for an edge LOD e, E = ceil(e),
-// m_e = E - e: first snapped to the edge's own resolution, k = floor(j / 2^(L - E)) (toward
-// the lower-index end), then if k is odd slid toward that end by m_e: t = (k - m_e) / 2^E of
-// the way from the lower-index end. The same (ends, e) give the same t on both sides, and t
+// Edge vertex at step j of the edge's N steps, counted from the edge's start (the talk:
+// "choose morph direction using index order"; here the order is edge_starts_at's, by
+// position and then index, so copies of an edge's vertices at a UV seam or a chunk border
+// agree too), for an edge LOD e, E = ceil(e), m_e = E - e: first snapped to the edge's own
+// resolution, k = floor(j / 2^(L - E)) (toward the start), then if k is odd slid toward it
+// by m_e: t = (k - m_e) / 2^E of the way from the start. The same (ends, e) give the same t
+// on both sides, and t
 // is rounded to the SubD vertex's 1/2048 before it is split into weights, so both sides store
 // the same weights and decode the same bits (tessellate_triangles.h, subd_position).
 // Corners never move. Displacement is sampled again at the morphed point.
@@ -31,8 +33,8 @@ namespace probeforge::runtime {
 // Interior rule above, in grid units (exposed for tests).
 std::array<double, 2> morph_interior(std::uint32_t x, std::uint32_t y, double m);
 
-// Edge rule above: the morphed fraction of the way from the lower-index end, given the step j
-// from that end at grid LOD L, and the edge's LOD.
+// Edge rule above: the morphed fraction of the way from the edge's start, given the step j
+// from the start at grid LOD L, and the edge's LOD.
 double morph_edge(std::uint32_t j, std::uint32_t lod, float edge_lod);
 
 void morph(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies, const PoolAllocation& allocation,

@@ -1,0 +1,224 @@
+// The base meshes of baked chunks as one tessellator mesh: a displaced floor straddling a
+// chunk border 10 km out is gathered, tessellated from a camera above the border, morphed and
+// displaced, and comes out watertight; the material displacement follows FORMAT.md.
+#include "probeforge/runtime/tessellation_chunks.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <map>
+#include <set>
+
+#include "../support/temp_dir.h"
+#include "probeforge/bake/bake.h"
+#include "probeforge/bake/gltf_builder.h"
+#include "probeforge/bake/settings.h"
+#include "probeforge/formats/file_io.h"
+#include "probeforge/formats/manifest.h"
+#include "probeforge/runtime/tessellation_allocate.h"
+#include "probeforge/runtime/tessellation_morph.h"
+
+using namespace probeforge;
+using namespace probeforge::runtime;
+using probeforge::testing::TempDir;
+
+namespace {
+
+constexpr double kAmplitude = 0.05, kWavelength = 0.75;
+constexpr double kX0 = 10040, kStep = 0.25;  // the floor: x in [10040, 10050], z in [2, 4]
+constexpr int kNx = 40, kNz = 8;
+
+// Bakes the floor (border vertices painted 0: locked) and returns every chunk file's bytes.
+std::vector<std::vector<std::byte>> bake_floor(const TempDir& dir) {
+  bake::GltfDocument doc = bake::make_gltf_document();
+  const int material = bake::add_material(
+      doc, "ground", {0.5f, 0.5f, 0.5f, 1},
+      {{"displacement", {{"procedural", "sine"}, {"amplitude_m", kAmplitude}, {"wavelength_m", kWavelength}}}});
+  std::vector<bake::Vec3f> p;
+  std::vector<float> colors;
+  std::vector<std::uint32_t> idx;
+  for (int j = 0; j <= kNz; ++j)
+    for (int i = 0; i <= kNx; ++i) {
+      p.push_back({float(kStep * i), 0.5f, float(2 + kStep * j)});
+      colors.insert(colors.end(), {(i == 0 || j == 0 || i == kNx || j == kNz) ? 0.0f : 1.0f, 1, 1});
+    }
+  for (int j = 0; j < kNz; ++j)
+    for (int i = 0; i < kNx; ++i) {
+      const std::uint32_t a = std::uint32_t(j * (kNx + 1) + i), b = a + 1, c = a + std::uint32_t(kNx + 1), d = c + 1;
+      idx.insert(idx.end(), {a, c, b, b, c, d});
+    }
+  const int mesh = bake::add_triangle_mesh(doc, "floor", p, idx, material);
+  bake::add_float_attribute(doc, mesh, "COLOR_0", colors, 3);
+  bake::add_node(doc, "floor", mesh, {kX0, 0, 0});
+  bake::write_glb(doc, dir / "scene.glb");
+  std::vector<std::string> warnings;
+  const bake::BakeSettings s = bake::parse_settings(
+      {{"scene", (dir / "scene.glb").string()}, {"quality", "draft"}, {"bounces", 0}}, "test", dir.path(), warnings);
+  bake::run_bake(s, bake::BakeOptions{dir / "out", {}, {}});
+  std::vector<std::byte> mbytes;
+  EXPECT_TRUE(formats::read_file(dir / "out" / formats::kManifestFileName, mbytes));
+  formats::Manifest m;
+  EXPECT_TRUE(formats::read_manifest(mbytes, m));
+  std::vector<std::vector<std::byte>> files(m.chunks.size());
+  for (std::size_t i = 0; i < m.chunks.size(); ++i)
+    EXPECT_TRUE(formats::read_file(dir / "out" / m.chunks[i].file_name, files[i]));
+  return files;
+}
+
+using Point = std::array<float, 3>;
+
+}  // namespace
+
+TEST(TessellationChunks, AFloorAcrossAChunkBorderTessellatesWatertightAndDisplacedAsSpecified) {
+  TempDir dir;
+  const std::vector<std::vector<std::byte>> files = bake_floor(dir);
+  std::vector<formats::ChunkView> views(files.size());
+  std::vector<const formats::ChunkView*> pointers;
+  for (std::size_t i = 0; i < files.size(); ++i) {
+    ASSERT_TRUE(formats::read_chunk(files[i], {true}, views[i]));
+    pointers.push_back(&views[i]);
+  }
+  const std::array<std::int32_t, 3> frame{157, 0, 0};  // the border is at x = 0 in this frame
+  const TessellationBaseMesh base = gather_tessellation_base_mesh(pointers, frame);
+  EXPECT_EQ(base.chunks, 2u);
+  EXPECT_EQ(base.indices.size(), std::size_t(3 * 2 * kNx * kNz));
+  EXPECT_EQ(base.positions.size(), std::size_t((kNx + 1) * (kNz + 1)));  // the border column merged
+  EXPECT_EQ(base.merged_vertices, std::size_t(kNz + 1));
+  ASSERT_EQ(base.materials.size(), 1u);
+
+  const TessellationMesh mesh = base.view();
+  const Displacement displace = [&](std::uint32_t t, float u, float v, const Point& p) {
+    return material_displacement(base, t, u, v, p);
+  };
+  // Above the border, looking along +x and down: LODs from 7 near to 0 far, all fractional.
+  const TessellationCamera camera = perspective_camera({-0.3, 1.2, 3}, {1, -0.6, 0.05}, 90, 16.0 / 9.0, 1080);
+  LodSettings lod;
+  lod.max_displacement_m = max_material_displacement(base);
+  std::vector<TriangleTally> tallies;
+  const TallyTotals totals = cull_and_tally(mesh, camera, lod, tallies);
+  ASSERT_GT(totals.visible, 100u);
+  const PoolAllocation a = allocate_pools(tallies, {1u << 22, 3u << 22});
+  ASSERT_EQ(a.dropped, 0u);
+  std::vector<formats::SubdVertex> vertices(a.vertices_used);
+  std::vector<std::uint32_t> indices(a.indices_used);
+  tessellate(mesh, tallies, a, setup_work(tallies, a), displace, vertices, indices);
+  morph(mesh, tallies, a, displace, vertices);
+
+  // Watertight: on every base edge two visible triangles share, both put exactly the same
+  // points (displaced and morphed, compared by bits); inside a triangle its own grid closes.
+  // Base edges only one triangle has lie on the floor's border, locked: undisplaced.
+  std::map<std::pair<std::uint32_t, std::uint32_t>, std::map<std::uint32_t, std::set<Point>>> on_edge;
+  for (const formats::SubdVertex& sv : vertices) {
+    const formats::SubdVertexValue v = formats::decode_subd_vertex(sv);
+    const float w[3] = {v.u, v.v, 1.0f - v.u - v.v};
+    const Point q = subd_position(mesh, sv);
+    for (int k = 0; k < 3; ++k) {
+      if (w[(k + 2) % 3] != 0.0f) continue;  // on edge k (corner k to k + 1)?
+      std::uint32_t a = base.indices[3 * v.base_triangle + std::uint32_t(k)];
+      std::uint32_t b = base.indices[3 * v.base_triangle + std::uint32_t((k + 1) % 3)];
+      if (b < a) std::swap(a, b);
+      on_edge[{a, b}][v.base_triangle].insert(q);
+    }
+  }
+  const float x_lo = float(kX0 - 157 * 64.0), x_hi = float(kX0 + kStep * kNx - 157 * 64.0);
+  auto on_border = [&](const Point& q) { return q[0] == x_lo || q[0] == x_hi || q[2] == 2.0f || q[2] == 4.0f; };
+  std::size_t shared = 0, border = 0, across_chunks = 0;
+  for (const auto& [edge, sides] : on_edge) {
+    ASSERT_LE(sides.size(), 2u);
+    if (sides.size() == 2) {
+      ++shared;
+      EXPECT_EQ(sides.begin()->second, std::next(sides.begin())->second)
+          << "a crack on the edge " << edge.first << "-" << edge.second;
+      across_chunks += base.positions[edge.first][0] == 0.0f && base.positions[edge.second][0] == 0.0f;
+      continue;
+    }
+    ++border;
+    for (const Point& q : sides.begin()->second) {
+      EXPECT_EQ(q[1], 0.5f);  // locked border: not displaced
+      EXPECT_TRUE(on_border(q) || totals.culled_frustum + totals.culled_backface > 0);
+    }
+  }
+  EXPECT_GT(shared, 100u);
+  EXPECT_GT(border, 0u);
+  EXPECT_GT(across_chunks, 0u);  // edges along the chunk border, one triangle from each chunk
+
+  // Displacement as FORMAT.md says: at base corners (exact vertex values) the sine of the
+  // world x and z times the weight, along +Y.
+  double largest = 0;
+  std::size_t corners = 0;
+  for (std::size_t i = 0; i < vertices.size(); ++i) {
+    const formats::SubdVertexValue v = formats::decode_subd_vertex(vertices[i]);
+    largest = std::max(largest, std::fabs(double(v.displacement_m[1])));
+    EXPECT_EQ(v.displacement_m[0], 0.0f);
+    EXPECT_EQ(v.displacement_m[2], 0.0f);
+    if (v.u != 1.0f) continue;
+    const Point p = base_position(mesh, v.base_triangle, v.u, v.v);
+    const double x = double(p[0]) + 157 * 64.0, z = double(p[2]);
+    const bool locked = on_border(p);
+    const double expected = locked ? 0 : kAmplitude * std::sin(6.283185307179586 * x / kWavelength) *
+                                             std::sin(6.283185307179586 * z / kWavelength);
+    EXPECT_NEAR(v.displacement_m[1], expected, 2.0 / 32767) << x << " " << z;  // the SubD's 1/32767 m step
+    ++corners;
+  }
+  EXPECT_GT(corners, 50u);
+  EXPECT_GT(largest, 0.03);
+  EXPECT_LE(largest, kAmplitude + 1e-4);
+}
+
+TEST(TessellationChunks, HeightMapsSampleTexelCentresExactlyAndRepeat) {
+  TessellationBaseMesh m;
+  m.positions = {{0, 0, 0}, {1, 0, 0}, {0, 0, 1}};
+  m.normals = {{0, 1, 0}, {0, 1, 0}, {0, 1, 0}};
+  m.weights = {{1}, {1}, {0.5f}};
+  // Texel centres of a 4 x 2 map: (i + 0.5) / 4, (j + 0.5) / 2; the third vertex wraps by one
+  // whole map in u (the same texel as u - 1).
+  m.uvs = {{0.125f, 0.25f}, {0.625f, 0.75f}, {1.375f, 0.25f}};
+  m.indices = {0, 1, 2};
+  m.triangle_material = {0};
+  m.triangle_flags = {0};
+  formats::TessMaterial h{};
+  h.kind = formats::kTessHeightMap;
+  h.map_width = 4;
+  h.map_height = 2;
+  h.scale_m = 0.5f;
+  h.bias_m = -0.25f;
+  h.min_displacement_m = -0.25f;
+  h.max_displacement_m = 0.25f;
+  m.materials = {h};
+  m.heights = {0, 13107, 26214, 39321, 52428, 65535, 100, 200};
+  const TessellationMesh view = m.view();
+  auto height_at_corner = [&](int k) {
+    const float u = k == 0 ? 1.0f : 0.0f, v = k == 1 ? 1.0f : 0.0f;
+    return material_displacement(m, 0, u, v, base_position(view, 0, u, v))[1];
+  };
+  EXPECT_FLOAT_EQ(height_at_corner(0), float(-0.25 + 0.5 * 0 / 65535.0));       // texel (0, 0)
+  EXPECT_FLOAT_EQ(height_at_corner(1), float(-0.25 + 0.5 * 100 / 65535.0));     // texel (2, 1)
+  EXPECT_FLOAT_EQ(height_at_corner(2), float(0.5 * (-0.25 + 0.5 * 13107 / 65535.0)));  // texel (1, 0), weight 0.5
+  // Halfway between texels (0, 0) and (1, 0): their mean, bilinear.
+  m.uvs[1] = {0.25f, 0.25f};
+  EXPECT_NEAR(material_displacement(m, 0, 0.0f, 1.0f, base_position(view, 0, 0, 1))[1],
+              -0.25 + 0.5 * 6553.5 / 65535.0, 1e-6);
+  // Out of range: a bad triangle displaces nothing.
+  EXPECT_EQ(material_displacement(m, 5, 0.3f, 0.3f, {0, 0, 0}), (Point{0, 0, 0}));
+}
+
+TEST(TessellationChunks, PerspectiveCameraPlanesKeepWhatIsInFrontAndCullWhatIsBehind) {
+  const TessellationCamera c = perspective_camera({0, 0, 0}, {0, 0, -1}, 90, 1, 1000);
+  auto inside = [&](double x, double y, double z) {
+    for (const auto& p : c.frustum)
+      if (p[0] * x + p[1] * y + p[2] * z + p[3] < 0) return false;
+    return true;
+  };
+  EXPECT_TRUE(inside(0, 0, -5));
+  EXPECT_TRUE(inside(4.9, 4.9, -5));   // inside the 45-degree half angles
+  EXPECT_FALSE(inside(5.1, 0, -5));
+  EXPECT_FALSE(inside(0, -5.1, -5));
+  EXPECT_FALSE(inside(0, 0, 5));       // behind
+  EXPECT_FALSE(inside(0, 0, -0.005));  // nearer than the 1 cm near plane
+  EXPECT_NEAR(c.pixels_per_radian, 1000 / (3.14159265358979 / 2), 1e-6);
+  // Straight down still gives a usable frame.
+  const TessellationCamera down = perspective_camera({0, 10, 0}, {0, -1, 0}, 60, 1.5, 720);
+  for (const auto& p : down.frustum)
+    for (double x : p) EXPECT_TRUE(std::isfinite(x));
+  EXPECT_GT(down.frustum[4][1] * 0 + down.frustum[4][3] + down.frustum[4][1] * 0.0, -100);  // near plane finite
+}
