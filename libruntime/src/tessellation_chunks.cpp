@@ -102,6 +102,22 @@ TessellationBaseMesh gather_tessellation_base_mesh(std::span<const formats::Chun
       out.triangle_flags.push_back(t.flags);
     }
   }
+  // Sliver caps by edge, keyed by the ends' positions so every copy of an edge agrees.
+  using Edge = std::pair<std::array<float, 3>, std::array<float, 3>>;
+  auto edge_of = [&](std::size_t t, int k) {
+    Edge e{out.positions[out.indices[3 * t + std::size_t(k)]], out.positions[out.indices[3 * t + std::size_t((k + 1) % 3)]]};
+    if (e.second < e.first) std::swap(e.first, e.second);
+    return e;
+  };
+  std::map<Edge, bool> capped;
+  const std::size_t triangles = out.triangle_flags.size();
+  for (std::size_t t = 0; t < triangles; ++t)
+    if (out.triangle_flags[t] != 0)
+      for (int k = 0; k < 3; ++k) capped[edge_of(t, k)] = true;
+  out.capped_edges.assign(3 * triangles, 0);
+  if (!capped.empty())
+    for (std::size_t t = 0; t < triangles; ++t)
+      for (int k = 0; k < 3; ++k) out.capped_edges[3 * t + std::size_t(k)] = capped.count(edge_of(t, k)) ? 1 : 0;
   return out;
 }
 

@@ -79,13 +79,18 @@ TallyTotals cull_and_tally(const TessellationMesh& mesh, const TessellationCamer
         continue;
       }
     }
-    float top = 0;
+    float top = 0, uncapped = 0;
     for (int k = 0; k < 3; ++k) {
-      tally.edge_lods[std::size_t(k)] = edge_lod(v[std::size_t(k)], v[std::size_t((k + 1) % 3)], camera, s);
-      top = std::max(top, tally.edge_lods[std::size_t(k)]);
+      float e = edge_lod(v[std::size_t(k)], v[std::size_t((k + 1) % 3)], camera, s);
+      uncapped = std::max(uncapped, e);
+      if (mesh.capped_edges && mesh.capped_edges[3 * std::size_t(t) + std::size_t(k)])
+        e = std::min(e, float(std::min(s.sliver_max_lod, kMaxTessellationLod)));
+      tally.edge_lods[std::size_t(k)] = e;
+      top = std::max(top, e);
     }
     tally.visible = true;
     tally.lod = std::min(std::uint32_t(std::ceil(top)), kMaxTessellationLod);
+    if (std::min(std::uint32_t(std::ceil(uncapped)), kMaxTessellationLod) != tally.lod) ++totals.sliver_capped;
     const TriangleGrid g = make_triangle_grid(tally.lod);
     tally.vertices = g.num_verts;
     tally.indices = g.index_count;

@@ -67,6 +67,45 @@ std::vector<std::vector<std::byte>> bake_floor(const TempDir& dir) {
 
 using Point = std::array<float, 3>;
 
+// Per base edge (by merged vertex ids), per triangle holding it, the output points on it.
+using EdgePoints = std::map<std::pair<std::uint32_t, std::uint32_t>, std::map<std::uint32_t, std::set<Point>>>;
+
+EdgePoints points_on_base_edges(const TessellationBaseMesh& base, const std::vector<formats::SubdVertex>& vertices) {
+  const TessellationMesh mesh = base.view();
+  EdgePoints on_edge;
+  for (const formats::SubdVertex& sv : vertices) {
+    const formats::SubdVertexValue v = formats::decode_subd_vertex(sv);
+    const float w[3] = {v.u, v.v, 1.0f - v.u - v.v};
+    const Point q = subd_position(mesh, sv);
+    for (int k = 0; k < 3; ++k) {
+      if (w[(k + 2) % 3] != 0.0f) continue;  // on edge k (corner k to k + 1)?
+      std::uint32_t a = base.indices[3 * v.base_triangle + std::uint32_t(k)];
+      std::uint32_t b = base.indices[3 * v.base_triangle + std::uint32_t((k + 1) % 3)];
+      if (b < a) std::swap(a, b);
+      on_edge[{a, b}][v.base_triangle].insert(q);
+    }
+  }
+  return on_edge;
+}
+
+// Runs the five passes; returns the pool's vertices.
+std::vector<formats::SubdVertex> run_passes(const TessellationBaseMesh& base, const TessellationCamera& camera,
+                                            const LodSettings& lod, std::vector<TriangleTally>& tallies,
+                                            TallyTotals& totals, const TessellationMesh* override_mesh = nullptr) {
+  const TessellationMesh mesh = override_mesh ? *override_mesh : base.view();
+  const Displacement displace = [&](std::uint32_t t, float u, float v, const Point& p) {
+    return material_displacement(base, t, u, v, p);
+  };
+  totals = cull_and_tally(mesh, camera, lod, tallies);
+  const PoolAllocation a = allocate_pools(tallies, {1u << 22, 3u << 22});
+  EXPECT_EQ(a.dropped, 0u);
+  std::vector<formats::SubdVertex> vertices(a.vertices_used);
+  std::vector<std::uint32_t> indices(a.indices_used);
+  tessellate(mesh, tallies, a, setup_work(tallies, a), displace, vertices, indices);
+  morph(mesh, tallies, a, displace, vertices);
+  return vertices;
+}
+
 }  // namespace
 
 TEST(TessellationChunks, AFloorAcrossAChunkBorderTessellatesWatertightAndDisplacedAsSpecified) {
@@ -87,39 +126,19 @@ TEST(TessellationChunks, AFloorAcrossAChunkBorderTessellatesWatertightAndDisplac
   ASSERT_EQ(base.materials.size(), 1u);
 
   const TessellationMesh mesh = base.view();
-  const Displacement displace = [&](std::uint32_t t, float u, float v, const Point& p) {
-    return material_displacement(base, t, u, v, p);
-  };
   // Above the border, looking along +x and down: LODs from 7 near to 0 far, all fractional.
   const TessellationCamera camera = perspective_camera({-0.3, 1.2, 3}, {1, -0.6, 0.05}, 90, 16.0 / 9.0, 1080);
   LodSettings lod;
   lod.max_displacement_m = max_material_displacement(base);
   std::vector<TriangleTally> tallies;
-  const TallyTotals totals = cull_and_tally(mesh, camera, lod, tallies);
+  TallyTotals totals;
+  const std::vector<formats::SubdVertex> vertices = run_passes(base, camera, lod, tallies, totals);
   ASSERT_GT(totals.visible, 100u);
-  const PoolAllocation a = allocate_pools(tallies, {1u << 22, 3u << 22});
-  ASSERT_EQ(a.dropped, 0u);
-  std::vector<formats::SubdVertex> vertices(a.vertices_used);
-  std::vector<std::uint32_t> indices(a.indices_used);
-  tessellate(mesh, tallies, a, setup_work(tallies, a), displace, vertices, indices);
-  morph(mesh, tallies, a, displace, vertices);
 
   // Watertight: on every base edge two visible triangles share, both put exactly the same
   // points (displaced and morphed, compared by bits); inside a triangle its own grid closes.
   // Base edges only one triangle has lie on the floor's border, locked: undisplaced.
-  std::map<std::pair<std::uint32_t, std::uint32_t>, std::map<std::uint32_t, std::set<Point>>> on_edge;
-  for (const formats::SubdVertex& sv : vertices) {
-    const formats::SubdVertexValue v = formats::decode_subd_vertex(sv);
-    const float w[3] = {v.u, v.v, 1.0f - v.u - v.v};
-    const Point q = subd_position(mesh, sv);
-    for (int k = 0; k < 3; ++k) {
-      if (w[(k + 2) % 3] != 0.0f) continue;  // on edge k (corner k to k + 1)?
-      std::uint32_t a = base.indices[3 * v.base_triangle + std::uint32_t(k)];
-      std::uint32_t b = base.indices[3 * v.base_triangle + std::uint32_t((k + 1) % 3)];
-      if (b < a) std::swap(a, b);
-      on_edge[{a, b}][v.base_triangle].insert(q);
-    }
-  }
+  const EdgePoints on_edge = points_on_base_edges(base, vertices);
   const float x_lo = float(kX0 - 157 * 64.0), x_hi = float(kX0 + kStep * kNx - 157 * 64.0);
   auto on_border = [&](const Point& q) { return q[0] == x_lo || q[0] == x_hi || q[2] == 2.0f || q[2] == 4.0f; };
   std::size_t shared = 0, border = 0, across_chunks = 0;
@@ -163,6 +182,73 @@ TEST(TessellationChunks, AFloorAcrossAChunkBorderTessellatesWatertightAndDisplac
   EXPECT_GT(corners, 50u);
   EXPECT_GT(largest, 0.03);
   EXPECT_LE(largest, kAmplitude + 1e-4);
+}
+
+// A flagged sliver and its neighbours: without the cap the sliver takes its long edge's LOD;
+// with it, its edges (shared ones included, from both sides) stop at sliver_max_lod, fewer
+// vertices come out, and shared edges still agree bit for bit.
+TEST(TessellationChunks, FlaggedSliversAreCappedAndStayCrackFree) {
+  formats::ChunkData c = formats::make_empty_chunk(std::array<std::int32_t, 3>{0, 0, 0}.data(), 1);
+  c.channel_mask = formats::kChannelDisplacement;
+  formats::TessMaterial sine{};
+  sine.kind = formats::kTessSine;
+  sine.amplitude_m = 0.02f;
+  sine.wavelength_m = 0.3f;
+  sine.min_displacement_m = -0.02f;
+  sine.max_displacement_m = 0.02f;
+  c.tess_materials = {sine};
+  // A 4 x 1 strip of 1 m quads at z in [0, 1] plus a needle on top of its middle edge: the
+  // needle's apex 2 mm above z = 1.
+  for (int i = 0; i <= 4; ++i)
+    for (int j = 0; j <= 1; ++j) {
+      formats::TessVertex v{};
+      v.position_m[0] = float(i);
+      v.position_m[2] = float(j);
+      v.normal[1] = 1;
+      v.displacement_weight = 1;
+      c.tess_vertices.push_back(v);
+    }
+  formats::TessVertex apex{};
+  apex.position_m[0] = 2;
+  apex.position_m[2] = 1 + 2.0f / 4096;
+  apex.normal[1] = 1;
+  apex.displacement_weight = 1;
+  c.tess_vertices.push_back(apex);  // vertex 10
+  for (std::uint32_t i = 0; i < 4; ++i) {
+    const std::uint32_t a = 2 * i, b = a + 2, d = a + 1, e = b + 1;  // (i, 0), (i + 1, 0), (i, 1), (i + 1, 1)
+    c.tess_triangles.push_back({{a, d, b}, 0, 0});
+    c.tess_triangles.push_back({{b, d, e}, 0, 0});
+  }
+  // The needle: (1, 1), the apex, (2, 1); it shares the strip's edge (1, 1)-(2, 1).
+  c.tess_triangles.push_back({{3, 10, 5}, 0, formats::kTessNeedle});
+  const std::vector<std::byte> file = formats::encode_chunk(c);
+  formats::ChunkView view;
+  ASSERT_TRUE(formats::read_chunk(file, {true}, view)) << formats::read_chunk(file, {true}, view).message;
+  const formats::ChunkView* views[] = {&view};
+  const TessellationBaseMesh base = gather_tessellation_base_mesh(views, {0, 0, 0});
+  ASSERT_EQ(base.capped_edges.size(), 27u);
+  // The needle's three edges, and the strip triangle sharing (1, 1)-(2, 1), are capped.
+  std::size_t capped = 0;
+  for (std::uint8_t e : base.capped_edges) capped += e;
+  EXPECT_EQ(capped, 4u);
+
+  const TessellationCamera camera = perspective_camera({2, 0.4, 1.2}, {0, -1, -0.2}, 90, 16.0 / 9.0, 1080);
+  LodSettings lod;
+  lod.max_displacement_m = 0.02f;
+  std::vector<TriangleTally> capped_tallies, free_tallies;
+  TallyTotals capped_totals, free_totals;
+  const std::vector<formats::SubdVertex> with_cap = run_passes(base, camera, lod, capped_tallies, capped_totals);
+  TessellationMesh uncapped = base.view();
+  uncapped.capped_edges = nullptr;
+  const std::vector<formats::SubdVertex> without = run_passes(base, camera, lod, free_tallies, free_totals, &uncapped);
+  ASSERT_TRUE(capped_tallies[8].visible);
+  EXPECT_GT(free_tallies[8].lod, lod.sliver_max_lod);
+  EXPECT_LE(capped_tallies[8].lod, lod.sliver_max_lod);
+  EXPECT_GT(capped_totals.sliver_capped, 0u);
+  EXPECT_LT(with_cap.size(), without.size());
+  for (const auto& [edge, sides] : points_on_base_edges(base, with_cap))
+    if (sides.size() == 2)
+      EXPECT_EQ(sides.begin()->second, std::next(sides.begin())->second) << "a crack on " << edge.first << "-" << edge.second;
 }
 
 TEST(TessellationChunks, HeightMapsSampleTexelCentresExactlyAndRepeat) {

@@ -85,7 +85,7 @@ TEST(TessellationMorph, NoTriangleFlipsAtAnyMorph) {
   }
 }
 
-TEST(TessellationMorph, EdgeRuleSnapsAndSlidesTowardTheLowerIndexEnd) {
+TEST(TessellationMorph, EdgeRuleSnapsAndSlidesTowardTheEdgesStart) {
   // LOD 3 grid (8 steps), edge LOD 1.25: E = 2 (4 segments), m = 0.75.
   EXPECT_EQ(morph_edge(0, 3, 1.25f), 0.0);
   EXPECT_EQ(morph_edge(8, 3, 1.25f), 1.0);

@@ -164,6 +164,7 @@ Runner add_tessellate_command(CLI::App& app, const GlobalOptions& global) {
                                    {"visible", totals.visible},
                                    {"culled_frustum", totals.culled_frustum},
                                    {"culled_backface", totals.culled_backface},
+                                   {"sliver_capped", totals.sliver_capped},
                                    {"per_lod", lods},
                                    {"allocated", allocation.allocated},
                                    {"dropped", allocation.dropped},
@@ -201,6 +202,7 @@ Runner add_tessellate_command(CLI::App& app, const GlobalOptions& global) {
                 args->input.c_str(), triangle_count,
                 folder ? (" from " + std::to_string(in.chunks_loaded) + " chunks").c_str() : "", totals.visible,
                 totals.culled_frustum, totals.culled_backface);
+    if (totals.sliver_capped) std::printf("%zu flagged slivers capped at LOD %u\n", totals.sliver_capped, lod.sliver_max_lod);
     std::printf("LODs:");
     for (const auto& [l, n] : per_lod) std::printf(" %u: %zu", l, n);
     std::printf("\npools: %u of %u vertices, %u of %u indices (%u output triangles) in %zu work items; dropped %zu "

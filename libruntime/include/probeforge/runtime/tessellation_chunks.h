@@ -27,18 +27,22 @@ struct TessellationBaseMesh {
   std::vector<std::uint32_t> indices;           // three per triangle
   std::vector<std::uint32_t> triangle_material;  // index into materials
   std::vector<std::uint16_t> triangle_flags;     // formats::kTessNeedle, ...
+  std::vector<std::uint8_t> capped_edges;        // 3 per triangle: the edge touches a flagged one
   std::vector<formats::TessMaterial> materials;  // first_height indexes `heights`
   std::vector<std::uint16_t> heights;
   std::size_t chunks = 0;            // chunks that contributed triangles
   std::size_t merged_vertices = 0;   // chunk vertices that merged into another's
 
   TessellationMesh view() const {
-    return {positions.data(), positions.size(), indices.data(), indices.size() / 3};
+    return {positions.data(), positions.size(), indices.data(), indices.size() / 3,
+            capped_edges.size() == indices.size() ? capped_edges.data() : nullptr};
   }
 };
 
 // Gathers every chunk's base mesh (chunks without TESS_ sections add nothing). Materials
-// with the same source_material merge. Views must have passed read_chunk.
+// with the same source_material merge. An edge is capped (TessellationMesh::capped_edges)
+// when any triangle with the same two end positions is flagged needle, cap or degenerate.
+// Views must have passed read_chunk.
 TessellationBaseMesh gather_tessellation_base_mesh(std::span<const formats::ChunkView* const> chunks,
                                                    const std::array<std::int32_t, 3>& frame_chunk);
 

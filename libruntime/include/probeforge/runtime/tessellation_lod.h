@@ -30,6 +30,12 @@ struct TessellationMesh {
   std::size_t vertex_count = 0;
   const std::uint32_t* indices = nullptr;  // three per triangle
   std::size_t triangle_count = 0;
+  // Optional, three per triangle: 1 where edge k (corner k to k + 1) belongs to a triangle
+  // the bake flagged as a sliver. Such edges are capped at LodSettings::sliver_max_lod, so a
+  // flagged triangle (all its edges capped) is too, and its neighbours agree on the shared
+  // edge. It must be the same for both triangles of an edge (tessellation_chunks.h keys it
+  // by the edge's end positions).
+  const std::uint8_t* capped_edges = nullptr;
 };
 
 struct TessellationCamera {
@@ -43,6 +49,10 @@ struct LodSettings {
   float target_edge_pixels = 8;
   float ramp_start_m = 15, ramp_end_m = 20;
   float max_displacement_m = 1;
+  // The talk's LOD follows a triangle's longest edge, so a sliver's short edges are
+  // over-tessellated; a flagged sliver's edges stop here (LOD 2: 16 triangles), whatever the
+  // camera. A sliver has little area to show detail on.
+  std::uint32_t sliver_max_lod = 2;
 };
 
 float edge_lod(const std::array<float, 3>& a, const std::array<float, 3>& b, const TessellationCamera& camera,
@@ -57,6 +67,7 @@ struct TriangleTally {
 
 struct TallyTotals {
   std::size_t visible = 0, culled_frustum = 0, culled_backface = 0, bad_index = 0;
+  std::size_t sliver_capped = 0;  // visible triangles whose LOD a sliver cap lowered
   std::uint64_t vertices = 0, indices = 0;
 };
 
