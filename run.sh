@@ -10,7 +10,7 @@ cd "$(dirname "$0")"
 
 PACKAGES=(cmake ninja-build g++ clang-14 libclang-rt-14-dev pkg-config
           libembree-dev libopenmesh-dev libopenexr-dev libtinygltf-dev libcli11-dev nlohmann-json3-dev
-          libtbb-dev libpng-dev libgtest-dev libgmock-dev libbenchmark-dev)
+          libtbb-dev libpng-dev libgtest-dev libgmock-dev libbenchmark-dev libosd-dev)
 BUILD_DIR=${PROBEFORGE_BUILD_DIR:-build}
 JOBS=${PROBEFORGE_JOBS:-2}
 

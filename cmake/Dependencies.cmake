@@ -2,6 +2,11 @@
 # libbake links them PRIVATE; formats and libruntime link none of them.
 find_package(embree 3.13 REQUIRED)
 find_package(OpenMesh REQUIRED)  # 9.0; its config file carries no version
+# OpenSubdiv: only the tessellation benchmark's peer (Bfr::Tessellation), as the issue asks.
+# Found by hand: Debian 12's OpenSubdivTargets.cmake names a static libosdCPU.a that
+# libosd-dev does not ship, so find_package(OpenSubdiv) fails on a stock machine.
+find_path(OPENSUBDIV_INCLUDE_DIR opensubdiv/bfr/tessellation.h REQUIRED)
+find_library(OPENSUBDIV_CPU_LIBRARY osdCPU REQUIRED)
 find_package(OpenEXR 3 REQUIRED)
 find_package(TinyGLTF 2.7 REQUIRED)
 find_package(CLI11 2.1 REQUIRED)

@@ -26,6 +26,7 @@ add_library(probeforge_bake STATIC
   src/sliver_fix.cpp
   src/sliver_metrics.cpp
   src/tessellation_base_mesh.cpp
+  src/tessellation_benchmark.cpp
   src/triangle_box_overlap.cpp)
 add_library(probeforge::bake ALIAS probeforge_bake)
 set_target_properties(probeforge_bake PROPERTIES EXPORT_NAME bake OUTPUT_NAME probeforge_bake
@@ -35,8 +36,9 @@ target_include_directories(probeforge_bake PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(probeforge_bake
   PUBLIC probeforge::formats probeforge::runtime nlohmann_json::nlohmann_json
-  PRIVATE $<BUILD_INTERFACE:probeforge_warnings> embree TinyGLTF::TinyGLTF OpenMeshCore TBB::tbb
+  PRIVATE $<BUILD_INTERFACE:probeforge_warnings> embree TinyGLTF::TinyGLTF OpenMeshCore OpenMeshTools ${OPENSUBDIV_CPU_LIBRARY} TBB::tbb
           OpenEXR::OpenEXR PNG::PNG Threads::Threads)
+target_include_directories(probeforge_bake SYSTEM PRIVATE ${OPENSUBDIV_INCLUDE_DIR})
 if(PROBEFORGE_PCH)
   target_precompile_headers(probeforge_bake PRIVATE <nlohmann/json.hpp> <filesystem> <string>
                             <vector>)

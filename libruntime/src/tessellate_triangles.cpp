@@ -1,13 +1,62 @@
 #include "probeforge/runtime/tessellate_triangles.h"
 
 #include <algorithm>
+#include <cstring>
 
 namespace probeforge::runtime {
+namespace {
+
+// Everything about a LOD's grid that does not depend on the base triangle, computed once:
+// which slot each vertex worker writes and the SubD vertex it writes there (base triangle 0,
+// no displacement; a triangle only patches in its index), and the grid's own triangle
+// indices in slot order. Tessellating is then copying, at memory speed.
+struct LodTemplate {
+  std::vector<std::uint32_t> slot_of_worker;
+  std::vector<formats::SubdVertex> vertex_of_worker;
+  std::vector<std::array<float, 2>> uv_of_worker;  // (u, v) exactly: multiples of 2^-lod
+  std::vector<std::uint32_t> local_indices;         // 3 per triangle, by triangle_index slot
+  std::vector<std::uint32_t> row_first_index;       // local_indices offset of row y, y = 0 .. N
+};
+
+std::array<LodTemplate, kMaxTessellationLod + 1> build_templates() {
+  std::array<LodTemplate, kMaxTessellationLod + 1> all;
+  for (std::uint32_t lod = 0; lod <= kMaxTessellationLod; ++lod) {
+    const TriangleGrid g = make_triangle_grid(lod);
+    LodTemplate& t = all[lod];
+    for (std::uint32_t i = 0; i < g.num_verts; ++i) {
+      const auto c = worker_grid_coord(g, i);
+      const float u = float(g.num_edges - c[0] - c[1]) / float(g.num_edges), v = float(c[0]) / float(g.num_edges);
+      t.slot_of_worker.push_back(vertex_index(g, c[0], c[1]));
+      t.vertex_of_worker.push_back(formats::encode_subd_vertex({0, u, v, {}}));
+      t.uv_of_worker.push_back({u, v});
+    }
+    t.local_indices.resize(g.index_count);
+    for (std::uint32_t y = 0; y < g.num_edges; ++y) {
+      t.row_first_index.push_back(3 * triangle_index(g, 0, y));
+      for (std::uint32_t x = 0; x < triangles_in_row(g, y); ++x) {
+        const auto corners = triangle_vertices(x, y);
+        for (int k = 0; k < 3; ++k)
+          t.local_indices[3 * triangle_index(g, x, y) + std::uint32_t(k)] =
+              vertex_index(g, corners[std::size_t(k)][0], corners[std::size_t(k)][1]);
+      }
+    }
+    t.row_first_index.push_back(g.index_count);
+  }
+  return all;
+}
+
+const LodTemplate& lod_template(std::uint32_t lod) {
+  static const std::array<LodTemplate, kMaxTessellationLod + 1> templates = build_templates();
+  return templates[std::min(lod, kMaxTessellationLod)];
+}
+
+}  // namespace
 
 std::vector<TessellationWork> setup_work(const std::vector<TriangleTally>& tallies, const PoolAllocation& allocation,
                                          std::uint32_t workers_per_item) {
   std::vector<TessellationWork> work;
   const std::uint32_t per = std::max(1u, workers_per_item);
+  work.reserve(2 * std::size_t(allocation.allocated));  // one vertex and one row item each, mostly
   for (std::uint32_t t = 0; t < tallies.size(); ++t) {
     if (allocation.first_vertex[t] == kNotAllocated) continue;
     const TriangleGrid g = make_triangle_grid(tallies[t].lod);
@@ -30,23 +79,34 @@ void tessellate(const TessellationMesh& mesh, const std::vector<TriangleTally>& 
                 const std::vector<TessellationWork>& work, const Displacement& displace,
                 std::vector<formats::SubdVertex>& vertex_pool, std::vector<std::uint32_t>& index_pool) {
   for (const TessellationWork& w : work) {
-    const TriangleGrid g = make_triangle_grid(tallies[w.triangle].lod);
+    const LodTemplate& t = lod_template(tallies[w.triangle].lod);
     const std::uint32_t vbase = allocation.first_vertex[w.triangle], ibase = allocation.first_index[w.triangle];
     if (!w.rows) {
-      for (std::uint32_t i = w.first; i < w.first + w.count; ++i) {
-        const auto c = worker_grid_coord(g, i);
-        vertex_pool[vbase + vertex_index(g, c[0], c[1])] =
-            make_subd_vertex(mesh, w.triangle, float(g.num_edges - c[0] - c[1]) / float(g.num_edges),
-                             float(c[0]) / float(g.num_edges), displace);
+      formats::SubdVertex* out = vertex_pool.data() + vbase;
+      const std::uint32_t tri = w.triangle & formats::kSubdMaxBaseTriangle;
+      if (displace) {
+        for (std::uint32_t i = w.first; i < w.first + w.count; ++i) {
+          const auto& uv = t.uv_of_worker[i];
+          out[t.slot_of_worker[i]] = formats::encode_subd_vertex(
+              {tri, uv[0], uv[1], displace(w.triangle, uv[0], uv[1], base_position(mesh, w.triangle, uv[0], uv[1]))});
+        }
+      } else {
+        // The template's first 8 bytes with the triangle in bits 0 .. 23 (its bits there
+        // are zero), then its last 4.
+        for (std::uint32_t i = w.first; i < w.first + w.count; ++i) {
+          std::uint64_t low;
+          std::memcpy(&low, t.vertex_of_worker[i].bytes, 8);
+          low |= tri;
+          unsigned char* dst = out[t.slot_of_worker[i]].bytes;
+          std::memcpy(dst, &low, 8);
+          std::memcpy(dst + 8, t.vertex_of_worker[i].bytes + 8, 4);
+        }
       }
     } else {
-      for (std::uint32_t y = w.first; y < w.first + w.count; ++y)
-        for (std::uint32_t t = 0; t < triangles_in_row(g, y); ++t) {
-          const auto corners = triangle_vertices(t, y);
-          const std::uint32_t slot = ibase + 3 * triangle_index(g, t, y);
-          for (int k = 0; k < 3; ++k)
-            index_pool[slot + std::uint32_t(k)] = vbase + vertex_index(g, corners[std::size_t(k)][0], corners[std::size_t(k)][1]);
-        }
+      const std::uint32_t begin = t.row_first_index[w.first], end = t.row_first_index[w.first + w.count];
+      std::uint32_t* out = index_pool.data() + ibase;
+      const std::uint32_t* local = t.local_indices.data();
+      for (std::uint32_t j = begin; j < end; ++j) out[j] = vbase + local[j];
     }
   }
 }

@@ -35,6 +35,10 @@ void morph(const TessellationMesh& mesh, const std::vector<TriangleTally>& talli
     for (int k = 0; k < 3; ++k) id[k] = mesh.indices[3 * std::size_t(t) + std::size_t(k)];
     const float f = std::max({tally.edge_lods[0], tally.edge_lods[1], tally.edge_lods[2]});
     const double m = std::clamp(double(tally.lod) - double(f), 0.0, 1.0);
+    // At a whole LOD on every edge nothing moves: the grid as tessellated is what the rules
+    // below give, bit for bit (test: MorphAtAWholeLodLeavesTheGridAsTessellated).
+    const float whole = float(tally.lod);
+    if (tally.edge_lods[0] == whole && tally.edge_lods[1] == whole && tally.edge_lods[2] == whole) continue;
     for (std::uint32_t y = 0; y <= n; ++y)
       for (std::uint32_t x = 0; x + y <= n; ++x) {
         // Corners of the grid: (0, 0) is base corner 0, (N, 0) corner 1, (0, N) corner 2.
@@ -60,6 +64,11 @@ void morph(const TessellationMesh& mesh, const std::vector<TriangleTally>& talli
           w[2] = float(c[1] / n);
           w[0] = 1.0f - w[1] - w[2];
         }
+        // A vertex the rules leave on its grid point (same stored barycentrics) is already
+        // what make_subd_vertex would write: skip it, and its displacement lookup.
+        if (formats::subd_quantize_barycentric(w[0]) == (n - x - y) * (formats::kSubdBarycentricScale / n) &&
+            formats::subd_quantize_barycentric(w[1]) == x * (formats::kSubdBarycentricScale / n))
+          continue;
         vertex_pool[allocation.first_vertex[t] + vertex_index(g, x, y)] = make_subd_vertex(mesh, t, w[0], w[1], displace);
       }
   }

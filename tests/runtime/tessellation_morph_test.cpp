@@ -146,3 +146,19 @@ TEST(TessellationMorph, NeighboursAtDifferentLodsShareEveryEdgePointBitForBit) {
   morph(mesh, flat, a, wave, after);
   EXPECT_EQ(std::memcmp(before.data(), after.data(), before.size() * sizeof(formats::SubdVertex)), 0);
 }
+
+// The premise of morph's shortcut (a triangle whose edges all sit at its whole LOD is left
+// as tessellated): at m = 0 and e = L the rules give back the grid exactly, for every LOD
+// and every step, so the shortcut changes no bit.
+TEST(TessellationMorph, MorphAtAWholeLodLeavesTheGridAsTessellated) {
+  for (std::uint32_t lod = 1; lod <= kMaxTessellationLod; ++lod) {
+    const std::uint32_t n = 1u << lod;
+    for (std::uint32_t j = 0; j <= n; ++j) EXPECT_EQ(morph_edge(j, lod, float(lod)), double(j) / n) << lod << " " << j;
+    for (std::uint32_t y = 0; y <= n; ++y)
+      for (std::uint32_t x = 0; x + y <= n; ++x) {
+        const std::array<double, 2> c = morph_interior(x, y, 0.0);
+        EXPECT_EQ(c[0], double(x));
+        EXPECT_EQ(c[1], double(y));
+      }
+  }
+}

@@ -211,3 +211,49 @@ TEST(Tessellator, EveryAllocatedVertexIsWrittenOnceAndSharedEdgesDecodeToTheSame
     EXPECT_EQ(seen.size(), std::size_t((3 * n + 1) * (3 * n + 1))) << "lod " << lod;
   }
 }
+
+// tessellate() copies a per-LOD template and patches the base triangle in: every vertex it
+// writes, at every LOD, with and without displacement, is what make_subd_vertex gives for
+// that grid point, including base triangle indices that need all three index bytes.
+TEST(Tessellator, TemplatesWriteWhatMakeSubdVertexWould) {
+  GridMesh m = grid_mesh(1, 1);
+  const std::uint32_t far_triangle = 0x012345;  // index bytes 0x45, 0x23, 0x01
+  while (m.indices.size() / 3 <= far_triangle) m.indices.insert(m.indices.end(), {0, 2, 1});
+  const TessellationMesh mesh = m.view();
+  const Displacement wave = [](std::uint32_t, float, float, const std::array<float, 3>& p) {
+    return std::array<float, 3>{0.01f * p[0], 0.2f * std::sin(5.0f * p[0] + 3.0f * p[2]), 0};
+  };
+  for (std::uint32_t lod = 0; lod <= kMaxTessellationLod; ++lod)
+    for (const bool displaced : {false, true}) {
+      std::vector<TriangleTally> tallies(mesh.triangle_count);
+      for (std::uint32_t t : {1u, far_triangle}) {
+        tallies[t].visible = true;
+        tallies[t].lod = lod;
+        tallies[t].vertices = make_triangle_grid(lod).num_verts;
+        tallies[t].indices = make_triangle_grid(lod).index_count;
+      }
+      const PoolAllocation a = allocate_pools(tallies, {1u << 20, 3u << 20});
+      std::vector<formats::SubdVertex> vertices(a.vertices_used);
+      std::vector<std::uint32_t> indices(a.indices_used);
+      const Displacement d = displaced ? wave : Displacement{};
+      tessellate(mesh, tallies, a, setup_work(tallies, a, 7), d, vertices, indices);
+      const TriangleGrid g = make_triangle_grid(lod);
+      for (std::uint32_t t : {1u, far_triangle})
+        for (std::uint32_t y = 0; y <= g.num_edges; ++y)
+          for (std::uint32_t x = 0; x + y <= g.num_edges; ++x) {
+            const formats::SubdVertex want = make_subd_vertex(
+                mesh, t, float(g.num_edges - x - y) / float(g.num_edges), float(x) / float(g.num_edges), d);
+            const formats::SubdVertex& got = vertices[a.first_vertex[t] + vertex_index(g, x, y)];
+            ASSERT_EQ(std::memcmp(want.bytes, got.bytes, 12), 0) << "lod " << lod << " triangle " << t << " (" << x << ", " << y << ")";
+          }
+      // Indices: each grid triangle's corners, offset into the pool.
+      for (std::uint32_t t : {1u, far_triangle})
+        for (std::uint32_t y = 0; y < g.num_edges; ++y)
+          for (std::uint32_t x = 0; x < triangles_in_row(g, y); ++x) {
+            const auto corners = triangle_vertices(x, y);
+            for (int k = 0; k < 3; ++k)
+              ASSERT_EQ(indices[a.first_index[t] + 3 * triangle_index(g, x, y) + std::uint32_t(k)],
+                        a.first_vertex[t] + vertex_index(g, corners[std::size_t(k)][0], corners[std::size_t(k)][1]));
+          }
+    }
+}

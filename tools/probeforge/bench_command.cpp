@@ -13,6 +13,7 @@
 #include "probeforge/bake/error.h"
 #include "probeforge/bake/mesh_import.h"
 #include "probeforge/bake/procedural_scenes.h"
+#include "probeforge/bake/tessellation_benchmark.h"
 #include "sampler_bench.h"
 
 namespace probeforge::cli {
@@ -55,8 +56,14 @@ Runner add_bench_command(CLI::App& app, const GlobalOptions& global) {
       "            per MiB; on the first --scene (default: examples/room.json).\n"
       "  slivers   sliver analysis and fix-up speed in triangles per second on a generated\n"
       "            grid of --triangles triangles (default 1M) with 10% slivers.\n"
+      "  tessellate the CPU reference tessellator on one thread, on a generated terrain of\n"
+      "            --triangles base triangles (default 100K): at uniform LOD 1 and 2 next to\n"
+      "            OpenMesh's Loop split (update_points off) and OpenSubdiv's Bfr pattern for the\n"
+      "            same output, then the talk's two view-dependent scenarios (about 600K and\n"
+      "            1.3M output triangles) with time per pass, pool bytes and the share of the\n"
+      "            machine's memory write bandwidth (measured in the same run).\n"
       "Results: one JSON object per measured variant with --json; a table otherwise.");
-  cmd->add_option("--suite", args->suite, "Which benchmark")->check(CLI::IsMember({"capture", "bake", "sampler", "slivers"}));
+  cmd->add_option("--suite", args->suite, "Which benchmark")->check(CLI::IsMember({"capture", "bake", "sampler", "slivers", "tessellate"}));
   cmd->add_option("--out", args->out, "bake suite: prefix of the JSON, CSV and SVG files");
   cmd->add_option("--reference-paths", args->reference_paths, "bake suite: paths per reference point")
       ->check(CLI::Range(16, 1 << 20));
@@ -91,6 +98,42 @@ Runner add_bench_command(CLI::App& app, const GlobalOptions& global) {
                     r["pcf"].get<bool>() ? "on" : "off", r["direction_weight"].get<bool>() ? "on" : "off",
                     r["samples_per_s_per_core"].get<double>(), 100 * r["median_relative_error"].get<double>(),
                     100 * r["p95_relative_error"].get<double>());
+      }
+      return kExitOk;
+    }
+    if (args->suite == "tessellate") {
+      bake::TessellationBenchmarkOptions o;
+      o.base_triangles = args->triangles_given ? args->generated_triangles : 100000;
+      o.repetitions = args->repetitions;
+      if (o.base_triangles < 2) throw bake::Error("bench --suite tessellate needs --triangles of at least 2");
+      const nlohmann::json rows = bake::benchmark_tessellation(o);
+      if (global.json) {
+        print_json(rows);
+        return kExitOk;
+      }
+      std::printf("%-16s %-24s %10s %10s %14s %9s %s\n", "scenario", "variant", "base", "output", "triangles/s",
+                  "speedup", "notes");
+      for (const auto& r : rows) {
+        if (r["variant"] == "memset_write") {
+          std::printf("memory write bandwidth (memset, one thread): %.2f GB/s\n", r["bytes_per_s"].get<double>() / 1e9);
+          continue;
+        }
+        std::string notes;
+        char buf[160];
+        if (r.contains("fraction_of_memset_bandwidth")) {
+          std::snprintf(buf, sizeof buf, "writes %.0f%% of memset bandwidth", 100 * r["fraction_of_memset_bandwidth"].get<double>());
+          notes += buf;
+        }
+        if (r.contains("pool_mib")) {
+          std::snprintf(buf, sizeof buf, "; pools %.1f MiB (talk: 144 MiB for 1.3M)", r["pool_mib"].get<double>());
+          notes += buf;
+        }
+        std::printf("%-16s %-24s %10zu %10zu %14.4g %9s %s\n", r["scenario"].get<std::string>().c_str(),
+                    r["variant"].get<std::string>().c_str(), r["base_triangles"].get<std::size_t>(),
+                    r["output_triangles"].get<std::size_t>(), r["output_triangles_per_s"].get<double>(),
+                    r.contains("probeforge_speedup")
+                        ? (std::to_string(int(std::lround(r["probeforge_speedup"].get<double>()))) + "x").c_str()
+                        : "", notes.c_str());
       }
       return kExitOk;
     }

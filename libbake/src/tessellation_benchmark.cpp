@@ -1,0 +1,284 @@
+#include "probeforge/bake/tessellation_benchmark.h"
+
+#include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
+#include <OpenMesh/Tools/Subdivider/Uniform/LoopT.hh>
+#include <opensubdiv/bfr/tessellation.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <functional>
+#include <map>
+#include <vector>
+
+#include "probeforge/formats/chunk.h"
+#include "probeforge/formats/subd_vertex.h"
+#include "probeforge/runtime/tessellate_triangles.h"
+#include "probeforge/runtime/tessellation_allocate.h"
+#include "probeforge/runtime/tessellation_chunks.h"
+#include "probeforge/runtime/tessellation_morph.h"
+
+namespace probeforge::bake {
+namespace {
+
+namespace rt = probeforge::runtime;
+namespace osd = OpenSubdiv::OPENSUBDIV_VERSION;
+using Clock = std::chrono::steady_clock;
+using OmMesh = OpenMesh::TriMesh_ArrayKernelT<>;
+
+constexpr double kTalkPoolMiB = 144;  // the talk's pools for 1.3M output triangles
+
+// Best wall time of `repetitions` runs of `run` (after `prepare`, untimed, before each).
+double best_seconds(int repetitions, const std::function<void()>& prepare, const std::function<void()>& run) {
+  double best = 1e300;
+  for (int r = 0; r < std::max(1, repetitions); ++r) {
+    if (prepare) prepare();
+    const auto t = Clock::now();
+    run();
+    best = std::min(best, std::chrono::duration<double>(Clock::now() - t).count());
+  }
+  return best;
+}
+
+// A rolling terrain of about `triangles` triangles on a 0.5 m grid (x, z from 0), with a
+// sine displaced material of 5 cm, as the bake would write it.
+rt::TessellationBaseMesh make_terrain(std::size_t triangles) {
+  const int side = std::max(2, int(std::lround(std::sqrt(double(triangles) / 2))));
+  rt::TessellationBaseMesh m;
+  for (int j = 0; j <= side; ++j)
+    for (int i = 0; i <= side; ++i) {
+      const float x = 0.5f * float(i), z = 0.5f * float(j);
+      const float y = 1.5f * std::sin(x * 0.07f) * std::cos(z * 0.05f);
+      m.positions.push_back({x, std::round(y * 4096) / 4096, z});
+      // Normal of y = 1.5 sin(0.07 x) cos(0.05 z).
+      const double dx = 1.5 * 0.07 * std::cos(x * 0.07) * std::cos(z * 0.05);
+      const double dz = -1.5 * 0.05 * std::sin(x * 0.07) * std::sin(z * 0.05);
+      const double l = std::sqrt(dx * dx + 1 + dz * dz);
+      m.normals.push_back({float(-dx / l), float(1 / l), float(-dz / l)});
+      m.uvs.push_back({x / 8, z / 8});
+      m.weights.push_back({1.0f});
+    }
+  for (int j = 0; j < side; ++j)
+    for (int i = 0; i < side; ++i) {
+      const std::uint32_t a = std::uint32_t(j * (side + 1) + i), b = a + 1, c = a + std::uint32_t(side + 1), d = c + 1;
+      m.indices.insert(m.indices.end(), {a, c, b, b, c, d});
+      m.triangle_material.insert(m.triangle_material.end(), {0, 0});
+      m.triangle_flags.insert(m.triangle_flags.end(), {0, 0});
+    }
+  formats::TessMaterial sine{};
+  sine.kind = formats::kTessSine;
+  sine.amplitude_m = 0.05f;
+  sine.wavelength_m = 0.8f;
+  sine.min_displacement_m = -0.05f;
+  sine.max_displacement_m = 0.05f;
+  m.materials = {sine};
+  return m;
+}
+
+// The tessellator's passes 2 to 5 (allocate, setup work, tessellate, morph) for given tallies.
+struct PassTimes {
+  double allocate = 0, setup = 0, tessellate = 0, morph = 0;
+  std::uint32_t vertices = 0, indices = 0;
+  double total() const { return allocate + setup + tessellate + morph; }
+};
+
+PassTimes run_passes(const rt::TessellationMesh& mesh, const std::vector<rt::TriangleTally>& tallies,
+                     const rt::Displacement& displace, int repetitions) {
+  PassTimes best;
+  best.allocate = best.setup = best.tessellate = best.morph = 1e300;
+  std::vector<formats::SubdVertex> vertices;
+  std::vector<std::uint32_t> indices;
+  for (int r = 0; r < std::max(1, repetitions); ++r) {
+    auto t = Clock::now();
+    const rt::PoolAllocation a = rt::allocate_pools(tallies, {0xFFFFFFFFu, 0xFFFFFFFFu});
+    best.allocate = std::min(best.allocate, std::chrono::duration<double>(Clock::now() - t).count());
+    t = Clock::now();
+    const std::vector<rt::TessellationWork> work = rt::setup_work(tallies, a);
+    best.setup = std::min(best.setup, std::chrono::duration<double>(Clock::now() - t).count());
+    vertices.assign(a.vertices_used, formats::SubdVertex{});  // pools exist before the frame
+    indices.assign(a.indices_used, 0);
+    t = Clock::now();
+    rt::tessellate(mesh, tallies, a, work, displace, vertices, indices);
+    best.tessellate = std::min(best.tessellate, std::chrono::duration<double>(Clock::now() - t).count());
+    t = Clock::now();
+    rt::morph(mesh, tallies, a, displace, vertices);
+    best.morph = std::min(best.morph, std::chrono::duration<double>(Clock::now() - t).count());
+    best.vertices = a.vertices_used;
+    best.indices = a.indices_used;
+  }
+  return best;
+}
+
+double memory_write_bytes_per_s(int repetitions) {
+  std::vector<std::uint8_t> buffer(std::size_t(512) << 20);
+  std::memset(buffer.data(), 1, buffer.size());  // fault the pages in, untimed
+  std::uint8_t value = 2;
+  const double s = best_seconds(repetitions, nullptr, [&] { std::memset(buffer.data(), value++, buffer.size()); });
+  return double(buffer.size()) / s;
+}
+
+OmMesh to_openmesh(const rt::TessellationBaseMesh& m) {
+  OmMesh om;
+  std::vector<OmMesh::VertexHandle> vh;
+  vh.reserve(m.positions.size());
+  for (const auto& p : m.positions) vh.push_back(om.add_vertex(OmMesh::Point(p[0], p[1], p[2])));
+  for (std::size_t i = 0; i + 2 < m.indices.size(); i += 3)
+    om.add_face(vh[m.indices[i]], vh[m.indices[i + 1]], vh[m.indices[i + 2]]);
+  return om;
+}
+
+}  // namespace
+
+nlohmann::json benchmark_tessellation(const TessellationBenchmarkOptions& options) {
+  nlohmann::json rows = nlohmann::json::array();
+  const int reps = std::max(1, options.repetitions);
+  const double bandwidth = memory_write_bytes_per_s(reps);
+  rows.push_back({{"suite", "tessellate"}, {"scenario", "machine"}, {"variant", "memset_write"},
+                  {"bytes_per_s", bandwidth}});
+
+  const rt::TessellationBaseMesh terrain = make_terrain(options.base_triangles);
+  const rt::TessellationMesh mesh = terrain.view();
+  const std::size_t base = mesh.triangle_count;
+  const rt::Displacement displace = [&](std::uint32_t t, float u, float v, const std::array<float, 3>& p) {
+    return rt::material_displacement(terrain, t, u, v, p);
+  };
+  auto pool_bytes = [](std::uint64_t vertices, std::uint64_t indices) {
+    return vertices * sizeof(formats::SubdVertex) + indices * sizeof(std::uint32_t);
+  };
+
+  // Uniform LOD 1 and 2: the same output as one and two 1-to-4 splits.
+  for (std::uint32_t lod : {1u, 2u}) {
+    const std::string scenario = "uniform_lod_" + std::to_string(lod);
+    std::vector<rt::TriangleTally> tallies(base);
+    const rt::TriangleGrid g = rt::make_triangle_grid(lod);
+    for (rt::TriangleTally& t : tallies) {
+      t.visible = true;
+      t.lod = lod;
+      t.edge_lods = {float(lod), float(lod), float(lod)};
+      t.vertices = g.num_verts;
+      t.indices = g.index_count;
+    }
+    double ours_rate = 0;
+    for (bool displaced : {false, true}) {
+      const PassTimes p = run_passes(mesh, tallies, displaced ? displace : rt::Displacement{}, reps);
+      const double out = double(p.indices / 3);
+      const double bytes = double(pool_bytes(p.vertices, p.indices));
+      if (!displaced) ours_rate = out / p.total();
+      rows.push_back({{"suite", "tessellate"},
+                      {"scenario", scenario},
+                      {"variant", displaced ? "probeforge_displaced" : "probeforge"},
+                      {"base_triangles", base},
+                      {"output_triangles", p.indices / 3},
+                      {"seconds", p.total()},
+                      {"allocate_seconds", p.allocate},
+                      {"setup_work_seconds", p.setup},
+                      {"tessellate_seconds", p.tessellate},
+                      {"morph_seconds", p.morph},
+                      {"output_triangles_per_s", out / p.total()},
+                      {"bytes_written", bytes},
+                      {"write_bytes_per_s", bytes / (p.tessellate + p.morph)},
+                      {"fraction_of_memset_bandwidth", bytes / (p.tessellate + p.morph) / bandwidth}});
+    }
+    // OpenMesh: `lod` Loop steps without moving the old points.
+    OmMesh om;
+    const OmMesh pristine = to_openmesh(terrain);
+    std::size_t om_faces = 0;
+    const double om_seconds = best_seconds(reps, [&] { om = pristine; }, [&] {
+      OpenMesh::Subdivider::Uniform::LoopT<OmMesh> loop;
+      loop.attach(om);
+      loop(lod, false);
+      loop.detach();
+      om_faces = om.n_faces();
+    });
+    rows.push_back({{"suite", "tessellate"},
+                    {"scenario", scenario},
+                    {"variant", "openmesh_loop_no_update"},
+                    {"base_triangles", base},
+                    {"output_triangles", om_faces},
+                    {"seconds", om_seconds},
+                    {"output_triangles_per_s", double(om_faces) / om_seconds},
+                    {"probeforge_speedup", ours_rate / (double(om_faces) / om_seconds)}});
+    // OpenSubdiv Bfr: the triangle pattern at rate 2^lod, for every base face.
+    const int rate = 1 << lod;
+    std::vector<float> coords;
+    std::vector<int> facets;
+    std::size_t bfr_facets = 0;
+    const double bfr_seconds = best_seconds(reps, nullptr, [&] {
+      const osd::Bfr::Parameterization param(osd::Sdc::SCHEME_LOOP, 3);
+      coords.clear();
+      facets.clear();
+      bfr_facets = 0;
+      for (std::size_t f = 0; f < base; ++f) {
+        osd::Bfr::Tessellation tess(param, rate);
+        const std::size_t c0 = coords.size(), f0 = facets.size();
+        coords.resize(c0 + 2 * std::size_t(tess.GetNumCoords()));
+        facets.resize(f0 + 3 * std::size_t(tess.GetNumFacets()));
+        tess.GetCoords(coords.data() + c0);
+        tess.GetFacets(facets.data() + f0);
+        tess.TransformFacetCoordIndices(facets.data() + f0, int(c0 / 2));
+        bfr_facets += std::size_t(tess.GetNumFacets());
+      }
+    });
+    rows.push_back({{"suite", "tessellate"},
+                    {"scenario", scenario},
+                    {"variant", "opensubdiv_bfr_pattern"},
+                    {"base_triangles", base},
+                    {"output_triangles", bfr_facets},
+                    {"seconds", bfr_seconds},
+                    {"output_triangles_per_s", double(bfr_facets) / bfr_seconds},
+                    {"probeforge_speedup", ours_rate / (double(bfr_facets) / bfr_seconds)}});
+  }
+
+  // The talk's two scenarios, view-dependent: a camera 1.7 m above the terrain's middle,
+  // everything visible, the edge target bisected to the output size.
+  const double middle = 0.25 * std::sqrt(double(base) / 2);
+  rt::TessellationCamera camera;
+  camera.position = {middle, 3.2, middle};
+  camera.pixels_per_radian = 1080 / 1.0471975511965976;  // 1080 lines, 60 degrees
+  for (const double target : {600000.0, 1300000.0}) {
+    rt::LodSettings lod;
+    lod.max_displacement_m = 0.05f;
+    std::vector<rt::TriangleTally> tallies;
+    double lo = std::log(0.05), hi = std::log(1000.0);
+    rt::TallyTotals totals;
+    for (int i = 0; i < 40; ++i) {
+      lod.target_edge_pixels = float(std::exp(0.5 * (lo + hi)));
+      totals = rt::cull_and_tally(mesh, camera, lod, tallies);
+      const double out = double(totals.indices / 3);
+      if (std::fabs(out - target) < 0.01 * target) break;
+      (out > target ? lo : hi) = std::log(lod.target_edge_pixels);
+    }
+    const double tally_seconds =
+        best_seconds(reps, nullptr, [&] { totals = rt::cull_and_tally(mesh, camera, lod, tallies); });
+    const PassTimes p = run_passes(mesh, tallies, displace, reps);
+    const double out = double(p.indices / 3);
+    const double bytes = double(pool_bytes(p.vertices, p.indices));
+    std::map<std::uint32_t, std::size_t> per_lod;
+    for (const auto& t : tallies) per_lod[t.lod] += 1;
+    nlohmann::json lods = nlohmann::json::object();
+    for (const auto& [l, n] : per_lod) lods[std::to_string(l)] = n;
+    rows.push_back({{"suite", "tessellate"},
+                    {"scenario", "view_" + std::to_string(int(target / 1000)) + "k"},
+                    {"variant", "probeforge_displaced"},
+                    {"base_triangles", base},
+                    {"target_edge_pixels", lod.target_edge_pixels},
+                    {"output_triangles", p.indices / 3},
+                    {"per_lod", lods},
+                    {"seconds", tally_seconds + p.total()},
+                    {"cull_and_tally_seconds", tally_seconds},
+                    {"allocate_seconds", p.allocate},
+                    {"setup_work_seconds", p.setup},
+                    {"tessellate_seconds", p.tessellate},
+                    {"morph_seconds", p.morph},
+                    {"output_triangles_per_s", out / (tally_seconds + p.total())},
+                    {"pool_bytes", bytes},
+                    {"pool_mib", bytes / double(1 << 20)},
+                    {"talk_pool_mib_for_1.3M", kTalkPoolMiB},
+                    {"write_bytes_per_s", bytes / (p.tessellate + p.morph)},
+                    {"fraction_of_memset_bandwidth", bytes / (p.tessellate + p.morph) / bandwidth}});
+  }
+  return rows;
+}
+
+}  // namespace probeforge::bake
