@@ -5,6 +5,7 @@ add_library(probeforge_runtime STATIC
   src/c_api.cpp
   src/cone_visibility.cpp
   src/depth_map_shadow.cpp
+  src/displaced_surface_query.cpp
   src/environment_sky.cpp
   src/irradiance_sampler.cpp
   src/octahedral_projection.cpp

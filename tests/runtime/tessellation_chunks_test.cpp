@@ -2,6 +2,7 @@
 // chunk border 10 km out is gathered, tessellated from a camera above the border, morphed and
 // displaced, and comes out watertight; the material displacement follows FORMAT.md.
 #include "probeforge/runtime/tessellation_chunks.h"
+#include "probeforge/runtime/displaced_surface_query.h"
 
 #include <gtest/gtest.h>
 
@@ -307,4 +308,50 @@ TEST(TessellationChunks, PerspectiveCameraPlanesKeepWhatIsInFrontAndCullWhatIsBe
   for (const auto& p : down.frustum)
     for (double x : p) EXPECT_TRUE(std::isfinite(x));
   EXPECT_GT(down.frustum[4][1] * 0 + down.frustum[4][3] + down.frustum[4][1] * 0.0, -100);  // near plane finite
+}
+
+// The collision query on a sine-displaced floor: the point is the displaced surface's, the
+// normal the analytic one of y = A sin(kx) sin(kz); locked vertices keep the base surface;
+// nonsense in gives ok = false, rounding just outside the triangle is clamped.
+TEST(TessellationChunks, DisplacedSurfaceQueryGivesThePointAndTheAnalyticNormal) {
+  TessellationBaseMesh m;
+  m.positions = {{0, 0, 0}, {0, 0, 1}, {1, 0, 0}, {1, 0, 1}};
+  m.normals.assign(4, {0, 1, 0});
+  m.uvs.assign(4, {0, 0});
+  m.weights.assign(4, {1});
+  m.indices = {0, 1, 2, 2, 1, 3};  // counter-clockwise seen from +Y
+  m.triangle_material = {0, 0};
+  m.triangle_flags = {0, 0};
+  formats::TessMaterial sine{};
+  sine.kind = formats::kTessSine;
+  sine.amplitude_m = 0.05f;
+  sine.wavelength_m = 0.75f;
+  sine.min_displacement_m = -0.05f;
+  sine.max_displacement_m = 0.05f;
+  m.materials = {sine};
+  const double k = 6.283185307179586 / 0.75, a = 0.05;
+  for (std::uint32_t t = 0; t < 2; ++t)
+    for (float u = 0.05f; u < 0.95f; u += 0.11f)
+      for (float v = 0.05f; u + v < 0.95f; v += 0.13f) {
+        const DisplacedSurfacePoint q = displaced_surface_point(m, t, u, v);
+        ASSERT_TRUE(q.ok);
+        const double x = q.position[0], z = q.position[2];
+        EXPECT_NEAR(q.position[1], a * std::sin(k * x) * std::sin(k * z), 1e-6);
+        const double gx = a * k * std::cos(k * x) * std::sin(k * z), gz = a * k * std::sin(k * x) * std::cos(k * z);
+        const double l = std::sqrt(gx * gx + 1 + gz * gz);
+        EXPECT_NEAR(q.normal[0], -gx / l, 2e-3) << x << " " << z;
+        EXPECT_NEAR(q.normal[1], 1 / l, 2e-3);
+        EXPECT_NEAR(q.normal[2], -gz / l, 2e-3);
+      }
+  // Just outside (a ray's rounding): clamped onto the edge, still a point of the surface.
+  const DisplacedSurfacePoint edge = displaced_surface_point(m, 0, -1e-6f, 0.5f);
+  EXPECT_TRUE(edge.ok);
+  EXPECT_TRUE(std::isfinite(edge.normal[0]) && std::isfinite(edge.normal[1]) && std::isfinite(edge.normal[2]));
+  EXPECT_FALSE(displaced_surface_point(m, 2, 0.3f, 0.3f).ok);
+  EXPECT_FALSE(displaced_surface_point(m, 0, std::nanf(""), 0.3f).ok);
+  // Locked everywhere: the base plane and its normal.
+  m.weights.assign(4, {0});
+  const DisplacedSurfacePoint flat = displaced_surface_point(m, 1, 0.2f, 0.3f);
+  EXPECT_EQ(flat.position[1], 0.0f);
+  EXPECT_NEAR(flat.normal[1], 1.0f, 1e-6);
 }
