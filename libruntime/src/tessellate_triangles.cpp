@@ -149,8 +149,58 @@ CornerBlend corner_blend(const TessellationMesh& mesh, std::uint32_t triangle, f
   return b;
 }
 
+namespace {
+
+using D3 = std::array<double, 3>;
+
+D3 to_d(const std::array<float, 3>& a) { return {a[0], a[1], a[2]}; }
+
+// The PN edge control point next to `a` on the edge a -> b: (2a + b - ((b - a) . na) na) / 3.
+D3 pn_edge_point(const D3& a, const D3& na, const D3& b) {
+  const double w = (b[0] - a[0]) * na[0] + (b[1] - a[1]) * na[1] + (b[2] - a[2]) * na[2];
+  return {(2 * a[0] + b[0] - w * na[0]) / 3, (2 * a[1] + b[1] - w * na[1]) / 3, (2 * a[2] + b[2] - w * na[2]) / 3};
+}
+
+std::array<float, 3> pn_position(const TessellationMesh& mesh, const CornerBlend& b) {
+  if (b.count == 1) return mesh.positions[b.vertex[0]];
+  if (b.count == 2) {
+    // The edge's cubic from its start (vertex[0]) by t = weight[1].
+    const D3 p0 = to_d(mesh.positions[b.vertex[0]]), p1 = to_d(mesh.positions[b.vertex[1]]);
+    const D3 c0 = pn_edge_point(p0, to_d(mesh.normals[b.vertex[0]]), p1);
+    const D3 c1 = pn_edge_point(p1, to_d(mesh.normals[b.vertex[1]]), p0);
+    const double t = b.weight[1], s = 1 - t;
+    std::array<float, 3> out{};
+    for (int c = 0; c < 3; ++c)
+      out[std::size_t(c)] = float(s * s * s * p0[std::size_t(c)] + 3 * s * s * t * c0[std::size_t(c)] +
+                                  3 * s * t * t * c1[std::size_t(c)] + t * t * t * p1[std::size_t(c)]);
+    return out;
+  }
+  // Inside: b300 = P0, b030 = P1, b003 = P2 with weights (w0, w1, w2).
+  const D3 p[3] = {to_d(mesh.positions[b.vertex[0]]), to_d(mesh.positions[b.vertex[1]]), to_d(mesh.positions[b.vertex[2]])};
+  const D3 n[3] = {to_d(mesh.normals[b.vertex[0]]), to_d(mesh.normals[b.vertex[1]]), to_d(mesh.normals[b.vertex[2]])};
+  const D3 b210 = pn_edge_point(p[0], n[0], p[1]), b120 = pn_edge_point(p[1], n[1], p[0]);
+  const D3 b021 = pn_edge_point(p[1], n[1], p[2]), b012 = pn_edge_point(p[2], n[2], p[1]);
+  const D3 b102 = pn_edge_point(p[2], n[2], p[0]), b201 = pn_edge_point(p[0], n[0], p[2]);
+  const double w0 = b.weight[0], w1 = b.weight[1], w2 = b.weight[2];
+  std::array<float, 3> out{};
+  for (std::size_t c = 0; c < 3; ++c) {
+    const double e = (b210[c] + b120[c] + b021[c] + b012[c] + b102[c] + b201[c]) / 6;
+    const double centre = (p[0][c] + p[1][c] + p[2][c]) / 3;
+    const double b111 = e + (e - centre) / 2;
+    out[c] = float(w0 * w0 * w0 * p[0][c] + w1 * w1 * w1 * p[1][c] + w2 * w2 * w2 * p[2][c] +
+                   3 * w0 * w0 * w1 * b210[c] + 3 * w0 * w1 * w1 * b120[c] + 3 * w1 * w1 * w2 * b021[c] +
+                   3 * w1 * w2 * w2 * b012[c] + 3 * w0 * w2 * w2 * b102[c] + 3 * w0 * w0 * w2 * b201[c] +
+                   6 * w0 * w1 * w2 * b111);
+  }
+  return out;
+}
+
+}  // namespace
+
 std::array<float, 3> base_position(const TessellationMesh& mesh, std::uint32_t triangle, float u, float v) {
-  return blend_values(corner_blend(mesh, triangle, u, v), mesh.positions);
+  const CornerBlend b = corner_blend(mesh, triangle, u, v);
+  if (mesh.pn_triangles && mesh.normals && b.count > 0) return pn_position(mesh, b);
+  return blend_values(b, mesh.positions);
 }
 
 std::array<float, 3> subd_position(const TessellationMesh& mesh, const formats::SubdVertex& s) {

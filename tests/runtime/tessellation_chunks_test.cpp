@@ -355,3 +355,72 @@ TEST(TessellationChunks, DisplacedSurfaceQueryGivesThePointAndTheAnalyticNormal)
   EXPECT_EQ(flat.position[1], 0.0f);
   EXPECT_NEAR(flat.normal[1], 1.0f, 1e-6);
 }
+
+// PN triangles: flat where the normals are the face's, closer to the sphere than the flat
+// mesh on an octahedron with radial normals, and still crack-free under tessellation and
+// morphing (every edge of the closed octahedron gets the same points from both sides).
+TEST(TessellationChunks, PnTrianglesAreFlatOnFlatMeshesRoundOnSpheresAndCrackFree) {
+  TessellationBaseMesh flat;
+  flat.positions = {{0, 0, 0}, {0, 0, 1}, {1, 0, 0}};
+  flat.normals.assign(3, {0, 1, 0});
+  flat.indices = {0, 1, 2};
+  flat.pn_triangles = true;
+  TessellationMesh linear = flat.view();
+  linear.pn_triangles = false;
+  for (float u = 0.1f; u < 0.9f; u += 0.1f)
+    for (float v = 0.05f; u + v < 0.95f; v += 0.1f) {
+      const Point a = base_position(flat.view(), 0, u, v), b = base_position(linear, 0, u, v);
+      for (int c = 0; c < 3; ++c) EXPECT_NEAR(a[std::size_t(c)], b[std::size_t(c)], 1e-6);
+    }
+
+  TessellationBaseMesh octa;
+  octa.positions = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+  octa.normals = octa.positions;  // radial, unit
+  octa.uvs.assign(6, {0, 0});
+  octa.weights.assign(6, {0});  // no displacement: the base surface alone
+  octa.indices = {0, 2, 4, 2, 1, 4, 1, 3, 4, 3, 0, 4, 2, 0, 5, 1, 2, 5, 3, 1, 5, 0, 3, 5};  // outward
+  octa.triangle_material.assign(8, 0);
+  octa.triangle_flags.assign(8, 0);
+  formats::TessMaterial none{};
+  none.kind = formats::kTessSine;
+  none.wavelength_m = 1;
+  octa.materials = {none};
+  octa.pn_triangles = true;
+  TessellationMesh plain = octa.view();
+  plain.pn_triangles = false;
+  double pn_error = 0, flat_error = 0;
+  int samples = 0;
+  for (std::uint32_t t = 0; t < 8; ++t)
+    for (float u = 0.1f; u < 0.9f; u += 0.1f)
+      for (float v = 0.1f; u + v < 0.9f; v += 0.1f) {
+        auto radius = [](const Point& p) { return std::sqrt(double(p[0]) * p[0] + double(p[1]) * p[1] + double(p[2]) * p[2]); };
+        pn_error += std::fabs(radius(base_position(octa.view(), t, u, v)) - 1);
+        flat_error += std::fabs(radius(base_position(plain, t, u, v)) - 1);
+        ++samples;
+      }
+  EXPECT_LT(pn_error, 0.5 * flat_error) << pn_error / samples << " vs " << flat_error / samples;
+
+  const TessellationCamera camera = perspective_camera({0.3, 0.4, 3}, {0, 0, -1}, 90, 1, 1080);
+  LodSettings lod;
+  lod.max_displacement_m = 0;
+  std::vector<TriangleTally> tallies;
+  TallyTotals totals;
+  const std::vector<formats::SubdVertex> vertices = run_passes(octa, camera, lod, tallies, totals);
+  ASSERT_GT(totals.visible, 2u);
+  std::size_t shared = 0;
+  for (const auto& [edge, sides] : points_on_base_edges(octa, vertices))
+    if (sides.size() == 2) {
+      ++shared;
+      EXPECT_EQ(sides.begin()->second, std::next(sides.begin())->second) << "a crack on " << edge.first << "-" << edge.second;
+    }
+  EXPECT_GT(shared, 2u);
+  // The tessellated points do lie on the PN surface, off the flat one.
+  float most_off_flat = 0, largest_radius = 0;
+  for (const formats::SubdVertex& sv : vertices) {
+    const Point p = subd_position(octa.view(), sv);
+    most_off_flat = std::max(most_off_flat, std::fabs(p[0]) + std::fabs(p[1]) + std::fabs(p[2]));  // 1 on the faces
+    largest_radius = std::max(largest_radius, std::sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]));
+  }
+  EXPECT_GT(most_off_flat, 1.15f);
+  EXPECT_LT(largest_radius, 1.05f);
+}

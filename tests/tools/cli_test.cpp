@@ -487,6 +487,8 @@ TEST(Cli, TessellateRunsThePassesAndReportsWhatDidNotFit) {
   CliRun r = probeforge_cli("--json tessellate " + in + " --camera 2 1.5 2 --obj " + (dir / "out.obj").string(), false);
   ASSERT_EQ(r.exit_code, 0) << r.out;
   nlohmann::json j = nlohmann::json::parse(r.out);
+  const nlohmann::json j0 = j;
+  EXPECT_FALSE(j0["pn_triangles"].get<bool>());
   EXPECT_EQ(j["triangles"], 32);
   EXPECT_EQ(j["visible"], 32);
   EXPECT_EQ(j["dropped"], 0);
@@ -507,6 +509,11 @@ TEST(Cli, TessellateRunsThePassesAndReportsWhatDidNotFit) {
   EXPECT_GT(j["dropped"].get<int>(), 0);
   EXPECT_LE(j["vertices_used"].get<int>(), 200);
   EXPECT_EQ(probeforge_cli("tessellate " + (dir / "none.obj").string()).exit_code, 1);
+  // PN triangles on a flat floor (its normals are the face's) change nothing but the flag.
+  const nlohmann::json pn =
+      nlohmann::json::parse(probeforge_cli("--json tessellate " + in + " --camera 2 1.5 2 --pn", false).out);
+  EXPECT_TRUE(pn["pn_triangles"].get<bool>());
+  EXPECT_EQ(pn["output_triangles"], j0["output_triangles"]);
 }
 
 TEST(Cli, InspectImageWritesPicturesAPersonCanOpen) {

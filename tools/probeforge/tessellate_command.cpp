@@ -25,6 +25,7 @@ struct TessellateArgs {
   float target_pixels = 8;
   std::uint32_t pool_vertices = 1u << 20, pool_indices = 3u << 20;
   std::string obj;
+  bool pn = false;
 };
 
 using Clock = std::chrono::steady_clock;
@@ -65,6 +66,7 @@ Input load_mesh(const std::string& path) {
   const bake::Scene scene = bake::import_scene_file(path);
   Input in;
   for (const auto& p : scene.positions) in.base.positions.push_back({float(p[0]), float(p[1]), float(p[2])});
+  for (const auto& n : scene.normals) in.base.normals.push_back({n[0], n[1], n[2]});
   for (const auto& t : scene.triangles) in.base.indices.insert(in.base.indices.end(), t.begin(), t.end());
   return in;
 }
@@ -94,6 +96,7 @@ Runner add_tessellate_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_option("--pool-vertices", args->pool_vertices, "Vertex pool size (SubD vertices)");
   cmd->add_option("--pool-indices", args->pool_indices, "Index pool size");
   cmd->add_option("--obj", args->obj, "Write the tessellated surface here (OBJ)");
+  cmd->add_flag("--pn", args->pn, "Smooth the base surface with PN triangles (from its vertex normals) first");
   return [args, &global]() {
     for (double c : args->camera)
       if (!std::isfinite(c)) throw bake::Error("--camera must be finite");
@@ -103,7 +106,8 @@ Runner add_tessellate_command(CLI::App& app, const GlobalOptions& global) {
     if (folder)
       for (int a = 0; a < 3; ++a) frame[std::size_t(a)] = std::int32_t(std::floor(args->camera[std::size_t(a)] / 64.0));
     auto t = Clock::now();
-    const Input in = folder ? load_folder(args->input, frame) : load_mesh(args->input);
+    Input in = folder ? load_folder(args->input, frame) : load_mesh(args->input);
+    in.base.pn_triangles = args->pn;
     const double load_seconds = seconds_since(t);
     const runtime::TessellationBaseMesh& base = in.base;
     const runtime::TessellationMesh mesh = base.view();
@@ -161,6 +165,7 @@ Runner add_tessellate_command(CLI::App& app, const GlobalOptions& global) {
                                    {"triangles", triangle_count},
                                    {"sliver_flagged_triangles", flagged},
                                    {"displaced_materials", base.materials.size()},
+                                   {"pn_triangles", base.pn_triangles},
                                    {"visible", totals.visible},
                                    {"culled_frustum", totals.culled_frustum},
                                    {"culled_backface", totals.culled_backface},

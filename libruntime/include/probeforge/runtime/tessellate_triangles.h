@@ -92,7 +92,10 @@ void tessellate(const TessellationMesh& mesh, const std::vector<TriangleTally>& 
 std::array<float, 3> subd_position(const TessellationMesh& mesh, const formats::SubdVertex& vertex);
 
 // The undisplaced point of base triangle `triangle` at weights (u, v, 1 - u - v), by the same
-// corner / edge / interior rules as subd_position; {0, 0, 0} for a bad triangle.
+// corner / edge / interior rules as subd_position; {0, 0, 0} for a bad triangle. With
+// mesh.pn_triangles (and normals), the PN triangle's point: on an edge, the edge's cubic,
+// which depends only on its two ends and their normals, evaluated from the edge's start, so
+// both triangles of an edge give the same bits; inside, the full cubic patch.
 std::array<float, 3> base_position(const TessellationMesh& mesh, std::uint32_t triangle, float u, float v);
 
 // Encodes a SubD vertex at (u, v) of `triangle`, displaced by `displace` at its undisplaced

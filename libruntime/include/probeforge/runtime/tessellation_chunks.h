@@ -30,12 +30,14 @@ struct TessellationBaseMesh {
   std::vector<std::uint8_t> capped_edges;        // 3 per triangle: the edge touches a flagged one
   std::vector<formats::TessMaterial> materials;  // first_height indexes `heights`
   std::vector<std::uint16_t> heights;
+  bool pn_triangles = false;         // smooth the base surface (TessellationMesh::pn_triangles)
   std::size_t chunks = 0;            // chunks that contributed triangles
   std::size_t merged_vertices = 0;   // chunk vertices that merged into another's
 
   TessellationMesh view() const {
     return {positions.data(), positions.size(), indices.data(), indices.size() / 3,
-            capped_edges.size() == indices.size() ? capped_edges.data() : nullptr};
+            capped_edges.size() == indices.size() ? capped_edges.data() : nullptr,
+            normals.size() == positions.size() ? normals.data() : nullptr, pn_triangles};
   }
 };
 

@@ -36,6 +36,11 @@ struct TessellationMesh {
   // edge. It must be the same for both triangles of an edge (tessellation_chunks.h keys it
   // by the edge's end positions).
   const std::uint8_t* capped_edges = nullptr;
+  // Optional PN-triangle smoothing of the base surface (Vlachos et al. 2001; the talk used it
+  // "sometimes"): with per-vertex unit normals, base_position() evaluates the cubic Bezier
+  // triangle instead of the flat one (tessellate_triangles.h says how edges stay shared).
+  const std::array<float, 3>* normals = nullptr;
+  bool pn_triangles = false;
 };
 
 struct TessellationCamera {
