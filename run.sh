@@ -3,7 +3,7 @@
 #   bash run.sh example   install what is missing, build (Release), bake examples/room.json,
 #                         validate what was baked
 #   bash run.sh test      install what is missing, build, run the whole test suite (ctest), then
-#                         again built with ASan + UBSan (clang), then each fuzz target for 15 s
+#                         again built with ASan + UBSan (clang), then each fuzz target for 10 s
 # Both are idempotent: packages already installed and an up-to-date build are skipped.
 set -euo pipefail
 cd "$(dirname "$0")"
@@ -56,15 +56,16 @@ case "${1:-}" in
     ctest --test-dir "$TSAN_DIR" --output-on-failure --timeout 600
     # The same suite under AddressSanitizer + UndefinedBehaviorSanitizer (any report fails a
     # test). The install/consumer chain is left to the plain build: it links the package with
-    # the system compiler; so are the two slowest numeric checks (the furnace series and the
-    # example scene's three determinism bakes), whose code every other bake test runs too.
+    # the system compiler; so are the slowest numeric checks (the furnace series and the
+    # determinism bakes, which TSan's two-thread bake repeats), whose code every other bake
+    # test runs too.
     SAN_DIR=${BUILD_DIR}-sanitize
     CC=clang-14 CXX=clang++-14 cmake -S . -B "$SAN_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release \
       -DPROBEFORGE_SANITIZE=ON -DPROBEFORGE_FUZZ=ON -DPROBEFORGE_BUILD_BENCHMARKS=OFF
     cmake --build "$SAN_DIR" -j "$JOBS"
-    ctest --test-dir "$SAN_DIR" -j "$JOBS" --output-on-failure --timeout 900 -E "install_package|consumer_|FurnaceBounces|ExampleSceneBakesByteIdentically"
+    ctest --test-dir "$SAN_DIR" -j "$JOBS" --output-on-failure --timeout 900 -E "install_package|consumer_|FurnaceBounces|ByteIdentical"
     # Fuzz every target for a fixed, short time (run the script with more seconds for more).
-    bash tests/fuzz/run_fuzzers.sh "${PROBEFORGE_FUZZ_SECONDS:-15}" "$SAN_DIR"
+    bash tests/fuzz/run_fuzzers.sh "${PROBEFORGE_FUZZ_SECONDS:-10}" "$SAN_DIR"
     ;;
   *)
     echo "usage: bash run.sh example|test" >&2

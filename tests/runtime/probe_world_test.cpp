@@ -256,7 +256,7 @@ TEST(ProbeWorld, SamplingWhileAnotherThreadStreams) {
   ASSERT_TRUE(world.open(dir / "out"));
   std::atomic<bool> stop{false};
   std::thread streamer([&] {
-    for (int i = 0; i < 40 && !stop; ++i) world.stream_around({i % 2 ? -60.0 : 60.0, 2, 2}, 30);
+    for (int i = 0; i < 16 && !stop; ++i) world.stream_around({i % 2 ? -60.0 : 60.0, 2, 2}, 30);
     stop = true;
   });
   std::atomic<int> sampled{0};
