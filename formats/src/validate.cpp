@@ -100,6 +100,13 @@ void validate_tessellation(const ChunkView& chunk, const std::string& file, Vali
     }
   }
   {
+    SectionProblems p{report, file, "TESS_TRIANGLES"};
+    for (std::size_t i = 0; i < chunk.tess_triangles.size(); ++i) {
+      const float w = chunk.tess_triangles[i].waste_factor;
+      if (!std::isfinite(w) || !(w == 0 || w >= 0.999f)) p.add("triangle " + std::to_string(i), "waste factor is not 0 or at least 1");
+    }
+  }
+  {
     SectionProblems p{report, file, "TESS_VERTICES"};
     for (std::size_t i = 0; i < chunk.tess_vertices.size(); ++i) {
       const TessVertex& v = chunk.tess_vertices[i];

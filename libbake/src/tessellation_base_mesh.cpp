@@ -154,7 +154,9 @@ std::map<ChunkCoord, TessellationChunk> build_tessellation_chunks(const Scene& s
       out_tri.vertex[k] = it->second;
     }
     out_tri.material = mat_it->second;
-    switch (triangle_quality(a, b, c, thresholds).cls) {
+    const TriangleQuality quality = triangle_quality(a, b, c, thresholds);
+    out_tri.waste_factor = std::isfinite(quality.waste_factor) ? float(quality.waste_factor) : 0.0f;
+    switch (quality.cls) {
       case SliverClass::needle: out_tri.flags = formats::kTessNeedle, stats.needles += 1; break;
       case SliverClass::cap: out_tri.flags = formats::kTessCap, stats.caps += 1; break;
       case SliverClass::degenerate: out_tri.flags = formats::kTessDegenerate, stats.degenerate += 1; break;

@@ -229,6 +229,8 @@ TEST(TessellationBaseMesh, SliversAreFlaggedAndOutsideTrianglesCounted) {
   const auto& t = chunks.begin()->second.triangles;
   ASSERT_EQ(t.size(), 4u);
   EXPECT_EQ(t[0].flags, 0);
+  EXPECT_NEAR(t[0].waste_factor, std::sqrt(3.0) * 2 / (4 * 0.5), 1e-5);  // right isosceles: Lmax^2 = 2, area 1/2
+  EXPECT_EQ(t[3].waste_factor, 0.0f);                                  // degenerate
   EXPECT_EQ(t[1].flags, formats::kTessNeedle);
   EXPECT_EQ(t[2].flags, formats::kTessCap);
   EXPECT_EQ(t[3].flags, formats::kTessDegenerate);

@@ -100,8 +100,8 @@ inline formats::ChunkData sample_chunk_with_tessellation() {
     for (std::uint32_t i = 0; i < 2; ++i) {
       const std::uint32_t a = j * 3 + i, b = a + 1, d = a + 3, e = d + 1;
       const std::uint16_t material = std::uint16_t(i);
-      c.tess_triangles.push_back({{a, d, b}, material, 0});
-      c.tess_triangles.push_back({{b, d, e}, material, formats::kTessNeedle});
+      c.tess_triangles.push_back({{a, d, b}, material, 0, 1.732f});
+      c.tess_triangles.push_back({{b, d, e}, material, formats::kTessNeedle, 1.732f});
     }
   return c;
 }

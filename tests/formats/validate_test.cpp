@@ -83,6 +83,9 @@ TEST(Validate, TessellationValuesAreChecked) {
   c.tess_materials[0].scale_m = std::numeric_limits<float>::infinity();
   EXPECT_TRUE(mentions(validate(c), "TESS_MATERIALS", "NaN or Inf"));
   c = sample_chunk_with_tessellation();
+  c.tess_triangles[6].waste_factor = 0.5f;  // no triangle wastes less than an equilateral one
+  EXPECT_TRUE(mentions(validate(c), "TESS_TRIANGLES", "triangle 6"));
+  c = sample_chunk_with_tessellation();
   c.channel_mask &= ~kChannelDisplacement;
   EXPECT_TRUE(mentions(validate(c), "header", "without the displacement channel bit"));
   c = sample_chunk();

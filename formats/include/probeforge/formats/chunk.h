@@ -196,8 +196,9 @@ struct TessTriangle {
   std::uint32_t vertex[3];  // TESS_VERTICES indices
   std::uint16_t material;   // TESS_MATERIALS index
   std::uint16_t flags;      // kTessNeedle, kTessCap, kTessDegenerate (the sliver classes)
+  float waste_factor;       // sqrt(3) Lmax^2 / (4 area), 1 equilateral (sliver_metrics.h); 0 degenerate
 };
-static_assert(sizeof(TessTriangle) == 16);
+static_assert(sizeof(TessTriangle) == 20);
 inline constexpr std::uint16_t kTessNeedle = 1u << 0;
 inline constexpr std::uint16_t kTessCap = 1u << 1;
 inline constexpr std::uint16_t kTessDegenerate = 1u << 2;
