@@ -144,6 +144,26 @@ std::array<float, 3> material_displacement(const TessellationBaseMesh& mesh, std
   return {float(unit[0] * height), float(unit[1] * height), float(unit[2] * height)};
 }
 
+std::vector<std::array<float, 3>> forced_min_displacement_positions(const TessellationBaseMesh& mesh) {
+  std::vector<float> least(mesh.positions.size(), 0.0f);
+  for (std::size_t t = 0; t < mesh.triangle_material.size() && 3 * t + 2 < mesh.indices.size(); ++t) {
+    if (mesh.triangle_material[t] >= mesh.materials.size()) continue;
+    const float m = mesh.materials[mesh.triangle_material[t]].min_displacement_m;
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t v = mesh.indices[3 * t + std::size_t(k)];
+      if (v < least.size()) least[v] = std::min(least[v], m);
+    }
+  }
+  std::vector<std::array<float, 3>> out = mesh.positions;
+  for (std::size_t v = 0; v < out.size(); ++v) {
+    const float w = v < mesh.weights.size() ? std::clamp(mesh.weights[v][0], 0.0f, 1.0f) : 1.0f;
+    const float d = least[v] * w;
+    if (d == 0.0f || v >= mesh.normals.size()) continue;
+    for (int a = 0; a < 3; ++a) out[v][std::size_t(a)] += d * mesh.normals[v][std::size_t(a)];
+  }
+  return out;
+}
+
 float max_material_displacement(const TessellationBaseMesh& mesh) {
   float most = 0;
   for (const formats::TessMaterial& m : mesh.materials)

@@ -39,29 +39,45 @@ void morph(const TessellationMesh& mesh, const std::vector<TriangleTally>& talli
     // below give, bit for bit (test: MorphAtAWholeLodLeavesTheGridAsTessellated).
     const float whole = float(tally.lod);
     if (tally.edge_lods[0] == whole && tally.edge_lods[1] == whole && tally.edge_lods[2] == whole) continue;
+    // Weights (of base corners 0, 1, 2) of grid point (x, y) on the triangle's boundary, by
+    // the edge rule; false inside.
+    auto boundary_weights = [&](std::uint32_t x, std::uint32_t y, float w[3]) {
+      int edge = -1;
+      std::uint32_t step = 0;  // steps from the edge's first corner
+      if (y == 0) edge = 0, step = x;            // corner 0 -> corner 1
+      else if (x + y == n) edge = 1, step = y;   // corner 1 -> corner 2
+      else if (x == 0) edge = 2, step = n - y;   // corner 2 -> corner 0
+      if (edge < 0) return false;
+      const int ca = edge, cb = (edge + 1) % 3;
+      const bool forward = edge_starts_at(mesh, id[ca], id[cb]);  // counted from the edge's start
+      const double s = morph_edge(forward ? step : n - step, tally.lod, tally.edge_lods[std::size_t(edge)]);
+      const int low = forward ? ca : cb, high = forward ? cb : ca;
+      w[low] = float(1.0 - s);
+      w[high] = float(s);
+      w[3 - ca - cb] = 0.0f;
+      return true;
+    };
     for (std::uint32_t y = 0; y <= n; ++y)
       for (std::uint32_t x = 0; x + y <= n; ++x) {
         // Corners of the grid: (0, 0) is base corner 0, (N, 0) corner 1, (0, N) corner 2.
         const bool corner = (x == 0 && y == 0) || (x == n && y == 0) || (x == 0 && y == n);
         if (corner) continue;
         float w[3];  // weights of base corners 0, 1, 2
-        int edge = -1;
-        std::uint32_t step = 0;  // steps from the edge's first corner
-        if (y == 0) edge = 0, step = x;            // corner 0 -> corner 1
-        else if (x + y == n) edge = 1, step = y;   // corner 1 -> corner 2
-        else if (x == 0) edge = 2, step = n - y;   // corner 2 -> corner 0
-        if (edge >= 0) {
-          const int ca = edge, cb = (edge + 1) % 3;
-          const bool forward = edge_starts_at(mesh, id[ca], id[cb]);  // counted from the edge's start
-          const double s = morph_edge(forward ? step : n - step, tally.lod, tally.edge_lods[std::size_t(edge)]);
-          const int low = forward ? ca : cb, high = forward ? cb : ca;
-          w[low] = float(1.0 - s);
-          w[high] = float(s);
-          w[3 - ca - cb] = 0.0f;
-        } else {
-          const std::array<double, 2> c = morph_interior(x, y, m);
-          w[1] = float(c[0] / n);
-          w[2] = float(c[1] / n);
+        if (!boundary_weights(x, y, w)) {
+          // Inside: from the grid point toward where LOD - 1 draws its target. A target on
+          // the boundary is where that LOD's edge rule puts it (the edge's own LOD may be
+          // lower than the triangle's), so at full morph the grid is exactly the coarser
+          // triangle as drawn, edges included: no pop when the LOD drops.
+          const std::array<double, 2> full = morph_interior(x, y, 1.0);
+          const std::uint32_t tx = std::uint32_t(full[0]), ty = std::uint32_t(full[1]);
+          float target[3];
+          if (!boundary_weights(tx, ty, target)) {
+            target[1] = float(double(tx) / n);
+            target[2] = float(double(ty) / n);
+            target[0] = 1.0f - target[1] - target[2];
+          }
+          w[1] = float((1 - m) * double(x) / n + m * double(target[1]));
+          w[2] = float((1 - m) * double(y) / n + m * double(target[2]));
           w[0] = 1.0f - w[1] - w[2];
         }
         // A vertex the rules leave on its grid point (same stored barycentrics) is already

@@ -217,11 +217,11 @@ TEST(TessellationChunks, FlaggedSliversAreCappedAndStayCrackFree) {
   c.tess_vertices.push_back(apex);  // vertex 10
   for (std::uint32_t i = 0; i < 4; ++i) {
     const std::uint32_t a = 2 * i, b = a + 2, d = a + 1, e = b + 1;  // (i, 0), (i + 1, 0), (i, 1), (i + 1, 1)
-    c.tess_triangles.push_back({{a, d, b}, 0, 0});
-    c.tess_triangles.push_back({{b, d, e}, 0, 0});
+    c.tess_triangles.push_back({{a, d, b}, 0, 0, 2});
+    c.tess_triangles.push_back({{b, d, e}, 0, 0, 2});
   }
   // The needle: (1, 1), the apex, (2, 1); it shares the strip's edge (1, 1)-(2, 1).
-  c.tess_triangles.push_back({{3, 10, 5}, 0, formats::kTessNeedle});
+  c.tess_triangles.push_back({{3, 10, 5}, 0, formats::kTessNeedle, 900});
   const std::vector<std::byte> file = formats::encode_chunk(c);
   formats::ChunkView view;
   ASSERT_TRUE(formats::read_chunk(file, {true}, view)) << formats::read_chunk(file, {true}, view).message;
@@ -247,9 +247,11 @@ TEST(TessellationChunks, FlaggedSliversAreCappedAndStayCrackFree) {
   EXPECT_LE(capped_tallies[8].lod, lod.sliver_max_lod);
   EXPECT_GT(capped_totals.sliver_capped, 0u);
   EXPECT_LT(with_cap.size(), without.size());
-  for (const auto& [edge, sides] : points_on_base_edges(base, with_cap))
-    if (sides.size() == 2)
+  for (const auto& [edge, sides] : points_on_base_edges(base, with_cap)) {
+    if (sides.size() == 2) {
       EXPECT_EQ(sides.begin()->second, std::next(sides.begin())->second) << "a crack on " << edge.first << "-" << edge.second;
+    }
+  }
 }
 
 TEST(TessellationChunks, HeightMapsSampleTexelCentresExactlyAndRepeat) {
@@ -423,4 +425,28 @@ TEST(TessellationChunks, PnTrianglesAreFlatOnFlatMeshesRoundOnSpheresAndCrackFre
   }
   EXPECT_GT(most_off_flat, 1.15f);
   EXPECT_LT(largest_radius, 1.05f);
+}
+
+// Shadow passes draw the base mesh at its least displacement, like the bake's probes see it.
+TEST(TessellationChunks, ForcedMinDisplacementPositionsForShadowPasses) {
+  TessellationBaseMesh m;
+  m.positions = {{0, 1, 0}, {1, 1, 0}, {0, 1, 1}};
+  m.normals.assign(3, {0, 1, 0});
+  m.uvs.assign(3, {0, 0});
+  m.weights = {{1}, {0.5f}, {0}};
+  m.indices = {0, 2, 1};
+  m.triangle_material = {0};
+  formats::TessMaterial sine{};
+  sine.kind = formats::kTessSine;
+  sine.amplitude_m = 0.05f;
+  sine.wavelength_m = 1;
+  sine.min_displacement_m = -0.05f;
+  sine.max_displacement_m = 0.05f;
+  m.materials = {sine};
+  const std::vector<Point> forced = forced_min_displacement_positions(m);
+  ASSERT_EQ(forced.size(), 3u);
+  EXPECT_FLOAT_EQ(forced[0][1], 1 - 0.05f);
+  EXPECT_FLOAT_EQ(forced[1][1], 1 - 0.025f);
+  EXPECT_EQ(forced[2][1], 1.0f);  // locked
+  EXPECT_EQ(forced[0][0], 0.0f);
 }

@@ -93,7 +93,7 @@ Runner add_tessellate_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_option("--viewport", args->viewport_height, "Viewport height in pixels")->check(CLI::Range(1.0, 1e5));
   cmd->add_option("--target-pixels", args->target_pixels, "Tessellated edges about this long on screen")
       ->check(CLI::Range(0.5f, 1000.0f));
-  cmd->add_option("--pool-vertices", args->pool_vertices, "Vertex pool size (SubD vertices)");
+  cmd->add_option("--pool-vertices,--pool-verts", args->pool_vertices, "Vertex pool size (SubD vertices)");
   cmd->add_option("--pool-indices", args->pool_indices, "Index pool size");
   cmd->add_option("--obj", args->obj, "Write the tessellated surface here (OBJ)");
   cmd->add_flag("--pn", args->pn, "Smooth the base surface with PN triangles (from its vertex normals) first");

@@ -56,6 +56,12 @@ TessellationBaseMesh gather_tessellation_base_mesh(std::span<const formats::Chun
 std::array<float, 3> material_displacement(const TessellationBaseMesh& mesh, std::uint32_t triangle, float u,
                                            float v, const std::array<float, 3>& base_point);
 
+// The base vertices for shadow and GI passes that draw the untessellated mesh: each moved
+// along its normal by its material's least displacement times its weight (the talk's
+// "forced min displacement on base verts"; the bake captures probes against the same). A
+// vertex of triangles of several materials takes the least of them.
+std::vector<std::array<float, 3>> forced_min_displacement_positions(const TessellationBaseMesh& mesh);
+
 // The largest |displacement| any material of the mesh can give (for culling bounds).
 float max_material_displacement(const TessellationBaseMesh& mesh);
 

@@ -9,7 +9,10 @@
 //   x odd, y even -> (x - m, y);  x even, y odd -> (x, y - m);  both odd -> (x + m, y - m);
 //   both even: stays (it exists at L - 1). At m = 1 the fine triangles collapse onto exactly
 //   the coarse grid's triangles (test: AtFullMorphTheGridIsTheCoarserGrid); between, none
-//   flips.
+//   flips. A vertex whose target lies on the triangle's boundary slides toward where the edge
+//   rule below puts that point, not its grid position: an edge's own LOD can be lower than
+//   the triangle's, and at full morph the grid must be the coarser triangle as it is drawn,
+//   or the surface jumps when the LOD drops (by 7 mm on the continuity test's patch).
 // Edge vertex at step j of the edge's N steps, counted from the edge's start (the talk:
 // "choose morph direction using index order"; here the order is edge_starts_at's, by
 // position and then index, so copies of an edge's vertices at a UV seam or a chunk border
@@ -29,6 +32,14 @@
 #include "probeforge/runtime/tessellate_triangles.h"
 
 namespace probeforge::runtime {
+
+// Continuity, the point of morphing: moving the camera by 1 mm, across whole-LOD boundaries
+// too, moves the tessellated surface (every output vertex to the surface on the other side
+// of the step, both ways) by less than this: one step of the SubD vertex's 1/2048
+// barycentric rounding along the base triangle's longest edge, plus 0.1 mm of smooth motion.
+// (Measured: 0.19 mm on a patch of 0.5 m triangles, bound 0.45 mm. Test:
+// TessellationWatertight.MovingTheCameraOneMillimetreMovesTheSurfaceByLessThanTheBound.)
+inline double morph_surface_step_bound_m(double longest_base_edge_m) { return longest_base_edge_m / 2048 + 1e-4; }
 
 // Interior rule above, in grid units (exposed for tests).
 std::array<double, 2> morph_interior(std::uint32_t x, std::uint32_t y, double m);
