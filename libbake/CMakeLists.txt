@@ -11,6 +11,7 @@ add_library(probeforge_bake STATIC
   src/chunk_grid.cpp
   src/environment_import.cpp
   src/gltf_builder.cpp
+  src/gltf_export.cpp
   src/gltf_import.cpp
   src/kill_volumes.cpp
   src/mesh_import.cpp

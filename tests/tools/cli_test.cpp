@@ -15,13 +15,15 @@
 #include <ImfHeader.h>
 #include <ImfInputFile.h>
 
+#include <cmath>
 #include <cstring>
 
 #include "../formats/format_test_util.h"
 #include "../support/baked_files.h"
 #include "../support/temp_dir.h"
-#include "probeforge/runtime/baked_folder.h"
 #include "../support/test_scenes.h"
+#include "probeforge/bake/gltf_import.h"
+#include "probeforge/runtime/baked_folder.h"
 
 using probeforge::testing::TempDir;
 
@@ -465,10 +467,80 @@ TEST(Cli, SliversFixWritesTheFixedMeshInTheInputsFormat) {
   EXPECT_NE(r.out.find("the input's format (.off)"), std::string::npos) << r.out;
   EXPECT_FALSE(std::filesystem::exists(dir / "fixed.obj"));
   probeforge::bake::write_glb(probeforge::testing::box_scene(), dir / "scene.glb");
-  r = probeforge_cli("slivers " + (dir / "scene.glb").string() + " -o " + (dir / "fixed.glb").string());
+  r = probeforge_cli("slivers " + (dir / "scene.glb").string() + " -o " + (dir / "fixed.obj").string());
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_NE(r.out.find("not supported yet"), std::string::npos) << r.out;
-  EXPECT_FALSE(std::filesystem::exists(dir / "fixed.glb"));
+  EXPECT_NE(r.out.find("(.glb or .gltf)"), std::string::npos) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(dir / "fixed.obj"));
+}
+
+// glTF in, glTF out: the slivers are fixed in both instances of a mesh two nodes draw, and
+// the rest of the file (nodes, transforms, materials and their extras, COLOR_0) comes through.
+TEST(Cli, SliversFixAGltfKeepingNodesMaterialsAndAttributes) {
+  namespace bk = probeforge::bake;
+  TempDir dir;
+  bk::GltfDocument doc = bk::make_gltf_document();
+  // An 8 x 8 grid of 1 m quads with a vertex pulled 1 mm from its neighbour: a fan of needles.
+  std::vector<bk::Vec3f> p;
+  std::vector<std::uint32_t> idx;
+  std::vector<float> colors;
+  for (int j = 0; j < 8; ++j)
+    for (int i = 0; i < 8; ++i) {
+      p.push_back({float(i), 0, float(j)});
+      colors.insert(colors.end(), {j == 7 ? 0.25f : 1.0f, 0.5f, float(i) / 8});
+    }
+  p[3 * 8 + 3] = {3.999f, 0, 3};
+  for (std::uint32_t j = 0; j + 1 < 8; ++j)
+    for (std::uint32_t i = 0; i + 1 < 8; ++i) {
+      const std::uint32_t a = j * 8 + i, b = a + 1, c = a + 8, d = c + 1;
+      idx.insert(idx.end(), {a, c, b, b, c, d});
+    }
+  const int material = bk::add_material(doc, "stone", {0.3f, 0.4f, 0.5f, 1}, {{"water", false}, {"note", "kept"}});
+  const int mesh = bk::add_triangle_mesh(doc, "grid", p, idx, material);
+  bk::add_float_attribute(doc, mesh, "COLOR_0", colors, 3);
+  bk::add_node(doc, "first", mesh, {0, 0, 0});
+  bk::add_node(doc, "second", mesh, {100, 5, 0});
+  bk::add_node(doc, "kill", -1, {4, 4, 4}, -1, {{"kill_volume", true}});
+  bk::write_glb(doc, dir / "in.glb");
+  const std::string out = (dir / "out.glb").string();
+  CliRun r = probeforge_cli("--json slivers " + (dir / "in.glb").string() + " -o " + out, false);
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  const bk::Scene before = bk::import_gltf(dir / "in.glb");
+  const bk::Scene after = bk::import_gltf(out);
+  EXPECT_GT(j["fix"]["collapses"].get<int>(), 0);
+  EXPECT_LT(after.triangles.size(), before.triangles.size());
+  // Both instances were fixed: the pulled vertex is gone from each.
+  for (const bk::Vec3d& q : after.positions) {
+    EXPECT_FALSE(std::fabs(q[0] - 3.999) < 1e-4 && std::fabs(q[2] - 3) < 1e-6) << q[0];
+    EXPECT_FALSE(std::fabs(q[0] - 103.999) < 1e-4 && std::fabs(q[2] - 3) < 1e-6) << q[0];
+  }
+  ASSERT_EQ(after.primitives.size(), 2u);
+  EXPECT_NE(after.primitives[0].mesh, after.primitives[1].mesh);  // the second node got its own copy
+  // Nodes, transforms and extras, materials and extras.
+  ASSERT_EQ(after.nodes.size(), before.nodes.size());
+  for (std::size_t n = 0; n < after.nodes.size(); ++n) {
+    EXPECT_EQ(after.nodes[n].name, before.nodes[n].name);
+    EXPECT_EQ(after.nodes[n].world_from_node, before.nodes[n].world_from_node);
+    EXPECT_EQ(after.nodes[n].extras, before.nodes[n].extras);
+  }
+  ASSERT_GE(after.materials.size(), 1u);
+  EXPECT_EQ(after.materials[0].name, "stone");
+  EXPECT_EQ(after.materials[0].extras["note"], "kept");
+  EXPECT_EQ(after.materials[0].base_color, before.materials[0].base_color);
+  // COLOR_0 came through: the row painted 0.25 still is, wherever it is.
+  std::size_t painted = 0;
+  for (std::size_t v = 0; v < after.positions.size(); ++v)
+    if (after.positions[v][2] == 7.0) {
+      EXPECT_FLOAT_EQ(after.color_red[v], 0.25f);
+      ++painted;
+    } else {
+      EXPECT_FLOAT_EQ(after.color_red[v], 1.0f);
+    }
+  EXPECT_EQ(painted, 16u);  // 8 per instance
+  // The replaced geometry is gone from the file, not carried along: one extra mesh copy at most.
+  EXPECT_LT(std::filesystem::file_size(out), 2.2 * double(std::filesystem::file_size(dir / "in.glb")));
+  // The same scene bakes.
+  EXPECT_EQ(probeforge_cli("bake -q --quality draft " + out + " -o " + (dir / "baked").string()).exit_code, 0);
 }
 
 TEST(Cli, TessellateRunsThePassesAndReportsWhatDidNotFit) {

@@ -7,6 +7,7 @@
 #include "commands.h"
 #include "probeforge/bake/bake_pictures.h"
 #include "probeforge/bake/error.h"
+#include "probeforge/bake/gltf_export.h"
 #include "probeforge/bake/mesh_import.h"
 #include "probeforge/bake/sliver_fix.h"
 #include "probeforge/bake/sliver_metrics.h"
@@ -103,9 +104,10 @@ Runner add_slivers_command(CLI::App& app, const GlobalOptions& global) {
       "Prints a summary and the worst triangles; --json or --report give every flagged one.\n"
       "-o FIXED also fixes them (libbake/include/probeforge/bake/sliver_fix.h): collapses the\n"
       "shortest edge of needles, flips (or splits) the long edge of caps, never moving\n"
-      "boundaries, UV seams, material borders or sharp creases, and moving the surface by at\n"
-      "most --tolerance; it writes FIXED in the input's format (OBJ, PLY, OFF or STL; not glTF\n"
-      "yet) and reports the counts and tessellation cost before and after.\n"
+      "boundaries, UV seams, material borders, sharp creases or vertex-colour displacement\n"
+      "locks, and moving the surface by at most --tolerance; it writes FIXED in the input's\n"
+      "format (a glTF keeps its nodes, materials, textures and vertex attributes; only the\n"
+      "fixed geometry changes) and reports the counts and tessellation cost before and after.\n"
       "Exit 0 whether or not slivers are found; 1 if the mesh cannot be read or written.");
   cmd->add_option("MESH", args->mesh, "Mesh or scene file")->required();
   cmd->add_option("--report", args->report, "Also write the full JSON report to this file");
@@ -114,7 +116,9 @@ Runner add_slivers_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_option("--cap-angle", args->thresholds.cap_angle_deg, "Cap: largest angle at least (degrees)")
       ->check(CLI::Range(90.0, 180.0));
   cmd->add_option("--list", args->list, "How many of the worst triangles to print");
-  cmd->add_option("-o,--output", args->fixed, "Fix the slivers and write the fixed mesh here (same format as MESH)");
+  cmd->add_option("-o,--output", args->fixed,
+                  "Fix the slivers and write the fixed mesh here (same format as MESH; glTF keeps its nodes, "
+                  "materials and attributes)");
   cmd->add_option("--crease-angle", args->fix.crease_angle_deg, "Fix: edges sharper than this (degrees) are locked")
       ->check(CLI::Range(0.0, 180.0));
   cmd->add_option("--tolerance", args->fix.tolerance_max_m, "Fix: how far the surface may move, metres")
@@ -176,14 +180,25 @@ Runner add_slivers_command(CLI::App& app, const GlobalOptions& global) {
     bake::SliverMesh fixed_mesh;
     if (!args->fixed.empty()) {
       const std::string in_ext = lower_extension(args->mesh), out_ext = lower_extension(args->fixed);
-      if (in_ext == ".gltf" || in_ext == ".glb")
-        throw bake::Error(args->fixed + ": writing a fixed glTF is not supported yet (OBJ, PLY, OFF or STL input)");
-      if (in_ext != out_ext)
-        throw bake::Error(args->fixed + ": the fixed mesh is written in the input's format (" + in_ext + ")");
-      fixed_mesh = bake::sliver_mesh_from_scene(scene);
+      const bool gltf_in = in_ext == ".gltf" || in_ext == ".glb", gltf_out = out_ext == ".gltf" || out_ext == ".glb";
+      if (gltf_in ? !gltf_out : in_ext != out_ext)
+        throw bake::Error(args->fixed + ": the fixed mesh is written in the input's format (" +
+                          (gltf_in ? std::string(".glb or .gltf") : in_ext) + ")");
       args->fix.thresholds = args->thresholds;
-      fix = bake::fix_slivers(fixed_mesh, args->fix);
-      bake::export_mesh_file(fixed_mesh, args->fixed);
+      if (gltf_in) {
+        // glTF: the scene fixed per primitive and written back into the source file's
+        // structure (gltf_export.h: nodes, materials and attributes kept).
+        bake::Scene fixed_scene = scene;
+        fix = bake::fix_scene_slivers(fixed_scene, args->fix);
+        std::vector<std::string> warnings;
+        bake::export_fixed_gltf(args->mesh, scene, fixed_scene, args->fixed, warnings);
+        for (const std::string& w : warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
+        fixed_mesh = bake::sliver_mesh_from_scene(fixed_scene);
+      } else {
+        fixed_mesh = bake::sliver_mesh_from_scene(scene);
+        fix = bake::fix_slivers(fixed_mesh, args->fix);
+        bake::export_mesh_file(fixed_mesh, args->fixed);
+      }
       full["fix"] = {{"output", args->fixed},
                      {"before", bake::sliver_summary_to_json(fix.before)},
                      {"after", bake::sliver_summary_to_json(fix.after)},
