@@ -38,11 +38,7 @@ DisplacedMaterial parse_displacement(const Scene& scene, std::uint32_t index, st
     if (!(amplitude > 0 && amplitude <= 1))
       throw Error(where + ": extras displacement.amplitude_m must lie in (0, 1] m, the SubD vertex's range");
     if (!(wavelength > 0)) throw Error(where + ": extras displacement.wavelength_m must be positive");
-    out.record.kind = formats::kTessSine;
-    out.record.amplitude_m = float(amplitude);
-    out.record.wavelength_m = float(wavelength);
-    out.record.min_displacement_m = -float(amplitude);
-    out.record.max_displacement_m = float(amplitude);
+    out.record = formats::sine_tess_material(float(amplitude), float(wavelength), index);
   } else {
     known = {"texture", "scale_m", "bias_m"};
     const double scale = number(d, "scale_m", where), bias = number(d, "bias_m", where);

@@ -66,12 +66,7 @@ rt::TessellationBaseMesh make_terrain(std::size_t triangles) {
       m.triangle_material.insert(m.triangle_material.end(), {0, 0});
       m.triangle_flags.insert(m.triangle_flags.end(), {0, 0});
     }
-  formats::TessMaterial sine{};
-  sine.kind = formats::kTessSine;
-  sine.amplitude_m = 0.05f;
-  sine.wavelength_m = 0.8f;
-  sine.min_displacement_m = -0.05f;
-  sine.max_displacement_m = 0.05f;
+  const formats::TessMaterial sine = formats::sine_tess_material(0.05f, 0.8f);
   m.materials = {sine};
   return m;
 }

@@ -67,12 +67,7 @@ inline formats::ChunkData sample_chunk(const std::int32_t coord[3] = nullptr) {
 inline formats::ChunkData sample_chunk_with_tessellation() {
   formats::ChunkData c = sample_chunk();
   c.channel_mask |= formats::kChannelDisplacement;
-  formats::TessMaterial sine{};
-  sine.kind = formats::kTessSine;
-  sine.amplitude_m = 0.05f;
-  sine.wavelength_m = 0.5f;
-  sine.min_displacement_m = -0.05f;
-  sine.max_displacement_m = 0.05f;
+  const formats::TessMaterial sine = formats::sine_tess_material(0.05f, 0.5f);
   formats::TessMaterial map{};
   map.kind = formats::kTessHeightMap;
   map.map_width = 4;

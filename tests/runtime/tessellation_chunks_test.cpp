@@ -191,12 +191,7 @@ TEST(TessellationChunks, AFloorAcrossAChunkBorderTessellatesWatertightAndDisplac
 TEST(TessellationChunks, FlaggedSliversAreCappedAndStayCrackFree) {
   formats::ChunkData c = formats::make_empty_chunk(std::array<std::int32_t, 3>{0, 0, 0}.data(), 1);
   c.channel_mask = formats::kChannelDisplacement;
-  formats::TessMaterial sine{};
-  sine.kind = formats::kTessSine;
-  sine.amplitude_m = 0.02f;
-  sine.wavelength_m = 0.3f;
-  sine.min_displacement_m = -0.02f;
-  sine.max_displacement_m = 0.02f;
+  const formats::TessMaterial sine = formats::sine_tess_material(0.02f, 0.3f);
   c.tess_materials = {sine};
   // A 4 x 1 strip of 1 m quads at z in [0, 1] plus a needle on top of its middle edge: the
   // needle's apex 2 mm above z = 1.
@@ -324,12 +319,7 @@ TEST(TessellationChunks, DisplacedSurfaceQueryGivesThePointAndTheAnalyticNormal)
   m.indices = {0, 1, 2, 2, 1, 3};  // counter-clockwise seen from +Y
   m.triangle_material = {0, 0};
   m.triangle_flags = {0, 0};
-  formats::TessMaterial sine{};
-  sine.kind = formats::kTessSine;
-  sine.amplitude_m = 0.05f;
-  sine.wavelength_m = 0.75f;
-  sine.min_displacement_m = -0.05f;
-  sine.max_displacement_m = 0.05f;
+  const formats::TessMaterial sine = formats::sine_tess_material(0.05f, 0.75f);
   m.materials = {sine};
   const double k = 6.283185307179586 / 0.75, a = 0.05;
   for (std::uint32_t t = 0; t < 2; ++t)
@@ -436,12 +426,7 @@ TEST(TessellationChunks, ForcedMinDisplacementPositionsForShadowPasses) {
   m.weights = {{1}, {0.5f}, {0}};
   m.indices = {0, 2, 1};
   m.triangle_material = {0};
-  formats::TessMaterial sine{};
-  sine.kind = formats::kTessSine;
-  sine.amplitude_m = 0.05f;
-  sine.wavelength_m = 1;
-  sine.min_displacement_m = -0.05f;
-  sine.max_displacement_m = 0.05f;
+  const formats::TessMaterial sine = formats::sine_tess_material(0.05f, 1.0f);
   m.materials = {sine};
   const std::vector<Point> forced = forced_min_displacement_positions(m);
   ASSERT_EQ(forced.size(), 3u);

@@ -181,6 +181,18 @@ struct TessMaterial {
 };
 static_assert(sizeof(TessMaterial) == 48);
 
+// The documented sine (kTessSine) of amplitude a and wavelength w, range [-a, a].
+inline TessMaterial sine_tess_material(float amplitude_m, float wavelength_m, std::uint32_t source_material = 0) {
+  TessMaterial m{};
+  m.kind = kTessSine;
+  m.amplitude_m = amplitude_m;
+  m.wavelength_m = wavelength_m;
+  m.min_displacement_m = -amplitude_m;
+  m.max_displacement_m = amplitude_m;
+  m.source_material = source_material;
+  return m;
+}
+
 // TESS_VERTICES: one element per base-mesh vertex.
 struct TessVertex {
   float position_m[3];        // chunk-local metres, on a 1/4096 m grid (see FORMAT.md)
