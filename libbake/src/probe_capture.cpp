@@ -327,7 +327,14 @@ CaptureQuality capture_quality(Quality q) {
 RayScene::RayScene(const Scene& scene) : impl_(std::make_unique<Impl>()) {
   Impl& r = *impl_;
   r.scene = &scene;
+#if PROBEFORGE_BAKE_STD_THREADS
+  // The ThreadSanitizer build (parallel_for.h): Embree's BVH builders run on TBB workers TSan
+  // cannot see synchronise, so memory they allocate and the caller frees reads as a race.
+  // One thread: Embree builds on the caller.
+  r.device = rtcNewDevice("threads=1");
+#else
   r.device = rtcNewDevice("threads=0");
+#endif
   if (!r.device) throw Error("Embree: cannot create a device");
   for (int a = 0; a < 3; ++a) r.origin[a] = std::round(0.5 * (scene.bounds_min[a] + scene.bounds_max[a]));
   const std::size_t nt = scene.triangles.size();
