@@ -18,6 +18,11 @@ option(PROBEFORGE_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(PROBEFORGE_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 option(PROBEFORGE_SANITIZE "Build everything with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(PROBEFORGE_FUZZ "Build the libFuzzer targets in tests/fuzz (needs clang)" OFF)
+# Precompiled headers for the third-party headers that dominate compile time (CLI11,
+# nlohmann-json, GoogleTest): the CI builds the tree three times on two cores. Measured on
+# fresh clones: the clang ASan build 297 s with, 391 s without; the TSan build 59 s / 100 s;
+# the g++ Release build about the same either way (291 s / 293 s).
+option(PROBEFORGE_PCH "Precompile the heavy third-party headers" ON)
 # ThreadSanitizer: the runtime's threading tests, run on a folder baked beforehand
 # (PROBEFORGE_TSAN_BAKED), and the bake on two threads. TBB is not built with TSan, so in this
 # build libbake's parallel loops run on std::threads (libbake/src/parallel_for.h).

@@ -40,3 +40,7 @@ target_link_libraries(probeforge_bake
   PRIVATE $<BUILD_INTERFACE:probeforge_warnings> embree TinyGLTF::TinyGLTF OpenMeshCore OpenMeshTools ${OPENSUBDIV_CPU_LIBRARY} TBB::tbb
           OpenEXR::OpenEXR PNG::PNG Threads::Threads)
 target_include_directories(probeforge_bake SYSTEM PRIVATE ${OPENSUBDIV_INCLUDE_DIR})
+if(PROBEFORGE_PCH)
+  target_precompile_headers(probeforge_bake PRIVATE <nlohmann/json.hpp> <filesystem> <string>
+                            <vector>)
+endif()

@@ -7,6 +7,9 @@ function(probeforge_test name)
   target_link_libraries(${name} PRIVATE GTest::gtest GTest::gtest_main probeforge_warnings)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+  if(PROBEFORGE_PCH)
+    target_precompile_headers(${name} PRIVATE <gtest/gtest.h> <string> <vector>)
+  endif()
 endfunction()
 
 probeforge_test(formats_tests
@@ -60,6 +63,10 @@ target_link_libraries(cli_tests PRIVATE probeforge::bake probeforge::runtime nlo
 target_compile_definitions(cli_tests PRIVATE PROBEFORGE_EXE="$<TARGET_FILE:probeforge>"
                            PROBEFORGE_EXAMPLES_DIR="${PROJECT_SOURCE_DIR}/examples")
 add_dependencies(cli_tests probeforge)
+if(PROBEFORGE_PCH)
+  target_precompile_headers(bake_tests PRIVATE <nlohmann/json.hpp>)
+  target_precompile_headers(cli_tests PRIVATE <nlohmann/json.hpp>)
+endif()
 
 # The C interface, compiled as C99 against a bake of the example scene.
 add_executable(c_api_test runtime/c_api_test.c)

@@ -13,6 +13,10 @@ add_executable(probeforge
   probeforge/validate_command.cpp)
 target_link_libraries(probeforge PRIVATE probeforge::bake probeforge::runtime probeforge::formats
   CLI11::CLI11 nlohmann_json::nlohmann_json TBB::tbb probeforge_warnings)
+if(PROBEFORGE_PCH)
+  target_precompile_headers(probeforge PRIVATE <CLI/CLI.hpp> <nlohmann/json.hpp> <filesystem>
+                            <iostream> <string> <vector>)
+endif()
 # bench --suite sampler runs on Google Benchmark; without it the suite says so.
 if(PROBEFORGE_BUILD_BENCHMARKS)
   target_link_libraries(probeforge PRIVATE benchmark::benchmark)
