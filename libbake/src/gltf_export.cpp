@@ -11,23 +11,17 @@
 
 #include "probeforge/bake/error.h"
 #include "probeforge/formats/file_io.h"
+#include "gltf_load.h"
 #include "transform.h"
 
 namespace probeforge::bake {
 namespace {
 
 tinygltf::Model load_model(const std::filesystem::path& source) {
-  tinygltf::TinyGLTF loader;
   tinygltf::Model model;
   std::string err, warn;
-  char magic[4] = {};
-  if (FILE* f = std::fopen(source.string().c_str(), "rb")) {
-    if (std::fread(magic, 1, 4, f) != 4) std::memset(magic, 0, 4);
-    std::fclose(f);
-  }
-  const bool ok = std::memcmp(magic, "glTF", 4) == 0 ? loader.LoadBinaryFromFile(&model, &err, &warn, source.string())
-                                                     : loader.LoadASCIIFromFile(&model, &err, &warn, source.string());
-  if (!ok) throw Error(source.string() + ": " + (err.empty() ? std::string("tinygltf could not read the file") : err));
+  if (!detail::load_gltf_model(source.string(), model, err, warn))
+    throw Error(source.string() + ": " + (err.empty() ? std::string("tinygltf could not read the file") : err));
   return model;
 }
 

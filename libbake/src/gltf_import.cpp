@@ -9,6 +9,7 @@
 #include <map>
 
 #include "probeforge/bake/error.h"
+#include "gltf_load.h"
 #include "transform.h"
 
 namespace probeforge::bake {
@@ -568,23 +569,10 @@ Scene import_gltf(const std::filesystem::path& path) {
   const std::string file = path.string();
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) fail(file, "", "no such file");
-  tinygltf::TinyGLTF loader;
   tinygltf::Model model;
   std::string err, warn;
-  bool ok = false;
-  // Decide by content, not name: a .gltf that is really binary still loads.
-  char magic[4] = {};
-  if (FILE* f = std::fopen(file.c_str(), "rb")) {
-    const std::size_t n = std::fread(magic, 1, 4, f);
-    std::fclose(f);
-    if (n < 4) std::memset(magic, 0, 4);
-  }
-  if (std::memcmp(magic, "glTF", 4) == 0) ok = loader.LoadBinaryFromFile(&model, &err, &warn, file);
-  else ok = loader.LoadASCIIFromFile(&model, &err, &warn, file);
-  if (!ok) {
-    while (!err.empty() && (err.back() == '\n' || err.back() == ' ')) err.pop_back();
+  if (!detail::load_gltf_model(file, model, err, warn))
     fail(file, "", err.empty() ? "tinygltf could not read the file" : err);
-  }
   Importer importer(model, file);
   Scene scene = importer.run();
   if (!warn.empty()) scene.stats.warnings.push_back(file + ": " + warn);
