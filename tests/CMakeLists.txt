@@ -28,6 +28,7 @@ target_compile_definitions(formats_tests PRIVATE PROBEFORGE_TEST_DATA_DIR="${CMA
 probeforge_test(runtime_tests
   runtime/area_and_box_lights_test.cpp
   runtime/baked_folder_test.cpp
+  runtime/baked_light_factors_test.cpp
   runtime/cone_visibility_test.cpp
   runtime/depth_map_shadow_test.cpp
   runtime/environment_sky_test.cpp

@@ -68,6 +68,37 @@ Status read_tessellation(const ContainerView& c, ChunkView& out) {
   return Status::success();
 }
 
+// The three local light factor sections: all or none; one run per probe inside the masks, each
+// run's lights ascending and inside LOCAL_LIGHTS.
+Status read_light_visibility(const ContainerView& c, ChunkView& out) {
+  const int present = int(c.find(kSectionLocalLights) != nullptr) + int(c.find(kSectionProbeLightLists) != nullptr) +
+                      int(c.find(kSectionProbeLightFactors) != nullptr);
+  if (present == 0) return Status::success();
+  if (Status s = typed_section(c, kSectionLocalLights, out.local_lights); !s) return s;
+  if (Status s = typed_section(c, kSectionProbeLightLists, out.probe_light_lists); !s) return s;
+  if (Status s = typed_section(c, kSectionProbeLightFactors, out.probe_light_factors); !s) return s;
+  if (out.probe_light_lists.size() != out.probes.size())
+    return Status::fail(ErrorCode::bad_section_size, label(kSectionProbeLightLists) + ": " +
+                                                         std::to_string(out.probe_light_lists.size()) + " elements for " +
+                                                         std::to_string(out.probes.size()) + " probes");
+  for (std::size_t i = 0; i < out.probe_light_lists.size(); ++i) {
+    const ProbeLightList& run = out.probe_light_lists[i];
+    const std::string at = label(kSectionProbeLightLists) + ": probe " + std::to_string(i);
+    if (std::uint64_t(run.first) + run.count > out.probe_light_factors.size())
+      return Status::fail(ErrorCode::bad_value, at + ": its factors end past PROBE_LIGHT_FACTORS (" +
+                                                    std::to_string(out.probe_light_factors.size()) + ")");
+    for (std::uint32_t k = 0; k < run.count; ++k) {
+      const std::uint32_t light = out.probe_light_factors[run.first + k].light;
+      if (light >= out.local_lights.size())
+        return Status::fail(ErrorCode::bad_value, at + ": an element names light " + std::to_string(light) + " (light count " +
+                                                      std::to_string(out.local_lights.size()) + ")");
+      if (k > 0 && light <= out.probe_light_factors[run.first + k - 1].light)
+        return Status::fail(ErrorCode::bad_value, at + ": its lights are not strictly ascending");
+    }
+  }
+  return Status::success();
+}
+
 }  // namespace
 
 const char* chunk_section_name(std::uint32_t id) {
@@ -87,6 +118,9 @@ const char* chunk_section_name(std::uint32_t id) {
     case kSectionTessVertices: return "TESS_VERTICES";
     case kSectionTessTriangles: return "TESS_TRIANGLES";
     case kSectionTessHeights: return "TESS_HEIGHTS";
+    case kSectionLocalLights: return "LOCAL_LIGHTS";
+    case kSectionProbeLightLists: return "PROBE_LIGHT_LISTS";
+    case kSectionProbeLightFactors: return "PROBE_LIGHT_FACTORS";
   }
   return nullptr;
 }
@@ -216,6 +250,7 @@ Status read_chunk(std::span<const std::byte> file, const ChunkReadOptions& optio
                               std::to_string(cell) + " (cell count " + std::to_string(cell_count) + ")");
   }
   if (Status s = read_tessellation(c, out); !s) return s;
+  if (Status s = read_light_visibility(c, out); !s) return s;
   for (const SectionView& s : c.sections)
     if (!chunk_section_name(s.entry.id)) out.unknown_sections.push_back(s);
   return Status::success();

@@ -37,6 +37,11 @@ std::vector<std::byte> encode_chunk(const ChunkData& chunk) {
     sections.push_back(section_of(kSectionTessTriangles, std::span<const TessTriangle>(chunk.tess_triangles)));
     sections.push_back(section_of(kSectionTessHeights, std::span<const std::uint16_t>(chunk.tess_heights)));
   }
+  if (!chunk.probe_light_lists.empty()) {
+    sections.push_back(section_of(kSectionLocalLights, std::span<const BakedLocalLight>(chunk.local_lights)));
+    sections.push_back(section_of(kSectionProbeLightLists, std::span<const ProbeLightList>(chunk.probe_light_lists)));
+    sections.push_back(section_of(kSectionProbeLightFactors, std::span<const ProbeLightFactors>(chunk.probe_light_factors)));
+  }
   return encode_container(FileKind::chunk, chunk.info.coord, chunk.channel_mask, sections);
 }
 

@@ -190,6 +190,40 @@ void validate_chunk(const ChunkView& chunk, const std::string& file, ValidationR
     }
   }
   {
+    SectionProblems p{report, file, "LOCAL_LIGHTS"};
+    for (std::size_t i = 0; i < chunk.local_lights.size(); ++i) {
+      const BakedLocalLight& l = chunk.local_lights[i];
+      const std::string element = "light " + std::to_string(i);
+      if (!finite3(l.position_m) || !finite3(l.direction) || !std::isfinite(l.range_m) || l.range_m < 0 ||
+          !std::isfinite(l.cos_inner) || !std::isfinite(l.cos_outer))
+        p.add(element, "NaN or Inf, or a negative range");
+      if (l.spot > 1) p.add(element, "spot is neither 0 nor 1");
+      if (l.reserved[0] != 0 || l.reserved[1] != 0) p.add(element, "reserved field is not zero");
+    }
+    if (!chunk.local_lights.empty() && !(chunk.header.channel_mask & kChannelLocalLights))
+      p.add("", "present without channel bit local_lights");
+  }
+  {
+    SectionProblems p{report, file, "PROBE_LIGHT_FACTORS"};
+    for (std::size_t i = 0; i < chunk.probe_light_lists.size(); ++i) {
+      const ProbeLightList& run = chunk.probe_light_lists[i];
+      for (std::uint32_t k = 0; k < run.count; ++k) {
+        const ProbeLightFactors& f = chunk.probe_light_factors[run.first + k];
+        const std::string element = "probe " + std::to_string(i) + " light " + std::to_string(f.light);
+        if (!std::isfinite(f.scale) || !(f.scale > 0)) p.add(element, "scale is not a positive finite number");
+        bool on_sky = false, any = false;
+        for (int t = 0; t < 256; ++t) {
+          if (f.code[t] == 0) continue;
+          any = true;
+          // A texel whose every ray escaped has no surface to light.
+          on_sky |= chunk.gbuffers[i].texel[t].sky_visibility == 255;
+        }
+        if (!any) p.add(element, "every texel's factor is zero (such a light has no element)");
+        if (on_sky) p.add(element, "lights a texel whose rays all escaped");
+      }
+    }
+  }
+  {
     SectionProblems p{report, file, "PRUNED_PROBES"};
     for (std::size_t i = 0; i < chunk.pruned.size(); ++i) {
       const PrunedProbe& pr = chunk.pruned[i];

@@ -153,6 +153,8 @@ BakeResult run_bake(const BakeSettings& settings, const BakeOptions& options) {
         }
     }
   }
+  // Point and spot lights traced per texel by shadow rays (formats' "Local light factors").
+  if (settings.local_light_shadows == BakeSettings::LocalShadows::rays) capture_options.local_lights = lights.locals;
   report_progress(options, "capture", 0, to_capture.size());
   const auto bvh_start = Clock::now();
   const RayScene rays(scene);
@@ -181,6 +183,7 @@ BakeResult run_bake(const BakeSettings& settings, const BakeOptions& options) {
     o.offset = captured[i].offset;
     o.gbuffer = &captured[i].gbuffer;
     o.depth = &captured[i].depth;
+    if (!capture_options.local_lights.empty()) o.light_factors = &captured[i].light_factors;
   }
   const double capture_ray_seconds = std::max(capture_seconds - bvh_seconds, 1e-9);
   passes.push_back({{"name", "capture"},
@@ -191,6 +194,8 @@ BakeResult run_bake(const BakeSettings& settings, const BakeOptions& options) {
                     {"depth_rays", ray_stats.depth_rays.load()},
                     {"sun_rays", ray_stats.sun_rays.load()},
                     {"relocation_rays", ray_stats.relocation_rays.load()},
+                    {"light_shadow_rays", ray_stats.light_shadow_rays.load()},
+                    {"light_shadow_rays_per_texel", capture_options.local_lights.empty() ? 0 : capture_options.quality.light_shadow_rays_per_texel},
                     {"rays_per_s", double(ray_stats.total()) / capture_ray_seconds},
                     {"gbuffer_rays_per_texel", capture_options.quality.gbuffer_rays_per_texel},
                     {"depth_rays_per_texel", capture_options.quality.depth_rays_per_texel}});
@@ -209,9 +214,9 @@ BakeResult run_bake(const BakeSettings& settings, const BakeOptions& options) {
   if (has_any_light(lights) && settings.irradiance_map) channel_mask |= formats::kChannelIrradianceMap;
   if (has_any_light(lights) && settings.dominant_light) channel_mask |= formats::kChannelDominantLight;
   std::vector<formats::ChunkData> chunk_data =
-      assemble_chunks(octree, lattice, outcomes, coords, lo, hi, channel_mask, assembly);
+      assemble_chunks(octree, lattice, outcomes, coords, lo, hi, channel_mask, assembly, capture_options.local_lights);
   // The chunks hold their own copies now: free the captures before lighting allocates.
-  for (ProbeOutcome& o : outcomes) o.gbuffer = nullptr, o.depth = nullptr;
+  for (ProbeOutcome& o : outcomes) o.gbuffer = nullptr, o.depth = nullptr, o.light_factors = nullptr;
   std::vector<CapturedProbe>().swap(captured);
   for (formats::ChunkData& chunk : chunk_data) {
     const auto it = tess_chunks.find({chunk.info.coord[0], chunk.info.coord[1], chunk.info.coord[2]});
@@ -241,6 +246,7 @@ BakeResult run_bake(const BakeSettings& settings, const BakeOptions& options) {
                     {"texels_lit_by_local_lights", lighting.texels_lit_by_locals},
                     {"local_lights_culled", lighting.lights_culled},
                     {"texels_shadowed_from_local_lights", lighting.texels_shadowed},
+                    {"local_lights_lit_by_factors", lighting.lights_by_factors},
                     {"gi_samples", lighting.gi_samples},
                     {"hanging_probes", lighting.hanging_probes}});
 
@@ -254,8 +260,12 @@ BakeResult run_bake(const BakeSettings& settings, const BakeOptions& options) {
   formats::Manifest manifest;
   manifest.lattice_depth = depth;
   manifest.channel_mask = channel_mask;
+  std::uint64_t light_factor_bytes = 0;
   for (std::size_t i = 0; i < chunk_data.size(); ++i) {
     const formats::ChunkData& chunk = chunk_data[i];
+    light_factor_bytes += chunk.local_lights.size() * sizeof(formats::BakedLocalLight) +
+                        chunk.probe_light_lists.size() * sizeof(formats::ProbeLightList) +
+                        chunk.probe_light_factors.size() * sizeof(formats::ProbeLightFactors);
     const std::vector<std::byte> bytes = formats::encode_chunk(chunk);
     formats::ManifestEntry entry;
     std::copy(chunk.info.coord, chunk.info.coord + 3, entry.coord);
@@ -351,7 +361,11 @@ BakeResult run_bake(const BakeSettings& settings, const BakeOptions& options) {
                  // What a sampler reads per probe, and what only relighting needs.
                  {"sampling_bytes_per_probe",
                   sizeof(formats::Probe) + sizeof(formats::ProbeDepth) + (has_any_light(lights) ? sizeof(formats::ProbeSh) : 0)},
-                 {"relighting_bytes_per_probe", sizeof(formats::ProbeGBuffer)}};
+                 // G-buffer and, with local light shadow rays, the mean of the light factors.
+                 {"relighting_bytes_per_probe",
+                  double(sizeof(formats::ProbeGBuffer)) +
+                      double(light_factor_bytes) / double(std::max<std::size_t>(1, assembly.probe_records))},
+                 {"light_factor_bytes", light_factor_bytes}};
   r["warnings"] = result.warnings;
   return result;
 }

@@ -9,7 +9,7 @@ std::vector<formats::ChunkData> assemble_chunks(const Octree& octree, const Prob
                                                 const std::vector<ProbeOutcome>& probes,
                                                 const std::vector<ChunkCoord>& chunks, const Vec3d& bounds_min,
                                                 const Vec3d& bounds_max, std::uint32_t channel_mask,
-                                                AssemblyStats& stats) {
+                                                AssemblyStats& stats, std::span<const runtime::LocalLight> lights) {
   const std::uint32_t D = octree.depth;
   std::map<ChunkCoord, std::vector<std::size_t>> leaves_of;
   for (std::size_t i = 0; i < octree.leaves.size(); ++i) leaves_of[chunk_of_leaf(octree.leaves[i], D)].push_back(i);
@@ -55,8 +55,30 @@ std::vector<formats::ChunkData> assemble_chunks(const Octree& octree, const Prob
     chunk.probes.reserve(used.size());
     chunk.gbuffers.reserve(used.size());
     chunk.depths.reserve(used.size());
+    const bool factors = !lights.empty() && std::any_of(used.begin(), used.end(), [&](std::uint32_t g) {
+      return probes[g].light_factors != nullptr;
+    });
+    if (factors) {
+      chunk.probe_light_lists.reserve(used.size());
+      for (const runtime::LocalLight& l : lights) {
+        formats::BakedLocalLight b{};
+        for (int a = 0; a < 3; ++a) b.position_m[a] = float(l.position[std::size_t(a)] - double(coord[std::size_t(a)]) * 64.0);
+        b.range_m = l.range_m;
+        b.spot = l.spot ? 1 : 0;
+        b.cos_inner = l.spot ? l.cos_inner : 1.0f;
+        b.cos_outer = l.spot ? l.cos_outer : 0.0f;
+        for (int a = 0; a < 3; ++a) b.direction[a] = l.spot ? l.direction[std::size_t(a)] : 0.0f;
+        chunk.local_lights.push_back(b);
+      }
+    }
     for (std::uint32_t g : used) {
       const ProbeOutcome& o = probes[g];
+      if (factors) {
+        const std::uint32_t first = std::uint32_t(chunk.probe_light_factors.size());
+        if (o.light_factors)
+          chunk.probe_light_factors.insert(chunk.probe_light_factors.end(), o.light_factors->begin(), o.light_factors->end());
+        chunk.probe_light_lists.push_back({first, std::uint32_t(chunk.probe_light_factors.size()) - first});
+      }
       formats::Probe p{};
       for (int a = 0; a < 3; ++a) {
         p.offset_m[a] = float(o.offset[a]);

@@ -139,6 +139,27 @@ void occluded(RTCScene scene, const Vec3f* orgs, std::size_t count, const Vec3f&
   }
 }
 
+// Shadow rays along segments: ray i from orgs[i] along unit dirs[i] up to tfars[i];
+// visible[i] = nothing in between.
+void occluded_segments(RTCScene scene, const Vec3f* orgs, const Vec3f* dirs, const float* tfars, std::size_t count,
+                       std::uint8_t* visible) {
+  RTCIntersectContext ctx;
+  rtcInitIntersectContext(&ctx);
+  alignas(64) RTCRay16 r;
+  alignas(64) int valid[16];
+  for (std::size_t base = 0; base < count; base += 16) {
+    const std::size_t n = std::min<std::size_t>(16, count - base);
+    for (std::size_t k = 0; k < 16; ++k) {
+      const bool on = k < n;
+      valid[k] = on ? -1 : 0;
+      set_packet_ray(r, k, on ? orgs[base + k] : Vec3f{0, 0, 0}, on ? dirs[base + k] : Vec3f{0, 1, 0});
+      if (on) r.tfar[k] = tfars[base + k];
+    }
+    rtcOccluded16(valid, scene, &ctx, &r);
+    for (std::size_t k = 0; k < n; ++k) visible[base + k] = r.tfar[k] >= 0.0f;
+  }
+}
+
 // Stratified directions for every texel of an n x n octahedral map, texel after texel.
 void texel_directions(int n, int per_texel, Rng& rng, std::vector<Vec3f>& out) {
   const int side = int(std::lround(std::sqrt(double(per_texel))));
@@ -209,7 +230,97 @@ struct Scratch {
   std::vector<RayHit> hits, test_hits;
   std::vector<std::uint8_t> sun_visible;
   std::vector<std::size_t> sun_ray_of;
+  // Local light shadow rays, and per (texel, light) the sum of the factors that got through.
+  std::vector<Vec3f> shadow_orgs, shadow_dirs;
+  std::vector<float> shadow_tfar;
+  std::vector<std::uint32_t> shadow_slot;
+  std::vector<float> shadow_factor;
+  std::vector<std::uint8_t> shadow_visible;
+  std::vector<double> light_sum;
+  std::vector<std::uint32_t> texel_hits;
+  std::vector<std::size_t> front;
 };
+
+// The capture's light_factors for one probe at org (see CapturedProbe::light_factors).
+void trace_light_factors(const RayScene::Impl& rs, const Vec3f& org, const CaptureOptions& opt, Scratch& s,
+                         CapturedProbe& out, CaptureStats& stats) {
+  out.light_factors.clear();
+  const std::size_t lights = opt.local_lights.size();
+  if (lights == 0) return;
+  const int n = fmt::kGBufferSide, per = opt.quality.gbuffer_rays_per_texel;
+  const std::size_t want = std::size_t(std::max(1, opt.quality.light_shadow_rays_per_texel));
+  s.shadow_orgs.clear();
+  s.shadow_dirs.clear();
+  s.shadow_tfar.clear();
+  s.shadow_slot.clear();
+  s.shadow_factor.clear();
+  s.light_sum.assign(std::size_t(n * n) * lights, 0.0);
+  s.texel_hits.assign(std::size_t(n * n), 0);
+  for (int texel = 0; texel < n * n; ++texel) {
+    s.front.clear();
+    for (int k = 0; k < per; ++k) {
+      const std::size_t r = std::size_t(texel) * std::size_t(per) + std::size_t(k);
+      const RayHit& h = s.hits[r];
+      if (h.hit && (double_sided(*rs.scene, h.triangle) || dot3(s.dirs[r], rs.normal[h.triangle]) <= 0)) s.front.push_back(r);
+    }
+    const std::size_t m = s.front.size(), k_rays = std::min(want, m);
+    s.texel_hits[std::size_t(texel)] = std::uint32_t(k_rays);
+    for (std::size_t j = 0; j < k_rays; ++j) {
+      const std::size_t r = s.front[(2 * j + 1) * m / (2 * k_rays)];  // evenly over the strata
+      const RayHit& h = s.hits[r];
+      Vec3f nrm = rs.normal[h.triangle];
+      if (dot3(s.dirs[r], nrm) > 0) nrm = {-nrm[0], -nrm[1], -nrm[2]};
+      const Vec3f x{org[0] + s.dirs[r][0] * h.t + nrm[0] * 1e-3f, org[1] + s.dirs[r][1] * h.t + nrm[1] * 1e-3f,
+                    org[2] + s.dirs[r][2] * h.t + nrm[2] * 1e-3f};
+      const runtime::Vec3 world{rs.origin[0] + double(x[0]), rs.origin[1] + double(x[1]), rs.origin[2] + double(x[2])};
+      for (std::size_t l = 0; l < lights; ++l) {
+        const float f = runtime::local_light_factor(opt.local_lights[l], world, nrm);
+        if (!(f > 0)) continue;  // out of range, out of the cone, or facing away
+        const std::uint32_t slot = std::uint32_t(std::size_t(texel) * lights + l);
+        const runtime::Vec3& p = opt.local_lights[l].position;
+        const Vec3f d{float(p[0] - world[0]), float(p[1] - world[1]), float(p[2] - world[2])};
+        const float dist = std::sqrt(dot3(d, d));
+        if (dist <= 2e-3f) {  // the light on the surface: nothing can be in between
+          s.light_sum[slot] += f;
+          continue;
+        }
+        s.shadow_orgs.push_back(x);
+        s.shadow_dirs.push_back({d[0] / dist, d[1] / dist, d[2] / dist});
+        s.shadow_tfar.push_back(dist - 2e-3f);
+        s.shadow_slot.push_back(slot);
+        s.shadow_factor.push_back(f);
+      }
+    }
+  }
+  s.shadow_visible.resize(s.shadow_orgs.size());
+  occluded_segments(rs.opaque, s.shadow_orgs.data(), s.shadow_dirs.data(), s.shadow_tfar.data(), s.shadow_orgs.size(),
+                    s.shadow_visible.data());
+  stats.light_shadow_rays += s.shadow_orgs.size();
+  // In ray order, so the sums (and the file) do not depend on anything but the probe.
+  for (std::size_t i = 0; i < s.shadow_slot.size(); ++i)
+    if (s.shadow_visible[i]) s.light_sum[s.shadow_slot[i]] += s.shadow_factor[i];
+  for (std::size_t l = 0; l < lights; ++l) {
+    double largest = 0;
+    for (int texel = 0; texel < n * n; ++texel) {
+      const std::uint32_t k = s.texel_hits[std::size_t(texel)];
+      if (k > 0) largest = std::max(largest, s.light_sum[std::size_t(texel) * lights + l] / double(k));
+    }
+    const float scale = float(largest);
+    if (!(scale > 0) || !std::isfinite(scale)) continue;
+    fmt::ProbeLightFactors f{};
+    f.light = std::uint32_t(l);
+    f.scale = scale;
+    bool any = false;
+    for (int texel = 0; texel < n * n; ++texel) {
+      const std::uint32_t k = s.texel_hits[std::size_t(texel)];
+      if (k == 0) continue;
+      const double v = s.light_sum[std::size_t(texel) * lights + l] / double(k) / double(scale);
+      f.code[texel] = std::uint8_t(std::lround(std::sqrt(std::clamp(v, 0.0, 1.0)) * 255.0));
+      any |= f.code[texel] != 0;
+    }
+    if (any) out.light_factors.push_back(f);
+  }
+}
 
 void capture_gbuffer(const RayScene::Impl& rs, const Vec3f& org, const CaptureOptions& opt, Rng rng, Scratch& s,
                      CapturedProbe& out, CaptureStats& stats) {
@@ -283,6 +394,9 @@ void capture_gbuffer(const RayScene::Impl& rs, const Vec3f& org, const CaptureOp
     }
   }
   out.backface_fraction = float(back_hits) / float(s.dirs.size());
+  // Inside geometry the probe is pruned or captured again elsewhere: no light rays for it.
+  if (out.backface_fraction <= opt.backface_threshold) trace_light_factors(rs, org, opt, s, out, stats);
+  else out.light_factors.clear();
 }
 
 void capture_depth(const RayScene::Impl& rs, const Vec3f& org, const CaptureOptions& opt, Rng rng, Scratch& s,
@@ -316,10 +430,10 @@ void capture_depth(const RayScene::Impl& rs, const Vec3f& org, const CaptureOpti
 
 CaptureQuality capture_quality(Quality q) {
   switch (q) {
-    case Quality::draft: return {4, 1, 64};
-    case Quality::standard: return {16, 4, 256};
-    case Quality::high: return {64, 16, 256};
-    case Quality::reference: return {256, 64, 1024};
+    case Quality::draft: return {4, 1, 64, 1};
+    case Quality::standard: return {16, 4, 256, 4};
+    case Quality::high: return {64, 16, 256, 16};
+    case Quality::reference: return {256, 64, 1024, 64};
   }
   return {};
 }
@@ -422,6 +536,7 @@ CaptureQuality capture_quality(const BakeSettings& settings) {
   CaptureQuality q = capture_quality(settings.quality);
   if (settings.gbuffer_rays_per_texel > 0) q.gbuffer_rays_per_texel = settings.gbuffer_rays_per_texel;
   if (settings.depth_rays_per_texel > 0) q.depth_rays_per_texel = settings.depth_rays_per_texel;
+  if (settings.light_shadow_rays_per_texel > 0) q.light_shadow_rays_per_texel = settings.light_shadow_rays_per_texel;
   return q;
 }
 

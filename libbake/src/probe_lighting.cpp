@@ -119,7 +119,7 @@ runtime::LightSet collect_lights(const Scene& scene, const BakeSettings& setting
     l.radiance = a.radiance;
     out.areas.push_back(l);
   }
-  out.local_light_shadows = settings.local_light_shadows;
+  out.local_light_shadows = settings.local_light_shadows != BakeSettings::LocalShadows::none;
   return out;
 }
 
@@ -147,7 +147,7 @@ void light_chunks(std::vector<formats::ChunkData>& chunks, const runtime::LightS
   stats.hanging_probes = slots.hanging.size();
   const runtime::LightSet first_pass = runtime::seen_directly(lights);
   std::vector<runtime::Sh9Rgb> previous(slots.slots.size()), current(slots.slots.size());
-  std::atomic<std::uint64_t> lit{0}, culled{0}, shadowed{0}, gi_samples{0};
+  std::atomic<std::uint64_t> lit{0}, culled{0}, shadowed{0}, by_factors{0}, gi_samples{0};
   for (int pass = 0; pass <= bounces; ++pass) {
     const runtime::LightSet& pass_lights = pass == 0 ? first_pass : lights;
     runtime::GiIrradiance gi;
@@ -158,10 +158,12 @@ void light_chunks(std::vector<formats::ChunkData>& chunks, const runtime::LightS
       };
     detail::parallel_for_each_index(slots.slots.size(), [&](std::size_t s) {
       runtime::RelightStats rs;
-      current[s] = runtime::relight_probe(*slots.slots[s].gbuffer, slots.slots[s].position, pass_lights, gi, rs);
+      current[s] = runtime::relight_probe(*slots.slots[s].gbuffer, slots.slots[s].position, pass_lights, gi, rs, nullptr,
+                                          slots.slots[s].baked_lights);
       lit.fetch_add(rs.texels_lit_by_locals, std::memory_order_relaxed);
       culled.fetch_add(rs.lights_culled, std::memory_order_relaxed);
       shadowed.fetch_add(rs.texels_shadowed, std::memory_order_relaxed);
+      by_factors.fetch_add(rs.lights_by_factors, std::memory_order_relaxed);
     });
     runtime::apply_hanging_probes(slots, current);
     std::swap(previous, current);
@@ -194,6 +196,7 @@ void light_chunks(std::vector<formats::ChunkData>& chunks, const runtime::LightS
   stats.texels_lit_by_locals = lit;
   stats.lights_culled = culled;
   stats.texels_shadowed = shadowed;
+  stats.lights_by_factors = by_factors;
   stats.gi_samples = gi_samples;
 }
 

@@ -204,12 +204,21 @@ BakeSettings parse_settings(const nlohmann::json& j, const std::string& source, 
       const int root = int(std::lround(std::sqrt(double(*target))));
       if (root * root != *target) c.fail(key, "must be a square number (1, 4, 9, 16, ...), got " + std::to_string(*target));
     }
+    s.light_shadow_rays_per_texel = c.integer("light_shadow_rays_per_texel", 0, 0, 1024);
   }
   s.bounces = r.integer("bounces", s.bounces, 0, 16);
   s.sound = r.boolean("sound", s.sound);
   s.irradiance_map = r.boolean("irradiance_map", s.irradiance_map);
   s.dominant_light = r.boolean("dominant_light", s.dominant_light);
-  s.local_light_shadows = r.boolean("local_light_shadows", s.local_light_shadows);
+  if (r.has("local_light_shadows")) {
+    const json& v = r.raw("local_light_shadows");
+    using LS = BakeSettings::LocalShadows;
+    if (v.is_boolean()) s.local_light_shadows = v.get<bool>() ? LS::rays : LS::none;
+    else if (v == "rays") s.local_light_shadows = LS::rays;
+    else if (v == "depth") s.local_light_shadows = LS::depth;
+    else if (v == "none") s.local_light_shadows = LS::none;
+    else r.fail("local_light_shadows", "must be \"rays\", \"depth\", \"none\", true (rays) or false (none), got " + v.dump());
+  }
   s.max_memory_gib = r.number("max_memory_gib", s.max_memory_gib, 0.0, 1e6, "from 0 (this machine's memory) to 1e6");
   if (r.has("slivers")) {
     Reader v(r.raw("slivers"), source, "slivers", warnings);
@@ -301,12 +310,16 @@ nlohmann::json settings_to_json(const BakeSettings& s) {
     j["kill_volumes"].push_back({{"center", b.center}, {"half_extents", b.half_extents_m}, {"rotation", b.rotation}});
   j["water_materials"] = s.water_materials;
   j["quality"] = quality_name(s.quality);
-  j["capture"] = {{"gbuffer_rays_per_texel", s.gbuffer_rays_per_texel}, {"depth_rays_per_texel", s.depth_rays_per_texel}};
+  j["capture"] = {{"gbuffer_rays_per_texel", s.gbuffer_rays_per_texel},
+                  {"depth_rays_per_texel", s.depth_rays_per_texel},
+                  {"light_shadow_rays_per_texel", s.light_shadow_rays_per_texel}};
   j["bounces"] = s.bounces;
   j["sound"] = s.sound;
   j["irradiance_map"] = s.irradiance_map;
   j["dominant_light"] = s.dominant_light;
-  j["local_light_shadows"] = s.local_light_shadows;
+  j["local_light_shadows"] = s.local_light_shadows == BakeSettings::LocalShadows::rays    ? "rays"
+                             : s.local_light_shadows == BakeSettings::LocalShadows::depth ? "depth"
+                                                                                          : "none";
   j["max_memory_gib"] = s.max_memory_gib;
   j["slivers"] = {{"fix", s.slivers_fix},
                   {"needle_edge_ratio", s.slivers.thresholds.needle_edge_ratio},

@@ -42,6 +42,32 @@ Rgb sky_radiance(const SkyLight& sky, const std::array<float, 3>& w) {
   return {0, 0, 0};
 }
 
+float local_light_factor(const LocalLight& l, const Vec3& x, const std::array<float, 3>& n) {
+  const double dx = l.position[0] - x[0], dy = l.position[1] - x[1], dz = l.position[2] - x[2];
+  const double r2 = dx * dx + dy * dy + dz * dz;
+  if (!(r2 > 1e-8)) return 0;  // a light on the surface: no defined direction
+  const double r = std::sqrt(r2);
+  const std::array<float, 3> to_light{float(dx / r), float(dy / r), float(dz / r)};
+  const float c = n[0] * to_light[0] + n[1] * to_light[1] + n[2] * to_light[2];
+  if (c <= 0) return 0;
+  float window = 1;
+  if (l.range_m > 0) {
+    const double q = r / l.range_m;
+    const double w = std::clamp(1.0 - q * q * q * q, 0.0, 1.0);
+    window = float(w * w);
+    if (window <= 0) return 0;
+  }
+  float cone = 1;
+  if (l.spot) {
+    const float cd = -(to_light[0] * l.direction[0] + to_light[1] * l.direction[1] + to_light[2] * l.direction[2]);
+    const float denom = std::fmax(1e-3f, l.cos_inner - l.cos_outer);
+    const float s = std::clamp((cd - l.cos_outer) / denom, 0.0f, 1.0f);
+    cone = s * s;
+    if (cone <= 0) return 0;
+  }
+  return float(window * cone * c / r2);
+}
+
 Rgb direct_irradiance(const LightSet& lights, const Vec3& x, const std::array<float, 3>& n, float sun_visibility,
                       const std::vector<std::uint32_t>& local_indices) {
   Rgb e{0, 0, 0};
@@ -52,30 +78,9 @@ Rgb direct_irradiance(const LightSet& lights, const Vec3& x, const std::array<fl
   }
   for (std::uint32_t li : local_indices) {
     const LocalLight& l = lights.locals[li];
-    const double dx = l.position[0] - x[0], dy = l.position[1] - x[1], dz = l.position[2] - x[2];
-    const double r2 = dx * dx + dy * dy + dz * dz;
-    if (!(r2 > 1e-8)) continue;  // a light on the surface: no defined direction
-    const double r = std::sqrt(r2);
-    const std::array<float, 3> to_light{float(dx / r), float(dy / r), float(dz / r)};
-    const float c = n[0] * to_light[0] + n[1] * to_light[1] + n[2] * to_light[2];
-    if (c <= 0) continue;
-    float window = 1;
-    if (l.range_m > 0) {
-      const double q = r / l.range_m;
-      const double w = std::clamp(1.0 - q * q * q * q, 0.0, 1.0);
-      window = float(w * w);
-      if (window <= 0) continue;
-    }
-    float cone = 1;
-    if (l.spot) {
-      const float cd = -(to_light[0] * l.direction[0] + to_light[1] * l.direction[1] + to_light[2] * l.direction[2]);
-      const float denom = std::fmax(1e-3f, l.cos_inner - l.cos_outer);
-      const float s = std::clamp((cd - l.cos_outer) / denom, 0.0f, 1.0f);
-      cone = s * s;
-      if (cone <= 0) continue;
-    }
-    const float f = float(window * cone * c / r2);
-    for (int k = 0; k < 3; ++k) e[std::size_t(k)] += l.intensity[std::size_t(k)] * f;
+    const float f = local_light_factor(l, x, n);
+    if (f > 0)
+      for (int k = 0; k < 3; ++k) e[std::size_t(k)] += l.intensity[std::size_t(k)] * f;
   }
   return e;
 }
@@ -115,8 +120,32 @@ double box_light_exit_distance(const BoxLight& b, const Vec3& x) {
   return t < 1e300 ? t : 0;
 }
 
+BakedLightFactors baked_light_factors(const fmt::ChunkView& chunk, std::uint32_t probe) {
+  BakedLightFactors v;
+  if (chunk.probe_light_lists.empty() || probe >= chunk.probe_light_lists.size()) return v;
+  const fmt::ProbeLightList& run = chunk.probe_light_lists[probe];
+  v.lights = chunk.local_lights;
+  v.factors = chunk.probe_light_factors.subspan(run.first, run.count);
+  for (int a = 0; a < 3; ++a) v.chunk_origin[std::size_t(a)] = double(chunk.info.coord[a]) * double(fmt::kChunkSizeM);
+  return v;
+}
+
+bool is_baked_light(const BakedLightFactors& v, const LocalLight& l, std::uint32_t li) {
+  if (li >= v.lights.size()) return false;
+  const fmt::BakedLocalLight& b = v.lights[li];
+  double d2 = 0;
+  for (int a = 0; a < 3; ++a) {
+    const double d = v.chunk_origin[std::size_t(a)] + double(b.position_m[a]) - l.position[std::size_t(a)];
+    d2 += d * d;
+  }
+  if (!(d2 <= 1e-6) || b.range_m != l.range_m || (b.spot != 0) != l.spot) return false;
+  if (!l.spot) return true;
+  return b.cos_inner == l.cos_inner && b.cos_outer == l.cos_outer && b.direction[0] == l.direction[0] &&
+         b.direction[1] == l.direction[1] && b.direction[2] == l.direction[2];
+}
+
 Sh9Rgb relight_probe(const fmt::ProbeGBuffer& g, const Vec3& probe, const LightSet& lights, const GiIrradiance& gi,
-                     RelightStats& stats, std::vector<float>* texel_radiance) {
+                     RelightStats& stats, std::vector<float>* texel_radiance, const BakedLightFactors& baked) {
   const int n = fmt::kGBufferSide;
   // Cull local lights by the box of this probe's hit points grown by each light's range.
   Vec3 lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
@@ -164,7 +193,24 @@ Sh9Rgb relight_probe(const fmt::ProbeGBuffer& g, const Vec3& probe, const LightS
   std::vector<float>& radiance = texel_radiance ? *texel_radiance : local;
   radiance.assign(std::size_t(n * n) * 3, 0.0f);
   const bool shadows = lights.local_light_shadows && (!active.empty() || !active_boxes.empty() || !lights.areas.empty());
-  const ProbeDepthField field = shadows ? make_depth_field(g, probe) : ProbeDepthField{};
+  // Active lights the bake traced (lit by their factors) apart from the rest (lit at each
+  // texel's mean hit point, shadowed by the depth test).
+  std::vector<const fmt::ProbeLightFactors*> factored;
+  std::vector<std::uint32_t> factored_light, pointwise;
+  for (std::uint32_t li : active) {
+    if (shadows && is_baked_light(baked, lights.locals[li], li)) {
+      const fmt::ProbeLightFactors* f = nullptr;
+      for (const fmt::ProbeLightFactors& x : baked.factors)
+        if (x.light == li) f = &x;
+      stats.lights_by_factors += 1;
+      factored.push_back(f);  // null: the light reaches none of this probe's texels
+      factored_light.push_back(li);
+    } else {
+      pointwise.push_back(li);
+    }
+  }
+  const bool needs_depth = !pointwise.empty() || !active_boxes.empty() || !lights.areas.empty();
+  const ProbeDepthField field = shadows && needs_depth ? make_depth_field(g, probe) : ProbeDepthField{};
   std::vector<std::uint32_t> reaching;
   reaching.reserve(active.size());
   for (int t = 0; t < n * n; ++t) {
@@ -177,15 +223,24 @@ Sh9Rgb relight_probe(const fmt::ProbeGBuffer& g, const Vec3& probe, const LightS
     const float d = fmt::half_to_float(tex.depth_half);
     if (sky < 1.0f && d < kNoHitDepth) {
       const std::array<float, 3> nrm = normal_of(tex);
-      const std::vector<std::uint32_t>* lit_by = &active;
+      const std::vector<std::uint32_t>* lit_by = &pointwise;
       if (shadows) {
         reaching.clear();
-        for (std::uint32_t li : active)
+        for (std::uint32_t li : pointwise)
           if (light_reaches(field, hit[std::size_t(t)], lights.locals[li].position)) reaching.push_back(li);
-        stats.texels_shadowed += active.size() - reaching.size();
+        stats.texels_shadowed += pointwise.size() - reaching.size();
         lit_by = &reaching;
       }
       Rgb e = direct_irradiance(lights, hit[std::size_t(t)], nrm, float(tex.sun_visibility) / 255.0f, *lit_by);
+      for (std::size_t k = 0; k < factored.size(); ++k) {
+        const float f = factored[k] ? fmt::light_factor(*factored[k], t) : 0.0f;
+        if (!(f > 0)) {
+          stats.texels_shadowed += 1;
+          continue;
+        }
+        const LocalLight& l = lights.locals[factored_light[k]];
+        for (int c = 0; c < 3; ++c) e[std::size_t(c)] += l.intensity[std::size_t(c)] * f;
+      }
       stats.texels_lit_by_locals += active.size() + active_boxes.size();
       for (std::uint32_t bi : active_boxes) {
         const BoxLight& b = lights.boxes[bi];

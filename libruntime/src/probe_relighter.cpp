@@ -112,13 +112,13 @@ RelightUpdate ProbeRelighter::update(double dt) {
   auto relight = [&](std::size_t i) {
     const ProbeSlot& slot = slots_.slots[order[i]];
     RelightStats stats;
-    fresh[i][0] = relight_probe(*slot.gbuffer, slot.position, first_pass, {}, stats);
+    fresh[i][0] = relight_probe(*slot.gbuffer, slot.position, first_pass, {}, stats, nullptr, slot.baked_lights);
     for (std::size_t k = 1; k < passes; ++k) {
       const std::vector<Sh9Rgb>& previous = pass_sh_[k - 1];
       const GiIrradiance gi = [&](const Vec3& x, const std::array<float, 3>& nrm) {
         return slot_irradiance(*seen_, slots_, previous, x, nrm);
       };
-      fresh[i][k] = relight_probe(*slot.gbuffer, slot.position, lights_, gi, stats);
+      fresh[i][k] = relight_probe(*slot.gbuffer, slot.position, lights_, gi, stats, nullptr, slot.baked_lights);
     }
   };
   if (settings_.threads <= 1 || take < 2) {

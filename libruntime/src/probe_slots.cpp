@@ -27,7 +27,8 @@ ProbeSlots build_probe_slots(const WorldSnapshot& world) {
         out.slots.push_back({&v.gbuffers[i],
                              {cell_m * p.lattice[0] + p.offset_m[0], cell_m * p.lattice[1] + p.offset_m[1],
                               cell_m * p.lattice[2] + p.offset_m[2]},
-                             key});
+                             key,
+                             baked_light_factors(v, std::uint32_t(i))});
         any_chunk_of.emplace(key, chunk.get());
       }
       of.push_back(it->second);

@@ -8,6 +8,7 @@
 #include <ImfOutputFile.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <limits>
 #include <map>
 #include <cmath>
@@ -19,6 +20,8 @@
 #include "../support/test_scenes.h"
 #include "probeforge/bake/bake.h"
 #include "probeforge/bake/error.h"
+#include "probeforge/bake/mesh_import.h"
+#include "probeforge/bake/reference_irradiance.h"
 #include "probeforge/formats/chunk.h"
 #include "probeforge/formats/file_io.h"
 #include "probeforge/formats/half.h"
@@ -351,8 +354,8 @@ TEST(ProbeLighting, FurnaceBouncesConvergeAsAGeometricSeries) {
 TEST(ProbeLighting, LightDoesNotLeakThroughAFiveCentimetreWall) {
   // A closed 10 x 3 x 6 m room split at x = 5 by a 5 cm wall, a lamp in the -X half. Ten
   // centimetres from the wall on the dark side, with every normal (the wall-facing one
-  // included), irradiance stays under 5% of the lit side's at the mirror point. Without the
-  // probe-depth shadows the lamp lights the dark room's walls and the test fails (checked).
+  // included), irradiance stays under 5% of the lit side's at the mirror point, with either
+  // shadow method. Unshadowed, the lamp lights the dark room's walls and the test fails.
   GltfDocument doc = make_gltf_document();
   std::vector<Vec3f> p;
   std::vector<std::uint32_t> idx;
@@ -365,10 +368,11 @@ TEST(ProbeLighting, LightDoesNotLeakThroughAFiveCentimetreWall) {
   append_box(p, idx, {5, 0, 0}, {5.05f, 3, 6});  // the thin wall
   add_node(doc, "rooms", add_triangle_mesh(doc, "rooms", p, idx, add_material(doc, "m", {0.7f, 0.7f, 0.7f, 1})));
   add_light(doc, "lamp", "point", {1, 1, 1}, 40.0f, {2, 2.5, 3});
-  auto dark_over_lit = [&](bool shadows) {
+  auto dark_over_lit = [&](const std::string& shadows) {
     TempDir dir;
     const BakeResult r = bake_in(doc, dir, {{"bounces", 2}, {"local_light_shadows", shadows}});
-    EXPECT_EQ(pass(r, "lighting")["texels_shadowed_from_local_lights"].get<std::uint64_t>() > 0, shadows);
+    EXPECT_EQ(pass(r, "lighting")["texels_shadowed_from_local_lights"].get<std::uint64_t>() > 0, shadows != "none");
+    EXPECT_EQ(pass(r, "capture")["light_shadow_rays"].get<std::uint64_t>() > 0, shadows == "rays");
     runtime::ProbeWorld world;
     EXPECT_TRUE(world.open(dir / "out"));
     world.stream_around({5, 1.5, 3}, 100);
@@ -386,9 +390,72 @@ TEST(ProbeLighting, LightDoesNotLeakThroughAFiveCentimetreWall) {
         }
     return worst;
   };
-  const double with = dark_over_lit(true), without = dark_over_lit(false);
-  EXPECT_LT(with, 0.05);
-  EXPECT_GT(without, 0.05);
+  const double rays = dark_over_lit("rays"), depth = dark_over_lit("depth"), none = dark_over_lit("none");
+  std::printf("dark side / lit side, worst: rays %.4f, depth %.4f, none %.4f\n", rays, depth, none);
+  EXPECT_LT(rays, 0.05);
+  EXPECT_LT(depth, 0.05);
+  EXPECT_GT(none, 0.05);
+}
+
+TEST(ProbeLighting, ALampAroundACornerLightsTheWallsTheProbesSee) {
+  // A closed 8 x 3 x 8 m room, half split by a wall at x = 4 from z = 0 to 5; the lamp is
+  // in the -X half by the opening. Probes in the +X half see walls the lamp lights through
+  // the opening, but not the lamp: their depth maps count what they cannot see as solid and
+  // read too dark, the bake's shadow rays do not. Against the path-traced reference at
+  // points in the +X half, the rays' error is at most half the depth test's, and small.
+  GltfDocument doc = make_gltf_document();
+  std::vector<Vec3f> p;
+  std::vector<std::uint32_t> idx;
+  append_box(p, idx, {-0.2f, -0.2f, -0.2f}, {8.2f, 0, 8.2f});
+  append_box(p, idx, {-0.2f, 3, -0.2f}, {8.2f, 3.2f, 8.2f});
+  append_box(p, idx, {-0.2f, 0, -0.2f}, {0, 3, 8.2f});
+  append_box(p, idx, {8, 0, -0.2f}, {8.2f, 3, 8.2f});
+  append_box(p, idx, {0, 0, -0.2f}, {8, 3, 0});
+  append_box(p, idx, {0, 0, 8}, {8, 3, 8.2f});
+  append_box(p, idx, {4, 0, 0}, {4.1f, 3, 5});
+  add_node(doc, "rooms", add_triangle_mesh(doc, "rooms", p, idx, add_material(doc, "m", {0.7f, 0.7f, 0.7f, 1})));
+  add_light(doc, "lamp", "point", {1, 1, 1}, 40.0f, {2, 2.5, 6.5});
+  TempDir scene_dir;
+  write_glb(doc, scene_dir / "scene.glb");
+  std::vector<std::string> warnings;
+  const BakeSettings settings = parse_settings({{"scene", (scene_dir / "scene.glb").string()}, {"bounces", 1}}, "test",
+                                               scene_dir.path(), warnings);
+  const Scene scene = import_scene_file(settings.scene);
+  const RayScene rays(scene);
+  const runtime::LightSet lights = collect_lights(scene, settings);
+  ReferenceOptions ro;
+  ro.paths = 16384;
+  ro.bounces = 1;
+  std::vector<std::pair<Vec3d, Vec3f>> points;
+  for (double x : {5.0, 6.5})
+    for (double z : {1.0, 2.5, 4.0})
+      for (const Vec3f& n : {Vec3f{0, 1, 0}, Vec3f{1, 0, 0}, Vec3f{-1, 0, 0}, Vec3f{0, 0, 1}}) points.push_back({{x, 1.5, z}, n});
+  std::vector<double> reference;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    ro.seed = i + 1;
+    const runtime::Rgb e = reference_irradiance(rays, lights, points[i].first, points[i].second, ro);
+    reference.push_back(e[0]);
+  }
+  auto median_error = [&](const std::string& shadows) {
+    TempDir dir;
+    bake_in(doc, dir, {{"bounces", 1}, {"local_light_shadows", shadows}, {"quality", "default"}});
+    runtime::ProbeWorld world;
+    EXPECT_TRUE(world.open(dir / "out"));
+    world.stream_around({4, 1.5, 4}, 100);
+    const auto snap = world.snapshot();
+    std::vector<double> errors;
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      const auto& [x, n] = points[i];
+      const double e = runtime::sample_irradiance(*snap, x, {n[0], n[1], n[2]}).rgb[0];
+      errors.push_back(std::fabs(e - reference[i]) / reference[i]);
+    }
+    std::nth_element(errors.begin(), errors.begin() + std::ptrdiff_t(errors.size() / 2), errors.end());
+    return errors[errors.size() / 2];
+  };
+  const double by_rays = median_error("rays"), by_depth = median_error("depth");
+  std::printf("median relative error: rays %.3f, depth %.3f\n", by_rays, by_depth);
+  EXPECT_LT(by_rays, 0.5 * by_depth);
+  EXPECT_LT(by_rays, 0.2);
 }
 
 namespace {

@@ -97,7 +97,25 @@ TEST(Settings, WrongTypesAndRangesNameTheKey) {
   EXPECT_NE(parse_error({{"scene", "a.glb"}, {"slivers", {{"fix", "yes"}}}}).find("slivers.fix"), std::string::npos);
   EXPECT_NE(parse_error({{"scene", "a.glb"}, {"slivers", {{"cap_angle", 45}}}}).find("slivers.cap_angle"),
             std::string::npos);
+  EXPECT_NE(parse_error({{"scene", "a.glb"}, {"local_light_shadows", "maybe"}}).find("local_light_shadows: must be \"rays\""),
+            std::string::npos);
+  EXPECT_NE(parse_error({{"scene", "a.glb"}, {"capture", {{"light_shadow_rays_per_texel", 2000}}}})
+                .find("capture.light_shadow_rays_per_texel"),
+            std::string::npos);
   EXPECT_NE(parse_error(json::array()).find("must be an object"), std::string::npos);
+}
+
+TEST(Settings, LocalLightShadowsTakeAMethodOrABool) {
+  using LS = BakeSettings::LocalShadows;
+  EXPECT_EQ(default_settings("a.glb").local_light_shadows, LS::rays);
+  std::vector<std::string> warnings;
+  for (auto [value, method] : {std::pair{json("rays"), LS::rays}, std::pair{json("depth"), LS::depth},
+                               std::pair{json("none"), LS::none}, std::pair{json(true), LS::rays},
+                               std::pair{json(false), LS::none}}) {
+    const BakeSettings s = parse_settings({{"scene", "a.glb"}, {"local_light_shadows", value}}, "t.json", "/", warnings);
+    EXPECT_EQ(s.local_light_shadows, method) << value;
+  }
+  EXPECT_TRUE(warnings.empty());
 }
 
 TEST(Settings, UnknownKeysAreWarnedNotFatal) {

@@ -328,6 +328,69 @@ TEST(ChunkFormat, TessellationIndicesAndRangesAreChecked) {
   EXPECT_NE(s.message.find("TESS_HEIGHTS"), std::string::npos) << s.message;
 }
 
+TEST(ChunkFormat, LightFactorSectionsRoundTrip) {
+  const ChunkData in = probeforge::testing::sample_chunk_with_light_factors();
+  ChunkView v;
+  const std::vector<std::byte> file = encode_chunk(in);
+  ASSERT_TRUE(parse(file, v)) << parse(file, v).message;
+  ASSERT_EQ(v.local_lights.size(), 2u);
+  ASSERT_EQ(v.probe_light_lists.size(), 27u);
+  ASSERT_EQ(v.probe_light_factors.size(), in.probe_light_factors.size());
+  EXPECT_EQ(std::memcmp(v.local_lights.data(), in.local_lights.data(), 2 * sizeof(BakedLocalLight)), 0);
+  EXPECT_EQ(std::memcmp(v.probe_light_factors.data(), in.probe_light_factors.data(),
+                        in.probe_light_factors.size() * sizeof(ProbeLightFactors)),
+            0);
+  EXPECT_EQ(v.probe_light_lists[6].count, 2u);  // even and a multiple of 3
+  EXPECT_FLOAT_EQ(light_factor(v.probe_light_factors[v.probe_light_lists[6].first], 9), 6.5f * (230.0f / 255) * (230.0f / 255));
+  EXPECT_EQ(light_factor(v.probe_light_factors[0], 10), 0.0f);
+  ChunkView plain;
+  ASSERT_TRUE(parse(encode_chunk(sample_chunk()), plain));
+  EXPECT_TRUE(plain.local_lights.empty() && plain.probe_light_lists.empty() && plain.probe_light_factors.empty());
+}
+
+TEST(ChunkFormat, LightFactorRunsAndLightsAreChecked) {
+  using probeforge::testing::sample_chunk_with_light_factors;
+  ChunkView v;
+  ChunkData c = sample_chunk_with_light_factors();
+  c.probe_light_lists[26].count += 1;  // one past the last element
+  Status s = parse(encode_chunk(c), v);
+  EXPECT_EQ(s.code, ErrorCode::bad_value);
+  EXPECT_NE(s.message.find("probe 26: its factors end past PROBE_LIGHT_FACTORS"), std::string::npos) << s.message;
+
+  c = sample_chunk_with_light_factors();
+  c.probe_light_lists[3].first = 0xFFFFFFFFu;  // would wrap in 32 bits
+  EXPECT_EQ(parse(encode_chunk(c), v).code, ErrorCode::bad_value);
+
+  c = sample_chunk_with_light_factors();
+  c.probe_light_factors[1].light = 2;
+  s = parse(encode_chunk(c), v);
+  EXPECT_NE(s.message.find("names light 2 (light count 2)"), std::string::npos) << s.message;
+
+  c = sample_chunk_with_light_factors();
+  std::swap(c.probe_light_factors[0], c.probe_light_factors[1]);  // probe 0's run: lights 1, 0
+  s = parse(encode_chunk(c), v);
+  EXPECT_NE(s.message.find("probe 0: its lights are not strictly ascending"), std::string::npos) << s.message;
+
+  c = sample_chunk_with_light_factors();
+  c.probe_light_lists.pop_back();
+  s = parse(encode_chunk(c), v);
+  EXPECT_EQ(s.code, ErrorCode::bad_section_size);
+  EXPECT_NE(s.message.find("26 elements for 27 probes"), std::string::npos) << s.message;
+
+  // One of the three missing: the reader names it.
+  c = sample_chunk_with_light_factors();
+  const std::vector<std::byte> file = encode_chunk(c);
+  ContainerView container;
+  ASSERT_TRUE(parse_container(file, FileKind::chunk, ParseOptions{true}, container));
+  std::vector<SectionData> sections;
+  for (const SectionView& sv : container.sections)
+    if (sv.entry.id != kSectionLocalLights)
+      sections.push_back({sv.entry.id, sv.entry.element_size, sv.entry.element_count, sv.bytes.data()});
+  s = parse(encode_container(FileKind::chunk, c.info.coord, c.channel_mask, sections), v);
+  EXPECT_EQ(s.code, ErrorCode::missing_section);
+  EXPECT_NE(s.message.find("LOCAL_LIGHTS"), std::string::npos) << s.message;
+}
+
 TEST(ChunkFormat, ChecksumsCanBeSkippedAtLoad) {
   std::vector<std::byte> file = encode_chunk(sample_chunk());
   std::uint64_t probes_offset;

@@ -101,6 +101,36 @@ inline formats::ChunkData sample_chunk_with_tessellation() {
   return c;
 }
 
+// sample_chunk() with local light factors: two lights (a point light and a spot); probe i
+// has an element for light 0 when i is even and for light 1 when i % 3 == 0, each lighting
+// texels 0 to 9 (whose rays hit: the sample's texel t has sky_visibility t).
+inline formats::ChunkData sample_chunk_with_light_factors() {
+  formats::ChunkData c = sample_chunk();
+  c.channel_mask |= formats::kChannelLocalLights;
+  formats::BakedLocalLight point{}, spot{};
+  point.position_m[0] = 12, point.position_m[1] = 3, point.position_m[2] = 40;
+  point.cos_inner = 1;
+  spot.position_m[0] = 30, spot.position_m[1] = 5, spot.position_m[2] = 2;
+  spot.range_m = 10;
+  spot.direction[1] = -1;
+  spot.cos_inner = 0.9f, spot.cos_outer = 0.7f;
+  spot.spot = 1;
+  c.local_lights = {point, spot};
+  for (std::uint32_t i = 0; i < c.probes.size(); ++i) {
+    const std::uint32_t first = std::uint32_t(c.probe_light_factors.size());
+    for (std::uint32_t light : {0u, 1u}) {
+      if ((light == 0 && i % 2 != 0) || (light == 1 && i % 3 != 0)) continue;
+      formats::ProbeLightFactors f{};
+      f.light = light;
+      f.scale = 0.5f + float(i);
+      for (int t = 0; t < 10; ++t) f.code[t] = std::uint8_t(25 * t + 5);
+      c.probe_light_factors.push_back(f);
+    }
+    c.probe_light_lists.push_back({first, std::uint32_t(c.probe_light_factors.size()) - first});
+  }
+  return c;
+}
+
 // Recomputes the section table's and the header's CRCs (FORMAT.md offsets 48 and 52).
 inline void reseal(std::vector<std::byte>& file) {
   if (file.size() < 64) return;

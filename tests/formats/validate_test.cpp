@@ -93,6 +93,32 @@ TEST(Validate, TessellationValuesAreChecked) {
   EXPECT_TRUE(mentions(validate(c), "header", "without TESS_ sections"));
 }
 
+TEST(Validate, LightFactorValuesAreChecked) {
+  using probeforge::testing::sample_chunk_with_light_factors;
+  EXPECT_TRUE(validate(sample_chunk_with_light_factors()).ok());
+  ChunkData c = sample_chunk_with_light_factors();
+  c.probe_light_factors[2].scale = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_TRUE(mentions(validate(c), "PROBE_LIGHT_FACTORS", "scale"));
+  c = sample_chunk_with_light_factors();
+  c.probe_light_factors[2].scale = 0;
+  EXPECT_TRUE(mentions(validate(c), "PROBE_LIGHT_FACTORS", "scale"));
+  c = sample_chunk_with_light_factors();
+  std::fill(std::begin(c.probe_light_factors[3].code), std::end(c.probe_light_factors[3].code), std::uint8_t(0));
+  EXPECT_TRUE(mentions(validate(c), "PROBE_LIGHT_FACTORS", "every texel's factor is zero"));
+  c = sample_chunk_with_light_factors();
+  c.probe_light_factors[0].code[255] = 7;  // texel 255's rays all escaped (sky_visibility 255)
+  EXPECT_TRUE(mentions(validate(c), "PROBE_LIGHT_FACTORS", "probe 0 light 0"));
+  c = sample_chunk_with_light_factors();
+  c.local_lights[1].direction[2] = std::numeric_limits<float>::infinity();
+  EXPECT_TRUE(mentions(validate(c), "LOCAL_LIGHTS", "light 1"));
+  c = sample_chunk_with_light_factors();
+  c.local_lights[0].spot = 2;
+  EXPECT_TRUE(mentions(validate(c), "LOCAL_LIGHTS", "spot"));
+  c = sample_chunk_with_light_factors();
+  c.channel_mask &= ~kChannelLocalLights;
+  EXPECT_TRUE(mentions(validate(c), "LOCAL_LIGHTS", "channel bit local_lights"));
+}
+
 TEST(Validate, NaNAndInfAreReported) {
   ChunkData c = sample_chunk();
   c.probes[4].offset_m[1] = std::numeric_limits<float>::quiet_NaN();

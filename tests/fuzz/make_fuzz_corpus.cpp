@@ -20,6 +20,8 @@ int main(int argc, char** argv) {
   (void)formats::write_file_atomic(out / "chunk_reader_fuzz/empty.pfc", formats::encode_chunk(formats::make_empty_chunk(b, 6)));
   (void)formats::write_file_atomic(out / "chunk_reader_fuzz/tessellation.pfc",
                                    formats::encode_chunk(testing::sample_chunk_with_tessellation()));
+  (void)formats::write_file_atomic(out / "chunk_reader_fuzz/light_factors.pfc",
+                                   formats::encode_chunk(testing::sample_chunk_with_light_factors()));
   formats::Manifest m;
   m.lattice_depth = 6;
   for (int i = 0; i < 3; ++i) {

@@ -38,6 +38,11 @@ enum ChunkSectionId : std::uint32_t {
   kSectionTessVertices = 13,
   kSectionTessTriangles = 14,
   kSectionTessHeights = 15,
+  // Optional, all three or none: how much of each point and spot light reaches each G-buffer
+  // texel's surface, from bake-time shadow rays (settings local_light_shadows "rays").
+  kSectionLocalLights = 16,
+  kSectionProbeLightLists = 17,
+  kSectionProbeLightFactors = 18,
 };
 
 // The name FORMAT.md uses for a section id ("CHUNK_INFO"), or nullptr when unknown.
@@ -155,6 +160,46 @@ static_assert(sizeof(PrunedProbe) == 16);
 inline constexpr std::uint32_t kPrunedInsideGeometry = 1;
 inline constexpr std::uint32_t kPrunedKillVolume = 2;
 
+// Local light factors (FORMAT.md, "Local light factors"): per probe, for each point or spot
+// light that reaches at least one of its G-buffer texels, each texel's mean over its surface
+// hits of the light's geometric term (shadowed by bake-time rays), so the relighter needs
+// only the light's intensity. It uses them while the light keeps its baked position, range
+// and cone; otherwise it falls back to the probe-depth shadow test (depth_map_shadow.h).
+//
+// LOCAL_LIGHTS: one element per point or spot light of the bake, in the bake's light order.
+struct BakedLocalLight {
+  float position_m[3];  // chunk-local metres
+  float range_m;        // 0: infinite
+  float direction[3];   // spot: the way it shines (unit); zero for a point light
+  float cos_inner, cos_outer;  // spot cone; 1 and 0 for a point light
+  std::uint32_t spot;   // 1 spot, 0 point
+  std::uint32_t reserved[2];  // zero
+};
+static_assert(sizeof(BakedLocalLight) == 48);
+
+// PROBE_LIGHT_LISTS: per probe, its run of PROBE_LIGHT_FACTORS (ascending light, each once).
+struct ProbeLightList {
+  std::uint32_t first;
+  std::uint32_t count;
+};
+static_assert(sizeof(ProbeLightList) == 8);
+
+// PROBE_LIGHT_FACTORS: texel t's factor is scale x (code[t] / 255)^2 in W/m^2 per W/sr of
+// intensity: the mean over the texel's front-face hits y of
+//   visible(y) x range_window(r) x spot_cone x max(0, n . l) / r^2.
+// A light of LOCAL_LIGHTS with no element in a probe's run reaches none of its texels.
+struct ProbeLightFactors {
+  std::uint32_t light;  // LOCAL_LIGHTS index
+  float scale;          // the largest factor of the 256, > 0
+  std::uint8_t code[256];
+};
+static_assert(sizeof(ProbeLightFactors) == 264);
+
+inline float light_factor(const ProbeLightFactors& f, int texel) {
+  const float c = float(f.code[texel]) * (1.0f / 255.0f);
+  return f.scale * c * c;
+}
+
 // The tessellator's base meshes (FORMAT.md, "Tessellation sections"): the triangles of
 // displaced materials whose centroid lies in this chunk, their vertices, and each displaced
 // material's displacement. Displacement moves a point along its interpolated normal by
@@ -238,6 +283,9 @@ struct ChunkView {
   std::span<const TessVertex> tess_vertices;
   std::span<const TessTriangle> tess_triangles;
   std::span<const std::uint16_t> tess_heights;
+  std::span<const BakedLocalLight> local_lights;      // all three empty unless baked
+  std::span<const ProbeLightList> probe_light_lists;  // one per probe when present
+  std::span<const ProbeLightFactors> probe_light_factors;
   std::vector<SectionView> unknown_sections;  // ids this reader does not know
 };
 
@@ -247,7 +295,7 @@ struct ChunkReadOptions {
 
 // Parses and checks a chunk: the container, every required section's element size and
 // count, and every index (cell levels and extents, LUT entries, corner probes, base-mesh
-// vertices and materials, height map ranges) so nothing
+// vertices and materials, height map ranges, light factor runs and lights) so nothing
 // read through the view can go out of range. Values (NaN, geometry) are checked by
 // validate_chunk() in validate.h.
 Status read_chunk(std::span<const std::byte> file, const ChunkReadOptions& options,
@@ -272,6 +320,10 @@ struct ChunkData {
   std::vector<TessVertex> tess_vertices;
   std::vector<TessTriangle> tess_triangles;
   std::vector<std::uint16_t> tess_heights;
+  // Written, all three, when probe_light_lists is non-empty (one per probe).
+  std::vector<BakedLocalLight> local_lights;
+  std::vector<ProbeLightList> probe_light_lists;
+  std::vector<ProbeLightFactors> probe_light_factors;
 };
 
 // A chunk with no cells and no probes: a valid file for a region nothing was baked in.

@@ -7,12 +7,14 @@
 // stay kInvalidIndex.
 #pragma once
 
+#include <span>
 #include <vector>
 
 #include "probeforge/bake/chunk_grid.h"
 #include "probeforge/bake/octree.h"
 #include "probeforge/bake/probe_lattice.h"
 #include "probeforge/formats/chunk.h"
+#include "probeforge/runtime/probe_relight.h"
 
 namespace probeforge::bake {
 
@@ -23,6 +25,9 @@ struct ProbeOutcome {
   Vec3d offset{0, 0, 0};
   const formats::ProbeGBuffer* gbuffer = nullptr;  // when kept
   const formats::ProbeDepth* depth = nullptr;
+  // When the bake cast local light shadow rays: the probe's factors (may be empty), lights
+  // numbered as in `lights` of assemble_chunks.
+  const std::vector<formats::ProbeLightFactors>* light_factors = nullptr;
 };
 
 struct AssemblyStats {
@@ -30,11 +35,13 @@ struct AssemblyStats {
   std::size_t probe_records = 0;  // probes stored, counting border probes once per chunk
 };
 
-// One ChunkData per chunk in `chunks`, in that order.
+// One ChunkData per chunk in `chunks`, in that order. With `lights` non-empty and the
+// outcomes' light_factors set, every chunk also gets LOCAL_LIGHTS (positions chunk-local)
+// and its probes' factor runs.
 std::vector<formats::ChunkData> assemble_chunks(const Octree& octree, const ProbeLattice& lattice,
                                                 const std::vector<ProbeOutcome>& probes,
                                                 const std::vector<ChunkCoord>& chunks, const Vec3d& bounds_min,
                                                 const Vec3d& bounds_max, std::uint32_t channel_mask,
-                                                AssemblyStats& stats);
+                                                AssemblyStats& stats, std::span<const runtime::LocalLight> lights = {});
 
 }  // namespace probeforge::bake

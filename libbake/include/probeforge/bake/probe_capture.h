@@ -29,6 +29,7 @@
 #include "probeforge/bake/scene.h"
 #include "probeforge/bake/settings.h"
 #include "probeforge/formats/chunk.h"
+#include "probeforge/runtime/probe_relight.h"
 
 namespace probeforge::bake {
 
@@ -36,9 +37,11 @@ struct CaptureQuality {
   int gbuffer_rays_per_texel = 16;  // a square number: stratified sqrt x sqrt per texel
   int depth_rays_per_texel = 4;     // a square number
   int relocation_test_rays = 256;   // rays per candidate position when relocating
+  int light_shadow_rays_per_texel = 4;  // front-face hits per texel that cast a ray to each local light
 };
 
-// draft 4/1, default 16/4, high 64/16, reference 256/64 (G-buffer/depth rays per texel).
+// draft 4/1, default 16/4, high 64/16, reference 256/64 (G-buffer/depth rays per texel);
+// local light shadow rays per texel 1, 4, 16, 64.
 CaptureQuality capture_quality(Quality q);
 
 // The preset of settings.quality with settings.capture's explicit counts applied.
@@ -77,6 +80,8 @@ class RayScene {
 struct CaptureOptions {
   CaptureQuality quality;
   std::optional<Vec3d> sun_direction;  // toward the sun; none: no sun rays at all
+  // Point and spot lights whose per-texel factors are traced (light_factors); empty: none.
+  std::vector<runtime::LocalLight> local_lights;
   double backface_threshold = 0.25;
 };
 
@@ -89,6 +94,11 @@ struct ProbeToCapture {
 struct CapturedProbe {
   formats::ProbeGBuffer gbuffer{};
   formats::ProbeDepth depth{};
+  // Per light of CaptureOptions::local_lights that reaches some texel (ascending), each
+  // texel's factor (formats' "Local light factors"): the mean over up to
+  // light_shadow_rays_per_texel of its front-face hits, evenly spread over its rays, of
+  // runtime::local_light_factor() at the hit times its shadow ray's visibility.
+  std::vector<formats::ProbeLightFactors> light_factors;
   Vec3d offset{0, 0, 0};  // relocation from the lattice corner
   bool relocated = false;
   bool inside = false;    // still inside geometry: prune it
@@ -96,8 +106,8 @@ struct CapturedProbe {
 };
 
 struct CaptureStats {
-  std::atomic<std::uint64_t> gbuffer_rays{0}, depth_rays{0}, sun_rays{0}, relocation_rays{0};
-  std::uint64_t total() const { return gbuffer_rays + depth_rays + sun_rays + relocation_rays; }
+  std::atomic<std::uint64_t> gbuffer_rays{0}, depth_rays{0}, sun_rays{0}, relocation_rays{0}, light_shadow_rays{0};
+  std::uint64_t total() const { return gbuffer_rays + depth_rays + sun_rays + relocation_rays + light_shadow_rays; }
 };
 
 // Captures every probe; `out` must have one element per probe. `progress` (may be empty) is

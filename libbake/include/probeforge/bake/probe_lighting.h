@@ -35,7 +35,8 @@ struct LightingStats {
   int passes = 0;
   std::uint64_t texels_lit_by_locals = 0;
   std::uint64_t lights_culled = 0;
-  std::uint64_t texels_shadowed = 0;  // texel x light pairs the probe-depth shadow test rejected
+  std::uint64_t texels_shadowed = 0;  // texel x light pairs the depth test rejected or no factor lit
+  std::uint64_t lights_by_factors = 0;  // probe x light pairs lit by the bake's shadow-ray factors
   std::uint64_t gi_samples = 0;
   std::size_t hanging_probes = 0;  // probes given their coarse neighbour's interpolation
 };

@@ -80,7 +80,12 @@ struct BakeSettings {
   bool sound = false;  // bake the data for sound occlusion queries
   bool irradiance_map = false;  // store PROBE_IRRADIANCE
   bool dominant_light = false;  // store PROBE_DOMINANT_LIGHT
-  bool local_light_shadows = true;  // shadow point and spot lights by the probes' depths
+  // How point, spot and box lights are shadowed at G-buffer hits: rays (bake-time shadow
+  // rays for point and spot lights, stored per texel; box lights and moved lights by the
+  // probe's depths), depth (the probe's depths only), none (unshadowed, as the talk did).
+  enum class LocalShadows : std::uint8_t { none, depth, rays };
+  LocalShadows local_light_shadows = LocalShadows::rays;
+  int light_shadow_rays_per_texel = 0;  // 1 .. 1024; 0: the quality preset's
   std::vector<AreaLightSettings> area_lights;
   double max_memory_gib = 0;  // a bake estimated to need more fails before capture; 0: physical memory
   bool slivers_fix = false;   // fix slivers (sliver_fix.h) before chunking

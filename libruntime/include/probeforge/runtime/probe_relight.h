@@ -11,6 +11,9 @@
 // range_window = clamp(1 - (r / range)^4, 0, 1)^2 (KHR_lights_punctual's recommendation,
 // 1 for range 0 = infinite) and spot_cone = smoothstep from cos(outer) to cos(inner), as
 // KHR_lights_punctual: clamp((cos - cos_outer) / (cos_inner - cos_outer), 0, 1)^2.
+// With shadows on, a point or spot light the bake traced (BakedLightFactors) and that is
+// unchanged but for its colour and intensity instead adds intensity x the texel's baked
+// factor: its mean over the texel's hits, shadowed by rays (FORMAT.md, "Local light factors").
 // E_gi is the caller's: the probes' irradiance at x after the previous bounce (0 on the
 // first). The texel radiances are projected on L2 SH by exact texel solid angles, then
 // de-ringed (spherical_harmonics.h).
@@ -23,6 +26,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <span>
 #include <vector>
 
 #include "probeforge/formats/chunk.h"
@@ -92,6 +96,10 @@ struct LightSet {
 
 Rgb sky_radiance(const SkyLight& sky, const std::array<float, 3>& direction);
 
+// A local light's unshadowed irradiance at x with normal n per unit intensity:
+// range_window(r) x spot_cone x max(0, n . l) / r^2 (0 when the light is within 0.1 mm).
+float local_light_factor(const LocalLight& light, const Vec3& x, const std::array<float, 3>& n);
+
 // Irradiance at a point with normal n from the sun (times sun_visibility) and local lights.
 Rgb direct_irradiance(const LightSet& lights, const Vec3& x, const std::array<float, 3>& n, float sun_visibility,
                       const std::vector<std::uint32_t>& local_indices);
@@ -104,15 +112,32 @@ double box_light_exit_distance(const BoxLight& box, const Vec3& x);
 struct RelightStats {
   std::uint64_t texels_lit_by_locals = 0;  // texel x light pairs that were evaluated
   std::uint64_t lights_culled = 0;         // probe x light pairs culled by range
-  std::uint64_t texels_shadowed = 0;       // texel x light pairs the depth shadow test rejected
+  std::uint64_t texels_shadowed = 0;       // texel x light pairs the depth test rejected or no factor lit
+  std::uint64_t lights_by_factors = 0;     // probe x light pairs lit by baked factors
 };
 
 // E_gi(x, n) for one texel's hit point; may be empty (no bounce light).
 using GiIrradiance = std::function<Rgb(const Vec3& x, const std::array<float, 3>& n)>;
 
+// A probe's baked local light factors (FORMAT.md, "Local light factors"); empty when its
+// chunk has none. LightSet::locals[i] is lit by the factors of light i while it is within
+// 1 mm of lights[i]'s position and keeps its range, kind and cone.
+struct BakedLightFactors {
+  std::span<const formats::BakedLocalLight> lights;    // the chunk's LOCAL_LIGHTS
+  std::span<const formats::ProbeLightFactors> factors;  // this probe's run
+  Vec3 chunk_origin{0, 0, 0};                           // world position of the chunk's corner
+};
+
+// The probe's view of its chunk's light factors (empty spans without those sections).
+BakedLightFactors baked_light_factors(const formats::ChunkView& chunk, std::uint32_t probe);
+
+// Whether `light` is still the bake's light `index` (position, range, kind, cone).
+bool is_baked_light(const BakedLightFactors& baked, const LocalLight& light, std::uint32_t index);
+
 // `texel_radiance` (optional) receives the 16 x 16 RGB radiances.
 Sh9Rgb relight_probe(const formats::ProbeGBuffer& gbuffer, const Vec3& probe_position, const LightSet& lights,
-                     const GiIrradiance& gi, RelightStats& stats, std::vector<float>* texel_radiance = nullptr);
+                     const GiIrradiance& gi, RelightStats& stats, std::vector<float>* texel_radiance = nullptr,
+                     const BakedLightFactors& baked = {});
 
 // Stored SH (PROBE_SH): 27 float coefficients, coefficient-major then RGB.
 formats::ProbeSh encode_sh(const Sh9Rgb& sh);

@@ -26,6 +26,7 @@ struct ProbeSlot {
   const formats::ProbeGBuffer* gbuffer = nullptr;
   Vec3 position{0, 0, 0};
   std::array<std::int32_t, 3> lattice{0, 0, 0};  // world lattice key
+  BakedLightFactors baked_lights;                // its chunk's light factors, if baked
 };
 
 struct HangingProbe {
