@@ -1,12 +1,10 @@
 # probeforge::bake: the offline side. Heavy dependencies are PRIVATE, except nlohmann-json,
 # which appears in the public headers (settings, reports, extras).
 add_library(probeforge_bake STATIC
-  src/accuracy_benchmark.cpp
   src/bake.cpp
   src/bake_memory.cpp
   src/bake_pictures.cpp
   src/bake_plan.cpp
-  src/capture_benchmark.cpp
   src/chunk_assembly.cpp
   src/chunk_grid.cpp
   src/environment_import.cpp
@@ -27,7 +25,6 @@ add_library(probeforge_bake STATIC
   src/sliver_fix.cpp
   src/sliver_metrics.cpp
   src/tessellation_base_mesh.cpp
-  src/tessellation_benchmark.cpp
   src/triangle_box_overlap.cpp)
 add_library(probeforge::bake ALIAS probeforge_bake)
 set_target_properties(probeforge_bake PROPERTIES EXPORT_NAME bake OUTPUT_NAME probeforge_bake
@@ -37,10 +34,16 @@ target_include_directories(probeforge_bake PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(probeforge_bake
   PUBLIC probeforge::formats probeforge::runtime nlohmann_json::nlohmann_json
-  PRIVATE $<BUILD_INTERFACE:probeforge_warnings> embree TinyGLTF::TinyGLTF OpenMeshCore OpenMeshTools ${OPENSUBDIV_CPU_LIBRARY} TBB::tbb
+  PRIVATE $<BUILD_INTERFACE:probeforge_warnings> embree TinyGLTF::TinyGLTF OpenMeshCore OpenMeshTools TBB::tbb
           OpenEXR::OpenEXR PNG::PNG Threads::Threads)
-target_include_directories(probeforge_bake SYSTEM PRIVATE ${OPENSUBDIV_INCLUDE_DIR})
 if(PROBEFORGE_PCH)
   target_precompile_headers(probeforge_bake PRIVATE <nlohmann/json.hpp> <filesystem> <string>
                             <vector>)
+endif()
+
+# The benchmarks' library code (accuracy against the path-traced reference, capture against
+# Embree's bare loop, the tessellator against OpenMesh and OpenSubdiv) apart from the bake:
+# the sanitizer and TSan builds skip it, and no consumer of the package links OpenSubdiv.
+if(PROBEFORGE_BUILD_BENCHMARKS)
+  add_subdirectory(benchmarks)
 endif()

@@ -3,11 +3,9 @@
 add_executable(probeforge
   probeforge/main.cpp
   probeforge/bake_command.cpp
-  probeforge/bench_command.cpp
   probeforge/cli_output.cpp
   probeforge/inspect_command.cpp
   probeforge/sample_command.cpp
-  probeforge/sampler_bench.cpp
   probeforge/slivers_command.cpp
   probeforge/tessellate_command.cpp
   probeforge/validate_command.cpp)
@@ -17,8 +15,12 @@ if(PROBEFORGE_PCH)
   target_precompile_headers(probeforge PRIVATE <CLI/CLI.hpp> <nlohmann/json.hpp> <filesystem>
                             <iostream> <string> <vector>)
 endif()
-# bench --suite sampler runs on Google Benchmark; without it the suite says so.
+# bench runs on libbake/benchmarks and (--suite sampler) Google Benchmark; a build without
+# them (the sanitizer builds) has a bench command that says so.
 if(PROBEFORGE_BUILD_BENCHMARKS)
-  target_link_libraries(probeforge PRIVATE benchmark::benchmark)
+  target_sources(probeforge PRIVATE probeforge/bench_command.cpp probeforge/sampler_bench.cpp)
+  target_link_libraries(probeforge PRIVATE probeforge_bake_benchmarks benchmark::benchmark)
   target_compile_definitions(probeforge PRIVATE PROBEFORGE_HAVE_BENCHMARK)
+else()
+  target_sources(probeforge PRIVATE probeforge/bench_unavailable.cpp)
 endif()

@@ -17,7 +17,7 @@
 #include "probeforge/bake/reference_irradiance.h"
 #include "probeforge/runtime/irradiance_sampler.h"
 #include "probeforge/runtime/probe_world.h"
-#include "parallel_for.h"
+#include "../../src/parallel_for.h"
 
 namespace probeforge::bake {
 namespace {
@@ -120,6 +120,17 @@ nlohmann::json benchmark_bake_accuracy(const BakeSettings& base, const std::stri
     s.gbuffer_rays_per_texel = s.depth_rays_per_texel = 0;
     s.bounces = b;
     variants.push_back({"bounces", std::to_string(b), s});
+  }
+  // Point and spot lights: the probe-depth shadows against the bake's shadow rays, by rays
+  // per texel (only in a scene that has such lights).
+  for (int shadow_rays : {0, 1, 4, 16}) {
+    if (options.default_only || lights.locals.empty()) break;
+    BakeSettings s = base;
+    s.quality = Quality::standard;
+    s.gbuffer_rays_per_texel = s.depth_rays_per_texel = 0;
+    s.local_light_shadows = shadow_rays == 0 ? BakeSettings::LocalShadows::depth : BakeSettings::LocalShadows::rays;
+    s.light_shadow_rays_per_texel = shadow_rays;
+    variants.push_back({"light_shadow_rays_per_texel", shadow_rays == 0 ? "depth" : std::to_string(shadow_rays), s});
   }
 
   nlohmann::json rows = nlohmann::json::array();
