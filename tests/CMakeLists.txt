@@ -48,6 +48,7 @@ probeforge_test(bake_tests
   bake/bake_test.cpp
   bake/chunk_grid_test.cpp
   bake/gltf_import_test.cpp
+  bake/light_factors_test.cpp
   bake/mesh_import_test.cpp
   bake/octree_test.cpp
   bake/probe_bake_test.cpp

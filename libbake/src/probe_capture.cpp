@@ -121,8 +121,11 @@ void trace(RTCScene scene, const std::vector<std::uint32_t>* prim_map, const Vec
   }
 }
 
-// Shadow rays from many origins along one direction; visible[i] = not occluded.
-void occluded(RTCScene scene, const Vec3f* orgs, std::size_t count, const Vec3f& dir, bool* visible) {
+// Shadow rays in packets of 16: ray i from orgs[i] along unit dirs[i * dir_step] (one
+// direction for all with dir_step 0) up to tfars[i] (unbounded when tfars is null);
+// visible[i] = 1 when nothing is in between.
+void occluded(RTCScene scene, const Vec3f* orgs, const Vec3f* dirs, std::size_t dir_step, const float* tfars,
+              std::size_t count, std::uint8_t* visible) {
   RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
   alignas(64) RTCRay16 r;
@@ -132,31 +135,11 @@ void occluded(RTCScene scene, const Vec3f* orgs, std::size_t count, const Vec3f&
     for (std::size_t k = 0; k < 16; ++k) {
       const bool on = k < n;
       valid[k] = on ? -1 : 0;
-      set_packet_ray(r, k, on ? orgs[base + k] : Vec3f{0, 0, 0}, dir);
+      set_packet_ray(r, k, on ? orgs[base + k] : Vec3f{0, 0, 0}, on ? dirs[(base + k) * dir_step] : Vec3f{0, 1, 0});
+      if (on && tfars) r.tfar[k] = tfars[base + k];
     }
     rtcOccluded16(valid, scene, &ctx, &r);
     for (std::size_t k = 0; k < n; ++k) visible[base + k] = r.tfar[k] >= 0.0f;  // -inf when occluded
-  }
-}
-
-// Shadow rays along segments: ray i from orgs[i] along unit dirs[i] up to tfars[i];
-// visible[i] = nothing in between.
-void occluded_segments(RTCScene scene, const Vec3f* orgs, const Vec3f* dirs, const float* tfars, std::size_t count,
-                       std::uint8_t* visible) {
-  RTCIntersectContext ctx;
-  rtcInitIntersectContext(&ctx);
-  alignas(64) RTCRay16 r;
-  alignas(64) int valid[16];
-  for (std::size_t base = 0; base < count; base += 16) {
-    const std::size_t n = std::min<std::size_t>(16, count - base);
-    for (std::size_t k = 0; k < 16; ++k) {
-      const bool on = k < n;
-      valid[k] = on ? -1 : 0;
-      set_packet_ray(r, k, on ? orgs[base + k] : Vec3f{0, 0, 0}, on ? dirs[base + k] : Vec3f{0, 1, 0});
-      if (on) r.tfar[k] = tfars[base + k];
-    }
-    rtcOccluded16(valid, scene, &ctx, &r);
-    for (std::size_t k = 0; k < n; ++k) visible[base + k] = r.tfar[k] >= 0.0f;
   }
 }
 
@@ -293,8 +276,8 @@ void trace_light_factors(const RayScene::Impl& rs, const Vec3f& org, const Captu
     }
   }
   s.shadow_visible.resize(s.shadow_orgs.size());
-  occluded_segments(rs.opaque, s.shadow_orgs.data(), s.shadow_dirs.data(), s.shadow_tfar.data(), s.shadow_orgs.size(),
-                    s.shadow_visible.data());
+  occluded(rs.opaque, s.shadow_orgs.data(), s.shadow_dirs.data(), 1, s.shadow_tfar.data(), s.shadow_orgs.size(),
+           s.shadow_visible.data());
   stats.light_shadow_rays += s.shadow_orgs.size();
   // In ray order, so the sums (and the file) do not depend on anything but the probe.
   for (std::size_t i = 0; i < s.shadow_slot.size(); ++i)
@@ -347,7 +330,7 @@ void capture_gbuffer(const RayScene::Impl& rs, const Vec3f& org, const CaptureOp
                             org[2] + s.dirs[r][2] * h.t + nrm[2] * 1e-3f});
     }
     s.sun_visible.resize(s.sun_orgs.size());
-    occluded(rs.opaque, s.sun_orgs.data(), s.sun_orgs.size(), sun, reinterpret_cast<bool*>(s.sun_visible.data()));
+    occluded(rs.opaque, s.sun_orgs.data(), &sun, 0, nullptr, s.sun_orgs.size(), s.sun_visible.data());
     stats.sun_rays += s.sun_orgs.size();
   }
   std::size_t back_hits = 0;

@@ -18,6 +18,17 @@ namespace {
 
 Status parse(const std::vector<std::byte>& file, ChunkView& view) { return read_chunk(file, {true}, view); }
 
+// The chunk's file with section `id` left out (the rest as encode_chunk writes them).
+std::vector<std::byte> encode_without(const ChunkData& c, std::uint32_t id) {
+  const std::vector<std::byte> file = encode_chunk(c);
+  ContainerView container;
+  EXPECT_TRUE(parse_container(file, FileKind::chunk, ParseOptions{true}, container));
+  std::vector<SectionData> sections;
+  for (const SectionView& sv : container.sections)
+    if (sv.entry.id != id) sections.push_back({sv.entry.id, sv.entry.element_size, sv.entry.element_count, sv.bytes.data()});
+  return encode_container(FileKind::chunk, c.info.coord, c.channel_mask, sections);
+}
+
 }  // namespace
 
 TEST(ChunkFormat, RoundTripsEverySection) {
@@ -315,15 +326,7 @@ TEST(ChunkFormat, TessellationIndicesAndRangesAreChecked) {
   EXPECT_EQ(parse(encode_chunk(c), v).code, ErrorCode::bad_value);
 
   // One of the four missing: the others name it.
-  c = sample_chunk_with_tessellation();
-  std::vector<std::byte> file = encode_chunk(c);
-  std::vector<SectionData> sections;
-  ContainerView container;
-  ASSERT_TRUE(parse_container(file, FileKind::chunk, ParseOptions{true}, container));
-  for (const SectionView& sv : container.sections)
-    if (sv.entry.id != kSectionTessHeights)
-      sections.push_back({sv.entry.id, sv.entry.element_size, sv.entry.element_count, sv.bytes.data()});
-  s = parse(encode_container(FileKind::chunk, c.info.coord, c.channel_mask, sections), v);
+  s = parse(encode_without(sample_chunk_with_tessellation(), kSectionTessHeights), v);
   EXPECT_EQ(s.code, ErrorCode::missing_section);
   EXPECT_NE(s.message.find("TESS_HEIGHTS"), std::string::npos) << s.message;
 }
@@ -378,15 +381,7 @@ TEST(ChunkFormat, LightFactorRunsAndLightsAreChecked) {
   EXPECT_NE(s.message.find("26 elements for 27 probes"), std::string::npos) << s.message;
 
   // One of the three missing: the reader names it.
-  c = sample_chunk_with_light_factors();
-  const std::vector<std::byte> file = encode_chunk(c);
-  ContainerView container;
-  ASSERT_TRUE(parse_container(file, FileKind::chunk, ParseOptions{true}, container));
-  std::vector<SectionData> sections;
-  for (const SectionView& sv : container.sections)
-    if (sv.entry.id != kSectionLocalLights)
-      sections.push_back({sv.entry.id, sv.entry.element_size, sv.entry.element_count, sv.bytes.data()});
-  s = parse(encode_container(FileKind::chunk, c.info.coord, c.channel_mask, sections), v);
+  s = parse(encode_without(sample_chunk_with_light_factors(), kSectionLocalLights), v);
   EXPECT_EQ(s.code, ErrorCode::missing_section);
   EXPECT_NE(s.message.find("LOCAL_LIGHTS"), std::string::npos) << s.message;
 }
