@@ -7,6 +7,9 @@ function(probeforge_test name)
   target_link_libraries(${name} PRIVATE GTest::gtest GTest::gtest_main probeforge_warnings)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+  # Test files compiled in batches of four (each pays for GoogleTest's templates and the
+  # libraries' headers); test helpers stay in unnamed namespaces with distinct names.
+  set_target_properties(${name} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 4)
   if(PROBEFORGE_PCH)
     target_precompile_headers(${name} PRIVATE <gtest/gtest.h> <string> <vector>)
   endif()

@@ -11,6 +11,9 @@ add_executable(probeforge
   probeforge/validate_command.cpp)
 target_link_libraries(probeforge PRIVATE probeforge::bake probeforge::runtime probeforge::formats
   CLI11::CLI11 nlohmann_json::nlohmann_json TBB::tbb probeforge_warnings)
+# Commands compiled in batches of four: CLI11 and nlohmann-json templates dominate each file's
+# compile time, and the CI builds this target twice on two cores.
+set_target_properties(probeforge PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 4)
 if(PROBEFORGE_PCH)
   target_precompile_headers(probeforge PRIVATE <CLI/CLI.hpp> <nlohmann/json.hpp> <filesystem>
                             <iostream> <string> <vector>)

@@ -18,6 +18,7 @@
 using namespace probeforge;
 using namespace probeforge::bake;
 using probeforge::testing::TempDir;
+using probeforge::testing::pass;
 
 namespace {
 
@@ -51,9 +52,6 @@ Baked bake_doc(const GltfDocument& doc, const TempDir& dir, nlohmann::json setti
   return b;
 }
 
-const nlohmann::json& pass(const BakeResult& r, const std::string& name) {
-  return probeforge::testing::report_pass(r, name);
-}
 
 Vec3d probe_world(const formats::ChunkView& c, const formats::Probe& p) {
   const double cell = 64.0 / double(1u << c.info.lattice_depth);

@@ -36,6 +36,7 @@
 using namespace probeforge;
 using namespace probeforge::bake;
 using probeforge::testing::TempDir;
+using probeforge::testing::pass;
 
 namespace {
 
@@ -47,9 +48,6 @@ BakeResult bake_in(const GltfDocument& doc, const TempDir& dir, nlohmann::json s
   return run_bake(parse_settings(settings, "test", dir.path(), warnings), BakeOptions{dir / "out", {}, {}});
 }
 
-const nlohmann::json& pass(const BakeResult& r, const std::string& name) {
-  return probeforge::testing::report_pass(r, name);
-}
 
 // A room open to the sky on top: floor, four walls, a box inside, and a lamp unless 0.
 GltfDocument lit_room(float lamp_intensity, float lamp_range = 0) {

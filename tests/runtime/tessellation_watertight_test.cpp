@@ -14,6 +14,7 @@
 #include <map>
 #include <set>
 
+#include "../support/tessellation_camera.h"
 #include "probeforge/runtime/tessellate_triangles.h"
 #include "probeforge/runtime/tessellation_allocate.h"
 #include "probeforge/runtime/tessellation_lod.h"
@@ -21,6 +22,7 @@
 
 using namespace probeforge;
 using namespace probeforge::runtime;
+using probeforge::testing::camera_at;
 
 namespace {
 
@@ -156,12 +158,6 @@ double point_triangle_distance(const P& pf, const std::array<P, 3>& t) {
   return std::sqrt(dot(e, e));
 }
 
-TessellationCamera camera_at(double x, double y, double z) {
-  TessellationCamera c;
-  c.position = {x, y, z};
-  c.pixels_per_radian = 1000;
-  return c;
-}
 
 // Output edges used an odd number of times (degenerate, collapsed triangles left out) must
 // lie on base edges where the visible surface ends: the mesh's own border or next to a

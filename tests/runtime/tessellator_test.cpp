@@ -8,12 +8,14 @@
 #include <map>
 #include <set>
 
+#include "../support/tessellation_camera.h"
 #include "probeforge/runtime/tessellate_triangles.h"
 #include "probeforge/runtime/tessellation_allocate.h"
 #include "probeforge/runtime/tessellation_lod.h"
 
 using namespace probeforge;
 using namespace probeforge::runtime;
+using probeforge::testing::camera_at;
 
 namespace {
 
@@ -38,12 +40,6 @@ GridMesh grid_mesh(int w, int h, float y0 = 0) {
   return m;
 }
 
-TessellationCamera camera_at(double x, double y, double z) {
-  TessellationCamera c;
-  c.position = {x, y, z};
-  c.pixels_per_radian = 1000;
-  return c;
-}
 
 }  // namespace
 

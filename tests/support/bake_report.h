@@ -18,4 +18,6 @@ inline const nlohmann::json& report_pass(const bake::BakeResult& r, const std::s
   return none;
 }
 
+inline const nlohmann::json& pass(const bake::BakeResult& r, const std::string& name) { return report_pass(r, name); }
+
 }  // namespace probeforge::testing
