@@ -40,15 +40,14 @@ runtime::Rgb direct(const RayScene& rays, const runtime::LightSet& lights, const
   }
   for (std::uint32_t i = 0; i < lights.locals.size(); ++i) {
     const runtime::LocalLight& l = lights.locals[i];
+    // Out of range, out of the cone or facing away: no light, and no shadow ray to cast.
+    const float f = runtime::local_light_factor(l, off, n);
+    if (!(f > 0)) continue;
     const Vec3d d{l.position[0] - off[0], l.position[1] - off[1], l.position[2] - off[2]};
     const double r = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
     if (!(r > 1e-4)) continue;
-    const Vec3f w{float(d[0] / r), float(d[1] / r), float(d[2] / r)};
-    if (n[0] * w[0] + n[1] * w[1] + n[2] * w[2] <= 0) continue;
-    if (rays.occluded(off, w, float(r))) continue;
-    const std::vector<std::uint32_t> one{i};
-    const runtime::Rgb li = runtime::direct_irradiance(lights, off, n, 0.0f, one);
-    for (int k = 0; k < 3; ++k) e[std::size_t(k)] += li[std::size_t(k)];
+    if (rays.occluded(off, {float(d[0] / r), float(d[1] / r), float(d[2] / r)}, float(r))) continue;
+    for (int k = 0; k < 3; ++k) e[std::size_t(k)] += l.intensity[std::size_t(k)] * f;
   }
   for (const runtime::BoxLight& b : lights.boxes) {
     const runtime::Rgb eb = runtime::box_light_irradiance(b, off, n);
