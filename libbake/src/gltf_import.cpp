@@ -16,6 +16,7 @@ namespace probeforge::bake {
 namespace {
 
 constexpr int kMaxNodeDepth = 1024;
+constexpr std::size_t kMaxZeroAccessorElements = 65536;  // an accessor without a bufferView
 
 // Where an error happened, for messages: "scene.glb: mesh 3 primitive 0".
 [[noreturn]] void fail(const std::string& file, const std::string& where, const std::string& what) {
@@ -68,6 +69,11 @@ AccessorData resolve_accessor(const tinygltf::Model& m, int index, const std::st
     fail(file, at, "unknown type or componentType " + std::to_string(a.componentType));
   const std::size_t element_size = std::size_t(d.components) * std::size_t(component_size);
   if (a.bufferView < 0) {
+    // All zeros (glTF 2.0, 3.6.2.3): its count is bounded by no bytes of the file, so a large
+    // one would only allocate (2e9 zero positions took minutes and gigabytes; fuzzing found it).
+    if (d.count > kMaxZeroAccessorElements)
+      fail(file, at, "has no bufferView, so its " + std::to_string(d.count) +
+                         " elements would all be zero; at most 65536 are accepted (and sparse accessors are not supported)");
     d.stride = element_size;
     return d;
   }

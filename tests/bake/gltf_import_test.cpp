@@ -232,6 +232,14 @@ TEST(GltfImportErrors, AccessorPastItsBufferView) {
   expect_error(doc, "accessor 0: 9 elements at byteOffset 0 run past the end of bufferView 0");
 }
 
+TEST(GltfImportErrors, AHugeAccessorWithoutABufferViewIsRefusedNotAllocated) {
+  // Found by fuzzing: 2e9 all-zero positions took minutes and gigabytes before failing.
+  GltfDocument doc = box_scene();
+  doc.json["accessors"][0].erase("bufferView");
+  doc.json["accessors"][0]["count"] = 2144387648;
+  expect_error(doc, "accessor 0: has no bufferView, so its 2144387648 elements would all be zero");
+}
+
 TEST(GltfImportErrors, MissingExternalBuffer) {
   TempDir dir;
   GltfDocument doc = box_scene();
