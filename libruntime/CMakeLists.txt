@@ -28,4 +28,7 @@ target_include_directories(probeforge_runtime PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(probeforge_runtime PUBLIC probeforge::formats Threads::Threads PRIVATE $<BUILD_INTERFACE:probeforge_warnings>)
-target_compile_options(probeforge_runtime PRIVATE -fno-exceptions)
+# No implicit fused multiply-adds: the sampler's AVX2 path (irradiance_sampler.cpp) must
+# round as its scalar fallback does where they share arithmetic, and shared bake code must
+# give the same bits on every architecture (aarch64 compilers fuse by default).
+target_compile_options(probeforge_runtime PRIVATE -fno-exceptions -ffp-contract=off)

@@ -26,7 +26,7 @@ inline float clamp01(float v) { return v < 0.0f ? 0.0f : (v > 1.0f ? 1.0f : v); 
 bool locate_in_chunk(const LoadedChunk& chunk, const std::array<double, 3>& local_m, CellLocation& out) {
   const fmt::ChunkInfo& info = chunk.view.info;
   const std::int64_t side = std::int64_t(1) << info.cell_lut_depth;
-  const double per_lut_cell = double(side) / 64.0;  // a power of two: multiplying is exact
+  const double per_lut_cell = exact_power_of_two(int(info.cell_lut_depth) - 6);  // LUT cells per metre
   std::int64_t idx[3];
   for (int a = 0; a < 3; ++a) {
     idx[a] = floor_to_int(local_m[a] * per_lut_cell);
@@ -36,29 +36,45 @@ bool locate_in_chunk(const LoadedChunk& chunk, const std::array<double, 3>& loca
   const std::uint32_t cell = chunk.view.cell_lut[std::size_t((idx[2] * side + idx[1]) * side + idx[0])];
   if (cell == fmt::kInvalidIndex) return false;
   const fmt::Cell& c = chunk.view.cells[cell];
-  const double cell_m = 64.0 / double(std::int64_t(1) << info.lattice_depth);
-  const double per_edge = 1.0 / (cell_m * double(std::int64_t(1) << (info.lattice_depth - c.level)));  // exact
+  const double cell_m = exact_power_of_two(6 - int(info.lattice_depth));
+  const double per_edge = exact_power_of_two(int(c.level) - 6);  // 1 / the cell's edge: 64 m / 2^level
   for (int a = 0; a < 3; ++a) {
     const double t = (local_m[a] - cell_m * c.lattice_min[a]) * per_edge;
     out.t[std::size_t(a)] = float(t < 0.0 ? 0.0 : (t > 1.0 ? 1.0 : t));
   }
   out.chunk = &chunk;
   out.cell = cell;
+  out.local = local_m;
   return true;
 }
 
 }  // namespace
 
 bool locate_cell(const WorldSnapshot& world, const std::array<double, 3>& position, CellLocation& out) {
+  ChunkMemo memo;
+  return locate_cell(world, position, out, memo);
+}
+
+bool locate_cell(const WorldSnapshot& world, const std::array<double, 3>& position, CellLocation& out,
+                 ChunkMemo& memo) {
   for (double v : position)
-    if (!std::isfinite(v) || std::fabs(v) > 64.0 * 2147483647.0) return false;
+    if (!(std::fabs(v) <= 64.0 * 2147483647.0)) return false;  // NaN fails too
   ChunkKey key;
   std::array<double, 3> local;
   for (int a = 0; a < 3; ++a) {
-    key[std::size_t(a)] = std::int32_t(std::floor(position[a] / 64.0));
+    key[std::size_t(a)] = std::int32_t(floor_to_int(position[a] * (1.0 / 64.0)));  // exact: a power of two
     local[std::size_t(a)] = position[a] - 64.0 * key[std::size_t(a)];
   }
-  if (const LoadedChunk* c = world.find(key)) return locate_in_chunk(*c, local, out);
+  // The memo has a slot per parity of the chunk coordinate, so that points around a chunk
+  // corner keep all eight of its chunks.
+  const int slot = (key[0] & 1) | (key[1] & 1) << 1 | (key[2] & 1) << 2;
+  ChunkMemo::Entry& entry = memo.entries[std::size_t(slot)];
+  if (entry.chunk && entry.key[0] == key[0] && entry.key[1] == key[1] && entry.key[2] == key[2])
+    return locate_in_chunk(*entry.chunk, local, out);
+  if (const LoadedChunk* c = world.find(key)) {
+    entry = {key, 0, c};
+    return locate_in_chunk(*c, local, out);
+  }
   // On lower faces (edges, corners) of a chunk that is not resident: a chunk below shares
   // them. Every combination of such axes, in a fixed order.
   for (int mask = 1; mask < 8; ++mask) {
@@ -162,50 +178,83 @@ ProbeWeights probe_weights(const WorldSnapshot& world, const std::array<double, 
   out.chunk = loc.chunk;
   out.cell = loc.cell;
   const LoadedChunk& chunk = *loc.chunk;
-  const fmt::CellProbes& corners = chunk.view.cell_probes[loc.cell];
+  const fmt::ChunkView& view = chunk.view;
+  const fmt::CellProbes& corners = view.cell_probes[loc.cell];
+  const fmt::Cell& cell = view.cells[loc.cell];
   const bool has_normal = normal[0] != 0 || normal[1] != 0 || normal[2] != 0;
-  const std::array<double, 3> biased{position[0] + (has_normal ? normal[0] * settings.normal_bias_m : 0.0),
-                                     position[1] + (has_normal ? normal[1] * settings.normal_bias_m : 0.0),
-                                     position[2] + (has_normal ? normal[2] * settings.normal_bias_m : 0.0)};
-  float full[8], base[8];
-  float sum_full = 0, sum_base = 0;
-  int n = 0;
-  const double cell_m = 64.0 / double(std::int64_t(1) << chunk.view.info.lattice_depth);
+
+  // The eight corners in lock step (structure of arrays, fixed trip counts, so the compiler
+  // vectorises them). A pruned corner reads corner 0's probe... any valid probe, and gets
+  // weight zero.
+  std::uint32_t probe[8];
+  float valid[8];
+  std::uint32_t any_valid = fmt::kInvalidIndex;
+  for (int k = 0; k < 8; ++k)
+    if (corners.probe[k] != fmt::kInvalidIndex) any_valid = corners.probe[k];
+  if (any_valid == fmt::kInvalidIndex) return out;  // unreachable for baked data: cells without probes are pruned
   for (int k = 0; k < 8; ++k) {
-    const std::uint32_t p = corners.probe[k];
-    if (p == fmt::kInvalidIndex) continue;
-    float w = 1;
-    for (int a = 0; a < 3; ++a) w *= ((k >> a) & 1) ? loc.t[std::size_t(a)] : 1.0f - loc.t[std::size_t(a)];
-    const fmt::Probe& probe = chunk.view.probes[p];
-    const std::array<double, 3> pp{cell_m * probe.lattice[0] + probe.offset_m[0], cell_m * probe.lattice[1] + probe.offset_m[1],
-                                   cell_m * probe.lattice[2] + probe.offset_m[2]};
-    const std::array<float, 3> to_point{float(biased[0] - pp[0]), float(biased[1] - pp[1]), float(biased[2] - pp[2])};
-    const float dist = std::sqrt(to_point[0] * to_point[0] + to_point[1] * to_point[1] + to_point[2] * to_point[2]);
-    if (settings.direction_weight && has_normal && dist > 1e-6f) {
-      const float c = -(to_point[0] * normal[0] + to_point[1] * normal[1] + to_point[2] * normal[2]) * (1.0f / dist);
+    const bool ok = corners.probe[k] != fmt::kInvalidIndex;
+    probe[k] = ok ? corners.probe[k] : any_valid;
+    valid[k] = ok ? 1.0f : 0.0f;
+  }
+  // The biased point relative to the cell's min corner, in metres (chunk-local differences
+  // in double, then float: the cell is at most 64 m across).
+  const double cell_m = 64.0 / double(std::int64_t(1) << view.info.lattice_depth);
+  const double edge_m = cell_m * double(std::int64_t(1) << (view.info.lattice_depth - cell.level));
+  float rel[3];
+  for (int a = 0; a < 3; ++a) {
+    const double b = has_normal ? normal[std::size_t(a)] * settings.normal_bias_m : 0.0;
+    rel[a] = float(loc.local[std::size_t(a)] + b - cell_m * cell.lattice_min[a]);
+  }
+  float w[8], dx[8], dy[8], dz[8];
+  for (int k = 0; k < 8; ++k) {
+    const fmt::Probe& p = view.probes[probe[k]];
+    const float tx = (k & 1) ? loc.t[0] : 1.0f - loc.t[0];
+    const float ty = (k & 2) ? loc.t[1] : 1.0f - loc.t[1];
+    const float tz = (k & 4) ? loc.t[2] : 1.0f - loc.t[2];
+    w[k] = tx * ty * tz * valid[k];
+    dx[k] = rel[0] - (float((k & 1) ? edge_m : 0.0) + p.offset_m[0]);
+    dy[k] = rel[1] - (float((k & 2) ? edge_m : 0.0) + p.offset_m[1]);
+    dz[k] = rel[2] - (float((k & 4) ? edge_m : 0.0) + p.offset_m[2]);
+  }
+  float dist[8];
+  for (int k = 0; k < 8; ++k) dist[k] = std::sqrt(dx[k] * dx[k] + dy[k] * dy[k] + dz[k] * dz[k]);
+  if (settings.direction_weight && has_normal)
+    for (int k = 0; k < 8; ++k) {
+      const float c = -(dx[k] * normal[0] + dy[k] * normal[1] + dz[k] * normal[2]) / (dist[k] > 1e-6f ? dist[k] : 1.0f);
       const float h = (c + 1.0f) * 0.5f;
-      w *= h * h + 0.2f;
+      w[k] *= dist[k] > 1e-6f ? h * h + 0.2f : 1.0f;
     }
-    float vis = 1;
-    if (settings.pcf && dist > 1e-6f)  // the footprint needs only the direction's octant ratios
-      vis = pcf_from_footprint(chunk.view.depths[p], depth_footprint(to_point), dist - settings.depth_bias_m);
-    out.taps[std::size_t(n)] = {&chunk, p, 0.0f};
-    base[n] = w;
-    full[n] = w * vis;
-    sum_base += base[n];
-    sum_full += full[n];
-    ++n;
-  }
-  out.count = n;
-  if (n == 0) return out;  // unreachable for baked data: cells without probes are pruned
-  const bool fallback = !(sum_full > 0);
-  const float* w = fallback ? base : full;
-  float sum = fallback ? sum_base : sum_full;
-  if (!(sum > 0)) {  // the point sits exactly on a zero-weight corner pattern: equal weights
-    for (int i = 0; i < n; ++i) out.taps[std::size_t(i)].weight = 1.0f / float(n);
+  float vis[8];
+  if (settings.pcf) {
+    for (int k = 0; k < 8; ++k)
+      vis[k] = dist[k] > 1e-6f ? pcf_from_footprint(view.depths[probe[k]], depth_footprint({dx[k], dy[k], dz[k]}),
+                                                    dist[k] - settings.depth_bias_m)
+                               : 1.0f;
   } else {
-    for (int i = 0; i < n; ++i) out.taps[std::size_t(i)].weight = w[i] / sum;
+    for (float& v : vis) v = 1.0f;
   }
+  float sum_base = 0, sum_full = 0, full[8];
+  for (int k = 0; k < 8; ++k) {
+    full[k] = w[k] * vis[k];
+    sum_base += w[k];
+    sum_full += full[k];
+  }
+  int n = 0;
+  for (int k = 0; k < 8; ++k)
+    if (valid[k] != 0.0f) out.taps[std::size_t(n++)] = {&chunk, probe[k], 0.0f};
+  out.count = n;
+  const bool fallback = !(sum_full > 0);
+  const float* weight = fallback ? w : full;
+  const float sum = fallback ? sum_base : sum_full;
+  n = 0;
+  for (int k = 0; k < 8; ++k) {
+    if (valid[k] == 0.0f) continue;
+    // On a zero-weight corner pattern (the point exactly on such a face): equal weights.
+    out.taps[std::size_t(n++)].weight = sum > 0 ? weight[k] / sum : 0.0f;
+  }
+  if (!(sum > 0))
+    for (int i = 0; i < out.count; ++i) out.taps[std::size_t(i)].weight = 1.0f / float(out.count);
   out.status = fallback ? SampleStatus::visibility_fallback : SampleStatus::ok;
   return out;
 }

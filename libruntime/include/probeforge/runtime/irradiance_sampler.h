@@ -19,6 +19,14 @@ struct IrradianceSample {
 IrradianceSample sample_irradiance(const WorldSnapshot& world, const std::array<double, 3>& position,
                                    const std::array<float, 3>& normal, const ProbeWeightSettings& settings = {});
 
+// The same computed through probe_weights() in plain C++: what sample_irradiance runs on a
+// processor without AVX2 and FMA. Where it has them, sample_irradiance runs a fused AVX2
+// path (the eight corners in one vector, points in blocks of 32) that agrees with this one
+// to float rounding and in every status (tested).
+IrradianceSample sample_irradiance_portable(const WorldSnapshot& world, const std::array<double, 3>& position,
+                                            const std::array<float, 3>& normal,
+                                            const ProbeWeightSettings& settings = {});
+
 // Arrays in, irradiance out; bit-identical to calling sample_irradiance once per point.
 void sample_irradiance_batch(const WorldSnapshot& world, const std::array<double, 3>* positions,
                              const std::array<float, 3>* normals, std::size_t count, IrradianceSample* out,

@@ -20,6 +20,7 @@
 
 #include <array>
 #include <cstdint>
+#include <cstring>
 
 #include "probeforge/runtime/probe_world.h"
 
@@ -52,10 +53,31 @@ struct CellLocation {
   const LoadedChunk* chunk = nullptr;
   std::uint32_t cell = 0;
   std::array<float, 3> t{};  // parametric coordinates in the cell, [0, 1]
+  std::array<double, 3> local{};  // the position in the chunk's frame, metres (0 .. 64)
 };
 
 // The resident leaf cell containing `position` (world metres); false when there is none.
 bool locate_cell(const WorldSnapshot& world, const std::array<double, 3>& position, CellLocation& out);
+// The same, remembering chunks found by key so that a run of positions in a few chunks (a
+// batch) skips the chunk lookup. A memo belongs to one snapshot.
+struct ChunkMemo {
+  struct Entry {
+    ChunkKey key{};
+    std::int32_t zero = 0;  // so that the key can be read as 16 bytes
+    const LoadedChunk* chunk = nullptr;
+  };
+  std::array<Entry, 8> entries{};
+};
+bool locate_cell(const WorldSnapshot& world, const std::array<double, 3>& position, CellLocation& out,
+                 ChunkMemo& memo);
+
+// 2^e as a double, exactly, for |e| < 1000 (no division, no libm call): cell sizes.
+inline double exact_power_of_two(int e) {
+  const std::uint64_t bits = std::uint64_t(1023 + e) << 52;
+  double d;
+  std::memcpy(&d, &bits, sizeof d);
+  return d;
+}
 
 // World position of probe `index` of `chunk` (its lattice corner plus its relocation offset).
 std::array<double, 3> probe_position(const LoadedChunk& chunk, std::uint32_t index);

@@ -19,6 +19,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <span>
 #include <vector>
 
 #include "probeforge/runtime/baked_folder.h"
@@ -39,6 +40,13 @@ struct WorldSnapshot {
   const LoadedChunk* find(const ChunkKey& key) const {
     auto it = chunks.find(key);
     return it == chunks.end() ? nullptr : it->second.get();
+  }
+  // The SH samplers read for a chunk's probes: relit if published, else baked (either one
+  // element per probe), else empty.
+  std::span<const formats::ProbeSh> chunk_sh(const LoadedChunk* chunk) const {
+    if (!relit_sh.empty())
+      if (auto it = relit_sh.find(chunk); it != relit_sh.end()) return *it->second;
+    return chunk->view.sh;
   }
   // The SH samplers read for a probe: relit if published, else baked; null if neither.
   const formats::ProbeSh* probe_sh(const LoadedChunk* chunk, std::uint32_t probe) const {

@@ -1,0 +1,162 @@
+// The sampler's fast path (AVX2 where the processor has it) against the portable path
+// through probe_weights(), and batch calls against single calls, on a real bake: two lit
+// rooms whose dividing wall sits on a chunk border, so batches cross chunks.
+#include "probeforge/runtime/irradiance_sampler.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <random>
+
+#include "../support/temp_dir.h"
+#include "probeforge/bake/bake.h"
+#include "probeforge/bake/gltf_builder.h"
+#include "probeforge/runtime/probe_world.h"
+
+using namespace probeforge;
+using namespace probeforge::runtime;
+using probeforge::testing::TempDir;
+
+namespace {
+
+// Rooms x = [59, 64) and (64, 69], split by a wall at x = 63.9 .. 64.1, a lamp in each.
+void bake_rooms(const TempDir& dir) {
+  bake::GltfDocument doc = bake::make_gltf_document();
+  std::vector<bake::Vec3f> p;
+  std::vector<std::uint32_t> idx;
+  bake::append_box(p, idx, {58.5f, -0.5f, -0.5f}, {69.5f, 0.0f, 4.5f});  // floor
+  bake::append_box(p, idx, {58.5f, 4.0f, -0.5f}, {69.5f, 4.5f, 4.5f});   // ceiling
+  bake::append_box(p, idx, {58.5f, 0.0f, -0.5f}, {59.0f, 4.0f, 4.5f});
+  bake::append_box(p, idx, {69.0f, 0.0f, -0.5f}, {69.5f, 4.0f, 4.5f});
+  bake::append_box(p, idx, {59.0f, 0.0f, -0.5f}, {69.0f, 4.0f, 0.0f});
+  bake::append_box(p, idx, {59.0f, 0.0f, 4.0f}, {69.0f, 4.0f, 4.5f});
+  bake::append_box(p, idx, {63.9f, 0.0f, 0.0f}, {64.1f, 4.0f, 4.0f});
+  bake::add_node(doc, "rooms", bake::add_triangle_mesh(doc, "rooms", p, idx, bake::add_material(doc, "m", {0.6f, 0.5f, 0.4f, 1})));
+  bake::add_light(doc, "left", "point", {1, 0.8f, 0.6f}, 30, {61.5, 2.5, 2});
+  bake::add_light(doc, "right", "point", {0.5f, 0.7f, 1}, 10, {66.5, 1.5, 3});
+  bake::write_glb(doc, dir / "scene.glb");
+  std::vector<std::string> warnings;
+  const nlohmann::json settings{{"scene", (dir / "scene.glb").string()}, {"quality", "draft"}, {"bounces", 1}};
+  bake::run_bake(bake::parse_settings(settings, "test", dir.path(), warnings), bake::BakeOptions{dir / "out", {}, {}});
+}
+
+struct Points {
+  std::vector<std::array<double, 3>> positions;
+  std::vector<std::array<float, 3>> normals;
+};
+
+// Random points in and around the rooms, with random (some zero, some unnormalised)
+// normals, and the hard cases: on the chunk border, on cell faces, on probes, in the wall,
+// outside every chunk, non-finite.
+Points test_points(const WorldSnapshot& world) {
+  Points pts;
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::normal_distribution<float> g;
+  auto normal = [&](int i) -> std::array<float, 3> {
+    if (i % 7 == 0) return {0, 0, 0};
+    const float scale = i % 5 == 0 ? 3.0f : 1.0f;  // the sampler normalises
+    std::array<float, 3> n{g(rng), g(rng), g(rng)};
+    const float l = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]) + 1e-9f;
+    return {scale * n[0] / l, scale * n[1] / l, scale * n[2] / l};
+  };
+  for (int i = 0; i < 3000; ++i) {
+    pts.positions.push_back({58 + 12 * u(rng), -0.5 + 5 * u(rng), -0.5 + 5 * u(rng)});
+    pts.normals.push_back(normal(i));
+  }
+  for (int i = 0; i < 200; ++i) {
+    pts.positions.push_back({64.0, 4 * u(rng), 4 * u(rng)});  // the chunk border
+    pts.positions.push_back({std::floor(58 + 12 * u(rng)), 4 * u(rng), std::floor(4 * u(rng))});  // cell faces
+    pts.normals.push_back(normal(i));
+    pts.normals.push_back(normal(i + 1));
+  }
+  for (const auto& [key, chunk] : world.chunks)
+    for (std::uint32_t i = 0; i < chunk->view.probes.size(); i += 7) {
+      auto p = probe_position(*chunk, i);
+      for (int a = 0; a < 3; ++a) p[std::size_t(a)] += 64.0 * key[std::size_t(a)];
+      pts.positions.push_back(p);  // exactly on a probe
+      pts.normals.push_back(normal(int(i)));
+    }
+  for (const std::array<double, 3>& p : {std::array<double, 3>{64.0, 2.0, 2.0}, std::array<double, 3>{500, 2, 2},
+                                         std::array<double, 3>{-1e300, 0, 0}, std::array<double, 3>{NAN, 1, 1},
+                                         std::array<double, 3>{62, INFINITY, 1}}) {
+    pts.positions.push_back(p);
+    pts.normals.push_back({0, 1, 0});
+  }
+  return pts;
+}
+
+std::vector<ProbeWeightSettings> variants() {
+  std::vector<ProbeWeightSettings> v;
+  for (bool pcf : {true, false})
+    for (bool direction : {true, false}) {
+      ProbeWeightSettings s;
+      s.pcf = pcf;
+      s.direction_weight = direction;
+      v.push_back(s);
+    }
+  return v;
+}
+
+}  // namespace
+
+TEST(IrradianceSampler, BatchAndSingleCallsAgreeBitForBit) {
+  TempDir dir;
+  bake_rooms(dir);
+  ProbeWorld world;
+  ASSERT_TRUE(world.open(dir / "out"));
+  world.stream_around({64, 2, 2}, 100);
+  const auto snap = world.snapshot();
+  ASSERT_GE(snap->chunks.size(), 2u);
+  const Points pts = test_points(*snap);
+  for (const ProbeWeightSettings& s : variants()) {
+    std::vector<IrradianceSample> batch(pts.positions.size());
+    sample_irradiance_batch(*snap, pts.positions.data(), pts.normals.data(), pts.positions.size(), batch.data(), s);
+    int lit = 0;
+    for (std::size_t i = 0; i < pts.positions.size(); ++i) {
+      const IrradianceSample one = sample_irradiance(*snap, pts.positions[i], pts.normals[i], s);
+      ASSERT_EQ(one.status, batch[i].status) << "point " << i;
+      ASSERT_EQ(std::memcmp(one.rgb.data(), batch[i].rgb.data(), sizeof one.rgb), 0) << "point " << i;
+      lit += one.rgb[0] > 0;
+    }
+    EXPECT_GT(lit, 1000);
+  }
+}
+
+// The fast path computes the same weights as probe_weights() in another order of sums and
+// with fused multiply-adds in the blend: the same status everywhere and irradiance equal to
+// float rounding.
+TEST(IrradianceSampler, FastPathAgreesWithTheProbeWeightsPath) {
+  TempDir dir;
+  bake_rooms(dir);
+  ProbeWorld world;
+  ASSERT_TRUE(world.open(dir / "out"));
+  world.stream_around({64, 2, 2}, 100);
+  const auto snap = world.snapshot();
+  const Points pts = test_points(*snap);
+  float brightest = 0;
+  for (std::size_t i = 0; i < pts.positions.size(); ++i)
+    brightest = std::max(brightest, sample_irradiance_portable(*snap, pts.positions[i], pts.normals[i]).rgb[0]);
+  ASSERT_GT(brightest, 0.0f);
+  for (const ProbeWeightSettings& s : variants()) {
+    int counts[3] = {0, 0, 0};
+    for (std::size_t i = 0; i < pts.positions.size(); ++i) {
+      const IrradianceSample fast = sample_irradiance(*snap, pts.positions[i], pts.normals[i], s);
+      const IrradianceSample slow = sample_irradiance_portable(*snap, pts.positions[i], pts.normals[i], s);
+      ASSERT_EQ(fast.status, slow.status) << "point " << i << " pcf " << s.pcf << " direction " << s.direction_weight;
+      ++counts[int(fast.status)];
+      for (int k = 0; k < 3; ++k) {
+        ASSERT_TRUE(std::isfinite(fast.rgb[std::size_t(k)]));
+        EXPECT_NEAR(fast.rgb[std::size_t(k)], slow.rgb[std::size_t(k)],
+                    2e-5f * std::fabs(slow.rgb[std::size_t(k)]) + 1e-6f * brightest)
+            << "point " << i << " channel " << k;
+      }
+    }
+    EXPECT_GT(counts[int(SampleStatus::ok)], 1000);
+    EXPECT_GT(counts[int(SampleStatus::outside)], 3);
+    if (s.pcf) {
+      EXPECT_GT(counts[int(SampleStatus::visibility_fallback)], 0);  // points inside the wall
+    }
+  }
+}
