@@ -8,6 +8,7 @@ add_library(probeforge_runtime STATIC
   src/displaced_surface_query.cpp
   src/environment_sky.cpp
   src/irradiance_sampler.cpp
+  src/irradiance_sampler_avx2.cpp
   src/octahedral_projection.cpp
   src/probe_relight.cpp
   src/probe_relighter.cpp
