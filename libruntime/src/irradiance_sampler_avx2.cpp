@@ -35,6 +35,11 @@ namespace fmt = probeforge::formats;
 
 constexpr std::size_t kBlock = 32;
 
+// Probe indices scale to 32-bit offsets into the depth maps and SH arrays (halves and
+// floats) below this many probes in a chunk; a point in a chunk with more takes the portable
+// path. (No real chunk comes near: that many probes are tens of GiB.)
+constexpr std::size_t kMaxProbes = (std::size_t(1) << 32) / (sizeof(fmt::ProbeDepth) / 2) - 1;
+
 struct Located {
   const LoadedChunk* chunk = nullptr;  // null: in no resident cell
   std::uint32_t cell = 0;
@@ -53,7 +58,8 @@ struct Corners {
   alignas(32) std::int32_t below[8];      // a depth texel is visible when its bits exceed this
   alignas(32) float tested[8];            // mask: lanes the depth test applies to
   alignas(32) float odd_vis[8];           // visibility of lanes outside the half fast path
-  const std::uint16_t* texel[8];          // the footprint's first texel in each depth map
+  alignas(32) std::uint32_t texel[8];     // the footprint's first texel, in halves from the first map's start
+  alignas(32) std::uint32_t sh_float[8];  // each probe's SH, in floats from the first probe's
   int odd = 0;                            // lanes taking odd_vis
   float valid_count = 0;
   alignas(32) float weight[8];  // normalised
@@ -163,6 +169,7 @@ PROBEFORGE_AVX2 bool gather_corners(const Located& l, Corners& c) {
   const int any_valid = __builtin_ctz(unsigned(~pruned_bits) & 0xFFu);
   const __m256i probes = _mm256_blendv_epi8(stored, _mm256_set1_epi32(int(cell_probes[any_valid])), pruned);
   _mm256_store_si256(reinterpret_cast<__m256i*>(c.probe), probes);
+  _mm256_store_si256(reinterpret_cast<__m256i*>(c.sh_float), _mm256_mullo_epi32(probes, _mm256_set1_epi32(27)));
   _mm256_store_ps(c.valid, _mm256_andnot_ps(_mm256_castsi256_ps(pruned), _mm256_set1_ps(1.0f)));
   c.valid_count = float(8 - __builtin_popcount(unsigned(pruned_bits)));
   // The first three of each probe's four leading floats, eight rows transposed into columns
@@ -211,9 +218,10 @@ PROBEFORGE_AVX2 void prepare_depth_test(const fmt::ProbeDepth* depths, __m256 dx
   // Stored texel (i0 + 1, j0 + 1) of the bordered map; exact small integers in float.
   const __m256 texel = _mm256_add_ps(
       _mm256_mul_ps(_mm256_add_ps(j0, one), _mm256_set1_ps(float(fmt::kDepthStoredSide))), _mm256_add_ps(i0, one));
-  alignas(32) std::int32_t offset[8];
-  _mm256_store_si256(reinterpret_cast<__m256i*>(offset), _mm256_cvttps_epi32(texel));
-  for (int k = 0; k < 8; ++k) c.texel[k] = depths[c.probe[k]].depth_half + offset[k];
+  // In halves from the first map: below 2^32 for fewer than kMaxProbes probes.
+  const __m256i probes = _mm256_load_si256(reinterpret_cast<const __m256i*>(c.probe));
+  const __m256i map_start = _mm256_mullo_epi32(probes, _mm256_set1_epi32(int(sizeof(fmt::ProbeDepth) / 2)));
+  _mm256_store_si256(reinterpret_cast<__m256i*>(c.texel), _mm256_add_epi32(map_start, _mm256_cvttps_epi32(texel)));
   // The depth each corner tests against as the bits of the smallest half >= it, in the
   // normal half range by rounding the float's bits up (probe_weights.cpp says why that is
   // exact): a texel is visible when its bits are at least those, above `below`.
@@ -273,17 +281,18 @@ PROBEFORGE_AVX2 void weigh(const Located& l, const std::array<float, 3>& normal,
 
 // Pass 4: the 2 x 2 depth test (pcf_from_footprint()), then the weights normalised, or the
 // fallbacks probe_weights() documents.
-PROBEFORGE_AVX2 SampleStatus depth_test(bool pcf, Corners& c) {
+PROBEFORGE_AVX2 SampleStatus depth_test(const fmt::ProbeDepth* depths, bool pcf, Corners& c) {
   const __m256 one = _mm256_set1_ps(1.0f);
   const __m256 w = _mm256_load_ps(c.w);
   __m256 full = w;
   if (pcf) {
     // Two texels of each row as one 32-bit read, built into vectors from registers (eight
     // narrow stores read back as one wide load would stall on store forwarding).
+    const std::uint16_t* halves = reinterpret_cast<const std::uint16_t*>(depths);  // the maps are arrays of halves
     std::uint32_t row0[8], row1[8];
     for (int k = 0; k < 8; ++k) {
-      std::memcpy(&row0[k], c.texel[k], 4);
-      std::memcpy(&row1[k], c.texel[k] + fmt::kDepthStoredSide, 4);
+      std::memcpy(&row0[k], halves + c.texel[k], 4);
+      std::memcpy(&row1[k], halves + c.texel[k] + fmt::kDepthStoredSide, 4);
     }
     const __m256i r0 = _mm256_setr_epi32(int(row0[0]), int(row0[1]), int(row0[2]), int(row0[3]), int(row0[4]),
                                          int(row0[5]), int(row0[6]), int(row0[7]));
@@ -357,7 +366,7 @@ PROBEFORGE_AVX2 std::array<float, 3> blend(const fmt::ProbeSh* sh, const Corners
   __m256 acc0 = _mm256_setzero_ps(), acc1 = acc0, acc2 = acc0, acc3 = acc0;
   for (int k = 0; k < 8; ++k) {
     const __m256 wk = _mm256_broadcast_ss(&c.weight[k]);
-    const float* s = sh[c.probe[k]].coeff;
+    const float* s = reinterpret_cast<const float*>(sh) + c.sh_float[k];  // the SH are arrays of floats
     acc0 = _mm256_fmadd_ps(wk, _mm256_loadu_ps(s), acc0);
     acc1 = _mm256_fmadd_ps(wk, _mm256_loadu_ps(s + 8), acc1);
     acc2 = _mm256_fmadd_ps(wk, _mm256_loadu_ps(s + 16), acc2);
@@ -408,14 +417,21 @@ PROBEFORGE_AVX2 void sample_irradiance_avx2(const WorldSnapshot& world, const st
       else
         located[i].chunk = nullptr;
     }
+    bool huge = false;
     for (std::size_t i = 0; i < n; ++i) {
       o[i].rgb = {0, 0, 0};
       o[i].status = located[i].chunk && gather_corners(located[i], corners[i]) ? SampleStatus::ok : SampleStatus::outside;
+      huge = huge || (located[i].chunk && located[i].chunk->view.probes.size() > kMaxProbes);
+    }
+    if (huge) {
+      for (std::size_t i = 0; i < n; ++i) o[i] = sample_irradiance_portable(world, p[i], nrm[i], settings);
+      continue;
     }
     for (std::size_t i = 0; i < n; ++i)
       if (o[i].status != SampleStatus::outside) weigh(located[i], nrm[i], settings, corners[i]);
     for (std::size_t i = 0; i < n; ++i)
-      if (o[i].status != SampleStatus::outside) o[i].status = depth_test(settings.pcf, corners[i]);
+      if (o[i].status != SampleStatus::outside)
+        o[i].status = depth_test(located[i].chunk->view.depths.data(), settings.pcf, corners[i]);
     for (std::size_t i = 0; i < n; ++i) basis_for(nrm[i], basis[i]);
     for (std::size_t i = 0; i < n; ++i) {
       if (o[i].status == SampleStatus::outside) continue;
