@@ -7,6 +7,7 @@ add_library(probeforge_runtime STATIC
   src/depth_map_shadow.cpp
   src/displaced_surface_query.cpp
   src/environment_sky.cpp
+  src/irradiance_map.cpp
   src/irradiance_sampler.cpp
   src/irradiance_sampler_avx2.cpp
   src/octahedral_projection.cpp

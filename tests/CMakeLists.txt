@@ -35,6 +35,7 @@ probeforge_test(runtime_tests
   runtime/cone_visibility_test.cpp
   runtime/depth_map_shadow_test.cpp
   runtime/environment_sky_test.cpp
+  runtime/irradiance_map_test.cpp
   runtime/irradiance_sampler_test.cpp
   runtime/probe_relighter_test.cpp
   runtime/probe_world_test.cpp

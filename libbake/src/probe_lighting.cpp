@@ -9,6 +9,7 @@
 #include "probeforge/bake/error.h"
 #include "probeforge/formats/half.h"
 #include "probeforge/formats/octahedral.h"
+#include "probeforge/runtime/irradiance_map.h"
 #include "probeforge/runtime/probe_slots.h"
 #include "probeforge/runtime/probe_weights.h"
 #include "probeforge/runtime/probe_world.h"
@@ -148,6 +149,8 @@ void light_chunks(std::vector<formats::ChunkData>& chunks, const runtime::LightS
   const runtime::LightSet first_pass = runtime::seen_directly(lights);
   std::vector<runtime::Sh9Rgb> previous(slots.slots.size()), current(slots.slots.size());
   std::atomic<std::uint64_t> lit{0}, culled{0}, shadowed{0}, by_factors{0}, gi_samples{0};
+  // Irradiance maps come from the last pass's texel radiances (irradiance_map.h).
+  std::vector<std::array<float, 768>> maps(irradiance_map ? slots.slots.size() : 0);
   for (int pass = 0; pass <= bounces; ++pass) {
     const runtime::LightSet& pass_lights = pass == 0 ? first_pass : lights;
     runtime::GiIrradiance gi;
@@ -158,14 +161,25 @@ void light_chunks(std::vector<formats::ChunkData>& chunks, const runtime::LightS
       };
     detail::parallel_for_each_index(slots.slots.size(), [&](std::size_t s) {
       runtime::RelightStats rs;
-      current[s] = runtime::relight_probe(*slots.slots[s].gbuffer, slots.slots[s].position, pass_lights, gi, rs, nullptr,
-                                          slots.slots[s].baked_lights);
+      const bool last = pass == bounces;
+      std::vector<float> radiance;
+      current[s] = runtime::relight_probe(*slots.slots[s].gbuffer, slots.slots[s].position, pass_lights, gi, rs,
+                                          irradiance_map && last ? &radiance : nullptr, slots.slots[s].baked_lights);
+      if (irradiance_map && last) runtime::irradiance_map_from_radiance(radiance.data(), maps[s].data());
       lit.fetch_add(rs.texels_lit_by_locals, std::memory_order_relaxed);
       culled.fetch_add(rs.lights_culled, std::memory_order_relaxed);
       shadowed.fetch_add(rs.texels_shadowed, std::memory_order_relaxed);
       by_factors.fetch_add(rs.lights_by_factors, std::memory_order_relaxed);
     });
     runtime::apply_hanging_probes(slots, current);
+    if (irradiance_map && pass == bounces)  // a hanging probe takes its sources' mean, as its SH does
+      for (int round = 0; round < 4; ++round)
+        for (const runtime::HangingProbe& h : slots.hanging) {
+          std::array<float, 768> mean{};
+          for (std::uint32_t f : h.from)
+            for (int t = 0; t < 768; ++t) mean[std::size_t(t)] += maps[f][std::size_t(t)] / float(h.from.size());
+          maps[h.slot] = mean;
+        }
     std::swap(previous, current);
     stats.passes += 1;
   }
@@ -175,14 +189,13 @@ void light_chunks(std::vector<formats::ChunkData>& chunks, const runtime::LightS
     if (irradiance_map) chunks[c].irradiance.resize(n);
     if (dominant_light) chunks[c].dominant_light.resize(n);
     for (std::size_t i = 0; i < n; ++i) {
-      const runtime::Sh9Rgb& sh = previous[slots.slot_of_probe.at(loaded[c])[i]];
+      const std::uint32_t slot = slots.slot_of_probe.at(loaded[c])[i];
+      const runtime::Sh9Rgb& sh = previous[slot];
       chunks[c].sh[i] = runtime::encode_sh(sh);
       if (irradiance_map)
-        for (int t = 0; t < 256; ++t) {
-          const auto d = formats::octahedral_decode(formats::octahedral_coord(float(t % 16) + 0.5f, float(t / 16) + 0.5f, 16));
-          const auto e = runtime::sh_irradiance(sh, d);
-          for (int k = 0; k < 3; ++k) chunks[c].irradiance[i].rgb_half[t * 3 + k] = formats::float_to_half(e[std::size_t(k)]);
-        }
+        for (int t = 0; t < 768; ++t)
+          chunks[c].irradiance[i].rgb_half[t] =
+              formats::float_to_half(std::min(65504.0f, std::max(0.0f, maps[slot][std::size_t(t)])));  // finite halves
       if (dominant_light) {
         std::array<float, 3> dir, rgb;
         runtime::sh_dominant_light(sh, dir, rgb);

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "irradiance_sampler_avx2.h"
+#include "probeforge/runtime/irradiance_map.h"
 
 namespace probeforge::runtime {
 namespace {
@@ -22,8 +23,19 @@ IrradianceSample sample_from_weights(const WorldSnapshot& world, const std::arra
   const ProbeWeights w = probe_weights(world, position, normal, settings);
   out.status = w.status;
   if (w.count == 0) return out;
+  const fmt::ChunkView& view = w.chunk->view;
+  if (settings.irradiance_map && view.irradiance.size() == view.probes.size() && !world.relit_sh.count(w.chunk)) {
+    // Maps are stale once a relighter publishes SH for the chunk: then the SH.
+    const std::array<float, 3> n = unit_or_up(normal);
+    for (int i = 0; i < w.count; ++i) {
+      const ProbeTap& tap = w.taps[std::size_t(i)];
+      const std::array<float, 3> e = irradiance_map_lookup(view.irradiance[tap.probe], n);
+      for (int k = 0; k < 3; ++k) out.rgb[std::size_t(k)] += tap.weight * e[std::size_t(k)];
+    }
+    return out;
+  }
   const std::span<const fmt::ProbeSh> sh = world.chunk_sh(w.chunk);
-  if (sh.size() != w.chunk->view.probes.size()) return out;  // a chunk without PROBE_SH: unlit
+  if (sh.size() != view.probes.size()) return out;  // a chunk without PROBE_SH: unlit
   // Irradiance is linear in the SH: blend the taps' coefficients, then evaluate once.
   Sh9Rgb blended;
   for (int i = 0; i < w.count; ++i) {
@@ -47,7 +59,8 @@ void sample_portable(const WorldSnapshot& world, const std::array<double, 3>* po
 
 // Chosen once, by what this processor runs (irradiance_sampler_avx2.cpp says what the fast
 // path does and how it agrees with this one).
-SampleFunction sample_function() {
+SampleFunction sample_function(const ProbeWeightSettings& settings) {
+  if (settings.irradiance_map) return &sample_portable;  // the fast path blends SH only
 #if PROBEFORGE_SAMPLER_AVX2
   static const SampleFunction chosen = sampler_avx2_available() ? &sample_irradiance_avx2 : &sample_portable;
   return chosen;
@@ -61,7 +74,7 @@ SampleFunction sample_function() {
 IrradianceSample sample_irradiance(const WorldSnapshot& world, const std::array<double, 3>& position,
                                    const std::array<float, 3>& normal, const ProbeWeightSettings& settings) {
   IrradianceSample out;
-  sample_function()(world, &position, &normal, 1, &out, settings);
+  sample_function(settings)(world, &position, &normal, 1, &out, settings);
   return out;
 }
 
@@ -73,7 +86,7 @@ IrradianceSample sample_irradiance_portable(const WorldSnapshot& world, const st
 void sample_irradiance_batch(const WorldSnapshot& world, const std::array<double, 3>* positions,
                              const std::array<float, 3>* normals, std::size_t count, IrradianceSample* out,
                              const ProbeWeightSettings& settings) {
-  sample_function()(world, positions, normals, count, out, settings);
+  sample_function(settings)(world, positions, normals, count, out, settings);
 }
 
 }  // namespace probeforge::runtime

@@ -29,6 +29,7 @@
 #include "probeforge/formats/manifest.h"
 #include "probeforge/runtime/irradiance_sampler.h"
 #include "probeforge/runtime/probe_weights.h"
+#include "probeforge/runtime/octahedral_projection.h"
 #include "probeforge/runtime/probe_relight.h"
 #include "probeforge/runtime/probe_world.h"
 #include "probeforge/runtime/spherical_harmonics.h"
@@ -290,14 +291,27 @@ TEST(ProbeLighting, IrradianceMapAndDominantLightOnlyWhenAskedFor) {
       EXPECT_EQ(v.dominant_light.size(), asked ? v.probes.size() : 0u);
       EXPECT_EQ((v.header.channel_mask & formats::kChannelIrradianceMap) != 0, asked);
       EXPECT_EQ((v.header.channel_mask & formats::kChannelDominantLight) != 0, asked);
+      // The maps are convolved from the texels, the SH projected from the same texels. Over
+      // all normals, E integrates to pi times the radiance's integral, which the SH's first
+      // coefficient holds exactly (L00 / Y00): they agree to the map's quadrature (< 1%).
+      // Texel by texel they differ by L2's truncation (a few % with this room's lamp).
+      const runtime::OctahedralProjection& proj = runtime::octahedral_projection(16);
       for (std::size_t i = 0; i < v.irradiance.size(); i += 7) {
         const runtime::Sh9Rgb sh = runtime::decode_sh(v.sh[i]);
+        std::array<double, 3> integral{0, 0, 0};
+        for (int t = 0; t < 256; ++t)
+          for (int k = 0; k < 3; ++k)
+            integral[std::size_t(k)] += formats::half_to_float(v.irradiance[i].rgb_half[t * 3 + k]) * proj.solid_angle[std::size_t(t)];
+        for (int k = 0; k < 3; ++k) {
+          const double expected = runtime::kPi * sh.c[0][std::size_t(k)] / 0.282094792;
+          EXPECT_NEAR(integral[std::size_t(k)], expected, 0.01 * expected + 1e-6);
+        }
         for (int t = 0; t < 256; t += 13) {
           const auto d = formats::octahedral_decode(formats::octahedral_coord(float(t % 16) + 0.5f, float(t / 16) + 0.5f, 16));
           const auto e = runtime::sh_irradiance(sh, d);
           for (int k = 0; k < 3; ++k)
             EXPECT_NEAR(formats::half_to_float(v.irradiance[i].rgb_half[t * 3 + k]), e[std::size_t(k)],
-                        1e-3f * e[std::size_t(k)] + 1e-6f);
+                        0.06f * e[std::size_t(k)] + 1e-4f);
           ++checked;
         }
         const auto& dl = v.dominant_light[i];

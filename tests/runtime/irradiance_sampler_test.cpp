@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <random>
@@ -21,7 +22,7 @@ using probeforge::testing::TempDir;
 namespace {
 
 // Rooms x = [59, 64) and (64, 69], split by a wall at x = 63.9 .. 64.1, a lamp in each.
-void bake_rooms(const TempDir& dir) {
+void bake_rooms(const TempDir& dir, bool irradiance_map = false) {
   bake::GltfDocument doc = bake::make_gltf_document();
   std::vector<bake::Vec3f> p;
   std::vector<std::uint32_t> idx;
@@ -37,7 +38,8 @@ void bake_rooms(const TempDir& dir) {
   bake::add_light(doc, "right", "point", {0.5f, 0.7f, 1}, 10, {66.5, 1.5, 3});
   bake::write_glb(doc, dir / "scene.glb");
   std::vector<std::string> warnings;
-  const nlohmann::json settings{{"scene", (dir / "scene.glb").string()}, {"quality", "draft"}, {"bounces", 1}};
+  const nlohmann::json settings{
+      {"scene", (dir / "scene.glb").string()}, {"quality", "draft"}, {"bounces", 1}, {"irradiance_map", irradiance_map}};
   bake::run_bake(bake::parse_settings(settings, "test", dir.path(), warnings), bake::BakeOptions{dir / "out", {}, {}});
 }
 
@@ -159,4 +161,55 @@ TEST(IrradianceSampler, FastPathAgreesWithTheProbeWeightsPath) {
       EXPECT_GT(counts[int(SampleStatus::visibility_fallback)], 0);  // points inside the wall
     }
   }
+}
+
+// With irradiance maps baked and asked for, the sampler reads them (same weights, so the
+// same statuses, and values near the SH's for these lamp-lit rooms); once a relighter has
+// published SH for a chunk, its maps are stale and the sampler reads the SH again.
+TEST(IrradianceSampler, ReadsIrradianceMapsWhenAskedUntilTheChunkIsRelit) {
+  TempDir dir;
+  bake_rooms(dir, true);
+  ProbeWorld world;
+  ASSERT_TRUE(world.open(dir / "out"));
+  world.stream_around({64, 2, 2}, 100);
+  auto snap = world.snapshot();
+  const Points pts = test_points(*snap);
+  ProbeWeightSettings maps;
+  maps.irradiance_map = true;
+  int differ = 0, compared = 0;
+  std::vector<double> ratio;
+  for (std::size_t i = 0; i < pts.positions.size(); ++i) {
+    const IrradianceSample a = sample_irradiance(*snap, pts.positions[i], pts.normals[i], maps);
+    const IrradianceSample b = sample_irradiance(*snap, pts.positions[i], pts.normals[i]);
+    ASSERT_EQ(a.status, b.status) << "point " << i;
+    for (float v : a.rgb) ASSERT_TRUE(std::isfinite(v) && v >= 0);
+    if (b.rgb[0] > 1e-3f) {
+      ++compared;
+      differ += a.rgb[0] != b.rgb[0];
+      ratio.push_back(a.rgb[0] / b.rgb[0]);
+    }
+  }
+  ASSERT_GT(compared, 1000);
+  EXPECT_GT(differ, compared / 2);  // the maps, not the SH
+  std::sort(ratio.begin(), ratio.end());
+  EXPECT_NEAR(ratio[ratio.size() / 2], 1.0, 0.1);  // the same light, represented two ways
+  // Relit SH (here: the baked SH doubled) for one chunk: the map path reads them there.
+  const LoadedChunk* relit = snap->find({0, 0, 0});  // the left room
+  ASSERT_NE(relit, nullptr);
+  auto doubled = std::make_shared<std::vector<formats::ProbeSh>>(relit->view.sh.begin(), relit->view.sh.end());
+  for (formats::ProbeSh& sh : *doubled)
+    for (float& c : sh.coeff) c *= 2;
+  world.publish_relit_sh({{relit, doubled}});
+  snap = world.snapshot();
+  int in_relit = 0;
+  for (std::size_t i = 0; i < pts.positions.size(); ++i) {
+    const IrradianceSample a = sample_irradiance(*snap, pts.positions[i], pts.normals[i], maps);
+    const IrradianceSample b = sample_irradiance(*snap, pts.positions[i], pts.normals[i]);
+    CellLocation loc;
+    if (!locate_cell(*snap, pts.positions[i], loc) || loc.chunk != relit || a.status == SampleStatus::outside) continue;
+    ++in_relit;
+    for (int k = 0; k < 3; ++k)
+      EXPECT_NEAR(a.rgb[std::size_t(k)], b.rgb[std::size_t(k)], 1e-5f * std::fabs(b.rgb[std::size_t(k)]) + 1e-7f);
+  }
+  EXPECT_GT(in_relit, 100);
 }

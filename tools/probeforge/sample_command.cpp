@@ -69,6 +69,7 @@ Runner add_sample_command(CLI::App& app, const GlobalOptions& global) {
   auto points_path = std::make_shared<std::string>();
   auto no_pcf = std::make_shared<bool>(false);
   auto no_direction = std::make_shared<bool>(false);
+  auto irradiance_map = std::make_shared<bool>(false);
   CLI::App* cmd = app.add_subcommand("sample", "Sample baked irradiance at points, through libruntime");
   cmd->footer("Prints one line per point: x,y,z,r,g,b,status (status: ok, visibility_fallback, outside),\n"
               "or with --json an array of {\"position\", \"normal\", \"irradiance_rgb\", \"status\"}.");
@@ -76,6 +77,8 @@ Runner add_sample_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_option("--points", *points_path, "CSV x,y,z,nx,ny,nz per line, or a JSON array")->required();
   cmd->add_flag("--no-pcf", *no_pcf, "Weight probes without the PCF visibility test");
   cmd->add_flag("--no-direction-weight", *no_direction, "Weight probes without the direction term");
+  cmd->add_flag("--irradiance-map", *irradiance_map,
+                "Read the probes' irradiance maps (baked with \"irradiance_map\": true) instead of their SH");
   return [=, &global]() {
     const std::vector<Point> points = read_points(*points_path);
     runtime::ProbeWorld world;
@@ -85,7 +88,15 @@ Runner add_sample_command(CLI::App& app, const GlobalOptions& global) {
     runtime::ProbeWeightSettings settings;
     settings.pcf = !*no_pcf;
     settings.direction_weight = !*no_direction;
+    settings.irradiance_map = *irradiance_map;
     const auto snap = world.snapshot();
+    if (*irradiance_map) {
+      bool any = false;
+      for (const auto& [key, chunk] : snap->chunks) any = any || !chunk->view.irradiance.empty();
+      if (!any)
+        std::fprintf(stderr, "probeforge sample: warning: %s has no irradiance maps (bake with \"irradiance_map\": "
+                             "true); sampling the SH\n", dir->c_str());
+    }
     nlohmann::json out = nlohmann::json::array();
     for (const Point& p : points) {
       const runtime::IrradianceSample s = runtime::sample_irradiance(*snap, p.position, p.normal, settings);

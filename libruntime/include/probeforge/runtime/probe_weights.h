@@ -31,6 +31,9 @@ struct ProbeWeightSettings {
   bool direction_weight = true;
   float normal_bias_m = 0.05f;
   float depth_bias_m = 0.02f;
+  // For the sampler (irradiance_sampler.h): read each probe's irradiance map
+  // (irradiance_map.h) instead of its SH, where the chunk has maps and no relit SH.
+  bool irradiance_map = false;
 };
 
 enum class SampleStatus : std::uint8_t { ok, visibility_fallback, outside };
