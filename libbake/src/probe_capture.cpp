@@ -225,7 +225,7 @@ struct Scratch {
 };
 
 // The capture's light_factors for one probe at org (see CapturedProbe::light_factors).
-void trace_light_factors(const RayScene::Impl& rs, const Vec3f& org, const CaptureOptions& opt, Scratch& s,
+void trace_light_factors(const RayScene::Impl& rs, const Vec3f& org, const CaptureOptions& opt, Rng& rng, Scratch& s,
                          CapturedProbe& out, CaptureStats& stats) {
   out.light_factors.clear();
   const std::size_t lights = opt.local_lights.size();
@@ -239,17 +239,34 @@ void trace_light_factors(const RayScene::Impl& rs, const Vec3f& org, const Captu
   s.shadow_factor.clear();
   s.light_sum.assign(std::size_t(n * n) * lights, 0.0);
   s.texel_hits.assign(std::size_t(n * n), 0);
+  // The texel's rays run stratum by stratum over a side x side grid (texel_directions). The
+  // shadow-rayed hits are stratified over it in two dimensions: the grid is cut into
+  // cells x cells blocks (cells^2 = light_shadow_rays_per_texel, rounded down to a square),
+  // and each block gives one of its front hits, picked at random. Unbiased, and spread in u
+  // and v: a fixed pick (the middle of each run of hits) took one stratum column of every
+  // texel and read oa_bases3's lamp light 16% dark in the median (README).
+  const int side = int(std::lround(std::sqrt(double(per))));
+  const int cells = std::max(1, std::min(side, int(std::sqrt(double(want)))));
   for (int texel = 0; texel < n * n; ++texel) {
     s.front.clear();
-    for (int k = 0; k < per; ++k) {
-      const std::size_t r = std::size_t(texel) * std::size_t(per) + std::size_t(k);
-      const RayHit& h = s.hits[r];
-      if (h.hit && (double_sided(*rs.scene, h.triangle) || dot3(s.dirs[r], rs.normal[h.triangle]) <= 0)) s.front.push_back(r);
+    for (int block = 0; block < cells * cells; ++block) {
+      const int bx = block % cells, by = block / cells;
+      std::size_t candidates[1024];
+      std::size_t count = 0;
+      for (int sy = by * side / cells; sy < (by + 1) * side / cells; ++sy)
+        for (int sx = bx * side / cells; sx < (bx + 1) * side / cells; ++sx) {
+          const std::size_t r = std::size_t(texel) * std::size_t(per) + std::size_t(sy * side + sx);
+          const RayHit& h = s.hits[r];
+          if (h.hit && (double_sided(*rs.scene, h.triangle) || dot3(s.dirs[r], rs.normal[h.triangle]) <= 0))
+            candidates[count++] = r;
+        }
+      const float u = rng.uniform();  // drawn for every block, so the stream does not depend on the hits
+      if (count > 0) s.front.push_back(candidates[std::min(count - 1, std::size_t(u * float(count)))]);
     }
-    const std::size_t m = s.front.size(), k_rays = std::min(want, m);
+    const std::size_t k_rays = s.front.size();
     s.texel_hits[std::size_t(texel)] = std::uint32_t(k_rays);
     for (std::size_t j = 0; j < k_rays; ++j) {
-      const std::size_t r = s.front[(2 * j + 1) * m / (2 * k_rays)];  // evenly over the strata
+      const std::size_t r = s.front[j];
       const RayHit& h = s.hits[r];
       Vec3f nrm = rs.normal[h.triangle];
       if (dot3(s.dirs[r], nrm) > 0) nrm = {-nrm[0], -nrm[1], -nrm[2]};
@@ -378,7 +395,7 @@ void capture_gbuffer(const RayScene::Impl& rs, const Vec3f& org, const CaptureOp
   }
   out.backface_fraction = float(back_hits) / float(s.dirs.size());
   // Inside geometry the probe is pruned or captured again elsewhere: no light rays for it.
-  if (out.backface_fraction <= opt.backface_threshold) trace_light_factors(rs, org, opt, s, out, stats);
+  if (out.backface_fraction <= opt.backface_threshold) trace_light_factors(rs, org, opt, rng, s, out, stats);
   else out.light_factors.clear();
 }
 

@@ -109,6 +109,14 @@ TEST(Cli, BakeValidateInspect) {
   r = probeforge_cli("bake --json --quiet " + (dir / "scene.glb").string() + " -o " + out, false);
   ASSERT_EQ(r.exit_code, 0);
   EXPECT_EQ(nlohmann::json::parse(r.out)["output"]["chunks"], 2);
+
+  // Asking for irradiance maps the bake did not make: a warning, and the SH's values.
+  probeforge::testing::write_text(dir / "points.csv", "65,1.5,2,0,1,0\n");
+  const CliRun sh = probeforge_cli("sample " + out + " --points " + (dir / "points.csv").string(), false);
+  r = probeforge_cli("sample " + out + " --irradiance-map --points " + (dir / "points.csv").string());
+  EXPECT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_NE(r.out.find("has no irradiance maps"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find(sh.out), std::string::npos) << r.out;
 }
 
 TEST(Cli, CorruptChunkFailsValidationNamingTheFile) {
