@@ -43,6 +43,19 @@ void bake_rooms(const TempDir& dir, bool irradiance_map = false) {
   bake::run_bake(bake::parse_settings(settings, "test", dir.path(), warnings), bake::BakeOptions{dir / "out", {}, {}});
 }
 
+// The rooms baked, both chunks resident.
+struct BakedRooms {
+  TempDir dir;
+  ProbeWorld world;
+  std::shared_ptr<const WorldSnapshot> snap;
+  explicit BakedRooms(bool irradiance_map = false) {
+    bake_rooms(dir, irradiance_map);
+    EXPECT_TRUE(world.open(dir / "out"));
+    world.stream_around({64, 2, 2}, 100);
+    snap = world.snapshot();
+  }
+};
+
 struct Points {
   std::vector<std::array<double, 3>> positions;
   std::vector<std::array<float, 3>> normals;
@@ -104,12 +117,8 @@ std::vector<ProbeWeightSettings> variants() {
 }  // namespace
 
 TEST(IrradianceSampler, BatchAndSingleCallsAgreeBitForBit) {
-  TempDir dir;
-  bake_rooms(dir);
-  ProbeWorld world;
-  ASSERT_TRUE(world.open(dir / "out"));
-  world.stream_around({64, 2, 2}, 100);
-  const auto snap = world.snapshot();
+  const BakedRooms rooms;
+  const auto& snap = rooms.snap;
   ASSERT_GE(snap->chunks.size(), 2u);
   const Points pts = test_points(*snap);
   for (const ProbeWeightSettings& s : variants()) {
@@ -130,12 +139,8 @@ TEST(IrradianceSampler, BatchAndSingleCallsAgreeBitForBit) {
 // with fused multiply-adds in the blend: the same status everywhere and irradiance equal to
 // float rounding.
 TEST(IrradianceSampler, FastPathAgreesWithTheProbeWeightsPath) {
-  TempDir dir;
-  bake_rooms(dir);
-  ProbeWorld world;
-  ASSERT_TRUE(world.open(dir / "out"));
-  world.stream_around({64, 2, 2}, 100);
-  const auto snap = world.snapshot();
+  const BakedRooms rooms;
+  const auto& snap = rooms.snap;
   const Points pts = test_points(*snap);
   float brightest = 0;
   for (std::size_t i = 0; i < pts.positions.size(); ++i)
@@ -167,12 +172,9 @@ TEST(IrradianceSampler, FastPathAgreesWithTheProbeWeightsPath) {
 // same statuses, and values near the SH's for these lamp-lit rooms); once a relighter has
 // published SH for a chunk, its maps are stale and the sampler reads the SH again.
 TEST(IrradianceSampler, ReadsIrradianceMapsWhenAskedUntilTheChunkIsRelit) {
-  TempDir dir;
-  bake_rooms(dir, true);
-  ProbeWorld world;
-  ASSERT_TRUE(world.open(dir / "out"));
-  world.stream_around({64, 2, 2}, 100);
-  auto snap = world.snapshot();
+  BakedRooms rooms(true);
+  ProbeWorld& world = rooms.world;
+  auto snap = rooms.snap;
   const Points pts = test_points(*snap);
   ProbeWeightSettings maps;
   maps.irradiance_map = true;
