@@ -131,7 +131,7 @@ BakeResult run_bake(const BakeSettings& settings, const BakeOptions& options) {
   passes.push_back({{"name", "tessellation"}, {"wall_seconds", seconds_since(t)}});
 
   // Memory: fail now, with what to change, rather than after minutes of capture.
-  const BakeMemoryEstimate memory = estimate_bake_memory(scene, placed);
+  const BakeMemoryEstimate memory = estimate_bake_memory(scene, placed, plan.enabled(formats::kChannelIrradianceMap));
   if (settings.max_memory_gib > 0)
     check_bake_memory(memory, std::uint64_t(settings.max_memory_gib * double(1ull << 30)), "max_memory_gib");
   else

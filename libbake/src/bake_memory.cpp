@@ -31,7 +31,7 @@ std::string gib(std::uint64_t bytes) {
 
 }  // namespace
 
-BakeMemoryEstimate estimate_bake_memory(const Scene& scene, const ProbePlacement& placed) {
+BakeMemoryEstimate estimate_bake_memory(const Scene& scene, const ProbePlacement& placed, bool irradiance_maps) {
   BakeMemoryEstimate e;
   e.probes = placed.to_capture.size();
   std::map<ChunkCoord, std::uint32_t> finest_level;
@@ -41,9 +41,13 @@ BakeMemoryEstimate estimate_bake_memory(const Scene& scene, const ProbePlacement
   }
   for (const auto& [coord, level] : finest_level) e.cell_lut_bytes += 4ull << (3 * level);
   e.scene_bytes = std::uint64_t(scene.triangles.size()) * kSceneBytesPerTriangle;
-  const std::uint64_t chunks = e.probes * kChunkBytesPerProbe + e.cell_lut_bytes;
+  const std::uint64_t per_probe = kChunkBytesPerProbe + (irradiance_maps ? sizeof(formats::ProbeIrradiance) : 0);
+  const std::uint64_t chunks = e.probes * per_probe + e.cell_lut_bytes;
   const std::uint64_t assembly = e.probes * sizeof(CapturedProbe) + chunks;
-  const std::uint64_t lighting = 2 * chunks + e.probes * 2 * sizeof(runtime::Sh9Rgb);
+  // The lighting pass: the chunks twice (as data and as the runtime's view), two SH sets,
+  // and with irradiance maps each probe's map in floats (256 texels x RGB).
+  const std::uint64_t lighting =
+      2 * chunks + e.probes * (2 * sizeof(runtime::Sh9Rgb) + (irradiance_maps ? 256 * 3 * sizeof(float) : 0));
   e.peak_bytes = kBaselineBytes + e.scene_bytes + std::max(assembly, lighting);
   return e;
 }

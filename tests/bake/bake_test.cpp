@@ -133,6 +133,28 @@ TEST(Bake, MemoryEstimateGrowsWithProbesAndCellLuts) {
   }
 }
 
+// Irradiance maps cost 1.5 KiB a probe in the chunks and 3 KiB a probe of floats while
+// lighting: the estimate counts them when the bake will write them (a lit scene that asks).
+TEST(Bake, MemoryEstimateCountsIrradianceMaps) {
+  TempDir dir;
+  write_glb(probeforge::testing::box_scene(), dir / "scene.glb");
+  BakeSettings s = default_settings(dir / "scene.glb");
+  s.sky.kind = SkySettings::Kind::constant;
+  s.sky.color = {0.5, 0.5, 0.5};
+  const BakeResult plain = run_bake(s, BakeOptions{dir / "plain", {}, {}});
+  s.irradiance_map = true;
+  const BakeResult maps = run_bake(s, BakeOptions{dir / "maps", {}, {}});
+  // The estimate counts the probes to capture: between those kept and those generated.
+  const std::uint64_t kept = plain.report["probes"]["kept"], generated = plain.report["probes"]["generated"];
+  ASSERT_GT(kept, 0u);
+  const std::uint64_t a = plain.report["resources"]["estimated_peak_bytes"];
+  const std::uint64_t b = maps.report["resources"]["estimated_peak_bytes"];
+  ASSERT_GT(b, a);
+  // Whichever peak is larger: at least the stored maps, at most stored twice plus floats.
+  EXPECT_GE(b - a, kept * 1536) << a << " -> " << b;
+  EXPECT_LE(b - a, generated * (2 * 1536 + 3072)) << a << " -> " << b;
+}
+
 // slivers.fix: the bake measures slivers always and, when asked, fixes them before anything
 // else sees the scene; the report has the counts before and after.
 TEST(Bake, SliversAreMeasuredAlwaysAndFixedWhenSettingsSaySo) {

@@ -21,7 +21,9 @@ struct BakeMemoryEstimate {
   std::uint64_t peak_bytes = 0;       // the larger of the two peaks, plus the scene and the process
 };
 
-BakeMemoryEstimate estimate_bake_memory(const Scene& scene, const ProbePlacement& placed);
+// `irradiance_maps`: the bake will write PROBE_IRRADIANCE (a map a probe in the chunks, and
+// the lighting pass's float maps while it convolves them).
+BakeMemoryEstimate estimate_bake_memory(const Scene& scene, const ProbePlacement& placed, bool irradiance_maps = false);
 
 // Physical memory of this machine (0 if the system does not say).
 std::uint64_t physical_memory_bytes();
