@@ -172,14 +172,7 @@ void light_chunks(std::vector<formats::ChunkData>& chunks, const runtime::LightS
       by_factors.fetch_add(rs.lights_by_factors, std::memory_order_relaxed);
     });
     runtime::apply_hanging_probes(slots, current);
-    if (irradiance_map && pass == bounces)  // a hanging probe takes its sources' mean, as its SH does
-      for (int round = 0; round < 4; ++round)
-        for (const runtime::HangingProbe& h : slots.hanging) {
-          std::array<float, 768> mean{};
-          for (std::uint32_t f : h.from)
-            for (int t = 0; t < 768; ++t) mean[std::size_t(t)] += maps[f][std::size_t(t)] / float(h.from.size());
-          maps[h.slot] = mean;
-        }
+    if (irradiance_map && pass == bounces) runtime::apply_hanging_probes(slots, maps);  // as the SH
     std::swap(previous, current);
     stats.passes += 1;
   }

@@ -72,17 +72,33 @@ ProbeSlots build_probe_slots(const WorldSnapshot& world) {
   return out;
 }
 
-void apply_hanging_probes(const ProbeSlots& slots, std::vector<Sh9Rgb>& sh) {
-  // Coarse corners may hang on coarser cells in turn: a few rounds settle the chain.
+namespace {
+
+// Each hanging probe's value becomes its sources' mean; coarse corners may hang on coarser
+// cells in turn, so a few rounds settle the chain. `add(mean, source, n)` adds source / n.
+template <typename T, typename AddShare>
+void average_hanging(const ProbeSlots& slots, std::vector<T>& values, AddShare add) {
   for (int round = 0; round < 4; ++round)
     for (const HangingProbe& h : slots.hanging) {
-      Sh9Rgb mean;
-      for (std::uint32_t f : h.from)
-        for (int i = 0; i < kShCoefficients; ++i)
-          for (int k = 0; k < 3; ++k)
-            mean.c[std::size_t(i)][std::size_t(k)] += sh[f].c[std::size_t(i)][std::size_t(k)] / float(h.from.size());
-      sh[h.slot] = mean;
+      T mean{};
+      for (std::uint32_t f : h.from) add(mean, values[f], float(h.from.size()));
+      values[h.slot] = mean;
     }
+}
+
+}  // namespace
+
+void apply_hanging_probes(const ProbeSlots& slots, std::vector<Sh9Rgb>& sh) {
+  average_hanging(slots, sh, [](Sh9Rgb& mean, const Sh9Rgb& source, float n) {
+    for (int i = 0; i < kShCoefficients; ++i)
+      for (int k = 0; k < 3; ++k) mean.c[std::size_t(i)][std::size_t(k)] += source.c[std::size_t(i)][std::size_t(k)] / n;
+  });
+}
+
+void apply_hanging_probes(const ProbeSlots& slots, std::vector<std::array<float, 768>>& maps) {
+  average_hanging(slots, maps, [](std::array<float, 768>& mean, const std::array<float, 768>& source, float n) {
+    for (std::size_t t = 0; t < 768; ++t) mean[t] += source[t] / n;
+  });
 }
 
 Rgb slot_irradiance(const WorldSnapshot& world, const ProbeSlots& slots, const std::vector<Sh9Rgb>& sh, const Vec3& x,

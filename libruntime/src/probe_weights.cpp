@@ -184,8 +184,7 @@ ProbeWeights probe_weights(const WorldSnapshot& world, const std::array<double, 
   const bool has_normal = normal[0] != 0 || normal[1] != 0 || normal[2] != 0;
 
   // The eight corners in lock step (structure of arrays, fixed trip counts, so the compiler
-  // vectorises them). A pruned corner reads corner 0's probe... any valid probe, and gets
-  // weight zero.
+  // vectorises them). A pruned corner reads a valid corner's probe and gets weight zero.
   std::uint32_t probe[8];
   float valid[8];
   std::uint32_t any_valid = fmt::kInvalidIndex;
@@ -199,8 +198,8 @@ ProbeWeights probe_weights(const WorldSnapshot& world, const std::array<double, 
   }
   // The biased point relative to the cell's min corner, in metres (chunk-local differences
   // in double, then float: the cell is at most 64 m across).
-  const double cell_m = 64.0 / double(std::int64_t(1) << view.info.lattice_depth);
-  const double edge_m = cell_m * double(std::int64_t(1) << (view.info.lattice_depth - cell.level));
+  const double cell_m = exact_power_of_two(6 - int(view.info.lattice_depth));
+  const double edge_m = exact_power_of_two(6 - int(cell.level));
   float rel[3];
   for (int a = 0; a < 3; ++a) {
     const double b = has_normal ? normal[std::size_t(a)] * settings.normal_bias_m : 0.0;

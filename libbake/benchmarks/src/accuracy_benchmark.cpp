@@ -152,11 +152,11 @@ nlohmann::json benchmark_bake_accuracy(const BakeSettings& base, const std::stri
     nlohmann::json per_point = nlohmann::json::array();
     double worst = -1;
     Vec3d worst_point{0, 0, 0};
+    runtime::ProbeWeightSettings sampling;
+    sampling.irradiance_map = var.settings.irradiance_map;  // read the maps where the bake made them
     for (std::size_t i = 0; i < points.size(); ++i) {
       const double lr = luminance(ref[i]);
       if (!(lr >= 0.01 * brightest) || !(lr > 0)) continue;
-      runtime::ProbeWeightSettings sampling;
-      sampling.irradiance_map = var.settings.irradiance_map;  // read the maps where the bake made them
       const runtime::IrradianceSample s = runtime::sample_irradiance(*snap, points[i].x, points[i].n, sampling);
       if (s.status == runtime::SampleStatus::outside) continue;
       const double e = std::fabs(luminance(s.rgb) - lr) / lr;

@@ -45,6 +45,8 @@ ProbeSlots build_probe_slots(const WorldSnapshot& world);
 
 // Sets every hanging probe's SH to its coarse face's mean (4 rounds, for chains of them).
 void apply_hanging_probes(const ProbeSlots& slots, std::vector<Sh9Rgb>& sh);
+// The same for per-slot irradiance maps (irradiance_map.h: 256 texels x RGB).
+void apply_hanging_probes(const ProbeSlots& slots, std::vector<std::array<float, 768>>& maps);
 
 // Irradiance at x with normal n from the slots' SH, weighted as the sampler weights probes.
 Rgb slot_irradiance(const WorldSnapshot& world, const ProbeSlots& slots, const std::vector<Sh9Rgb>& sh, const Vec3& x,

@@ -50,9 +50,8 @@ struct WorldSnapshot {
   }
   // The SH samplers read for a probe: relit if published, else baked; null if neither.
   const formats::ProbeSh* probe_sh(const LoadedChunk* chunk, std::uint32_t probe) const {
-    if (!relit_sh.empty())
-      if (auto it = relit_sh.find(chunk); it != relit_sh.end() && probe < it->second->size()) return &(*it->second)[probe];
-    return probe < chunk->view.sh.size() ? &chunk->view.sh[probe] : nullptr;
+    const std::span<const formats::ProbeSh> sh = chunk_sh(chunk);
+    return probe < sh.size() ? &sh[probe] : nullptr;
   }
 };
 
