@@ -1,5 +1,6 @@
 #include <cstring>
 #include <string>
+#include <vector>
 
 #include "probeforge/formats/chunk.h"
 
@@ -254,6 +255,39 @@ Status read_chunk(std::span<const std::byte> file, const ChunkReadOptions& optio
   for (const SectionView& s : c.sections)
     if (!chunk_section_name(s.entry.id)) out.unknown_sections.push_back(s);
   return Status::success();
+}
+
+namespace {
+
+template <typename T>
+std::vector<T> copy_of(std::span<const T> s) {
+  return std::vector<T>(s.begin(), s.end());
+}
+
+}  // namespace
+
+ChunkData chunk_data_from_view(const ChunkView& view) {
+  ChunkData d;
+  d.info = view.info;
+  d.channel_mask = view.header.channel_mask;
+  d.cells = copy_of(view.cells);
+  d.cell_probes = copy_of(view.cell_probes);
+  d.cell_lut = copy_of(view.cell_lut);
+  d.probes = copy_of(view.probes);
+  d.gbuffers = copy_of(view.gbuffers);
+  d.depths = copy_of(view.depths);
+  d.pruned = copy_of(view.pruned);
+  d.sh = copy_of(view.sh);
+  d.irradiance = copy_of(view.irradiance);
+  d.dominant_light = copy_of(view.dominant_light);
+  d.tess_materials = copy_of(view.tess_materials);
+  d.tess_vertices = copy_of(view.tess_vertices);
+  d.tess_triangles = copy_of(view.tess_triangles);
+  d.tess_heights = copy_of(view.tess_heights);
+  d.local_lights = copy_of(view.local_lights);
+  d.probe_light_lists = copy_of(view.probe_light_lists);
+  d.probe_light_factors = copy_of(view.probe_light_factors);
+  return d;
 }
 
 }  // namespace probeforge::formats

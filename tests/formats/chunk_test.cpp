@@ -386,6 +386,29 @@ TEST(ChunkFormat, LightFactorRunsAndLightsAreChecked) {
   EXPECT_NE(s.message.find("LOCAL_LIGHTS"), std::string::npos) << s.message;
 }
 
+// A bake farm's merge reads chunk jobs' parts back into ChunkData and writes them again:
+// the bytes must come back exactly, every section included.
+TEST(ChunkFormat, ChunkDataFromAViewEncodesToTheSameBytes) {
+  ChunkData lit = sample_chunk();
+  lit.channel_mask = kChannelSky | kChannelIrradianceMap | kChannelDominantLight;
+  for (std::size_t i = 0; i < lit.probes.size(); ++i) {
+    ProbeSh sh{};
+    for (int k = 0; k < 27; ++k) sh.coeff[k] = float(i) * 0.25f - float(k);
+    lit.sh.push_back(sh);
+    ProbeIrradiance map{};
+    for (int t = 0; t < 768; ++t) map.rgb_half[t] = std::uint16_t(i * 768 + std::size_t(t));
+    lit.irradiance.push_back(map);
+    lit.dominant_light.push_back({{0, 1, 0}, {float(i), 2, 3}});
+  }
+  for (const ChunkData& in : {sample_chunk(), lit, probeforge::testing::sample_chunk_with_tessellation(),
+                              probeforge::testing::sample_chunk_with_light_factors()}) {
+    const std::vector<std::byte> file = encode_chunk(in);
+    ChunkView v;
+    ASSERT_TRUE(parse(file, v)) << parse(file, v).message;
+    EXPECT_EQ(encode_chunk(chunk_data_from_view(v)), file);
+  }
+}
+
 TEST(ChunkFormat, ChecksumsCanBeSkippedAtLoad) {
   std::vector<std::byte> file = encode_chunk(sample_chunk());
   std::uint64_t probes_offset;

@@ -331,4 +331,9 @@ ChunkData make_empty_chunk(const std::int32_t coord[3], std::uint32_t lattice_de
 
 std::vector<std::byte> encode_chunk(const ChunkData& chunk);
 
+// The writer's data back from a parsed chunk: encode_chunk(chunk_data_from_view(v)) gives
+// the bytes v was read from, for chunks this version writes (sections it does not know are
+// dropped). A bake farm's merge step reads the chunk jobs' parts this way.
+ChunkData chunk_data_from_view(const ChunkView& view);
+
 }  // namespace probeforge::formats
