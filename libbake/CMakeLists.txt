@@ -7,6 +7,7 @@ add_library(probeforge_bake STATIC
   src/bake_plan.cpp
   src/chunk_assembly.cpp
   src/chunk_grid.cpp
+  src/chunk_jobs.cpp
   src/environment_import.cpp
   src/gltf_builder.cpp
   src/gltf_export.cpp

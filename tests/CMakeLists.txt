@@ -52,6 +52,7 @@ target_link_libraries(runtime_tests PRIVATE probeforge::runtime probeforge::bake
 probeforge_test(bake_tests
   bake/bake_test.cpp
   bake/chunk_grid_test.cpp
+  bake/chunk_jobs_test.cpp
   bake/gltf_import_test.cpp
   bake/light_factors_test.cpp
   bake/mesh_import_test.cpp

@@ -3,6 +3,9 @@
 add_executable(probeforge
   probeforge/main.cpp
   probeforge/bake_command.cpp
+  probeforge/bake_input.cpp
+  probeforge/merge_command.cpp
+  probeforge/plan_command.cpp
   probeforge/cli_output.cpp
   probeforge/inspect_command.cpp
   probeforge/sample_command.cpp

@@ -13,6 +13,7 @@
 #include "probeforge/bake/bake_memory.h"
 #include "probeforge/bake/bake_plan.h"
 #include "probeforge/bake/chunk_assembly.h"
+#include "probeforge/bake/chunk_jobs.h"
 #include "probeforge/bake/probe_capture.h"
 #include "probeforge/bake/probe_lighting.h"
 #include "probeforge/bake/probe_placement.h"
@@ -60,23 +61,36 @@ void report_progress(const BakeOptions& options, const char* pass, std::size_t d
   if (options.progress) options.progress(BakeProgress{pass, done, total});
 }
 
-}  // namespace
-
-BakeResult run_bake(const BakeSettings& settings, const BakeOptions& options) {
-  BakeResult result;
+// What every entry point does first: import, slivers, the effects plan, the lights and the
+// probe placement (all cheap next to the capture; a chunk job and the merge repeat them and
+// get the same octree and probes).
+struct Prepared {
+  Scene scene;
   nlohmann::json passes = nlohmann::json::array();
+  nlohmann::json slivers;
+  std::uint64_t input_hash = 0;  // bake_input_hash(), before the slivers fix changes the scene
+  BakePlan plan;
+  runtime::LightSet lights;
+  std::vector<DisplacedMaterial> displaced;
+  ProbePlacement placed;
+};
 
+Prepared prepare(const BakeSettings& settings, const BakeOptions& options) {
+  Prepared prep;
+  nlohmann::json& passes = prep.passes;
+  Scene& scene = prep.scene;
   auto t = Clock::now();
   report_progress(options, "import", 0, 1);
-  Scene scene = import_scene_file(settings.scene);
+  scene = import_scene_file(settings.scene);
   if (scene.stats.degenerate_triangles == scene.triangles.size())
     throw Error(scene.source + ": all " + std::to_string(scene.triangles.size()) +
                 " triangles are degenerate (zero area or a repeated vertex): nothing to bake");
   passes.push_back({{"name", "import"}, {"wall_seconds", seconds_since(t)}});
+  prep.input_hash = bake_input_hash(scene, settings);
 
   // Slivers: always measured (cheap), fixed before anything else sees the scene if asked.
   t = Clock::now();
-  nlohmann::json slivers;
+  nlohmann::json& slivers = prep.slivers;
   {
     SliverSummary before;
     (void)scene_quality(scene, settings.slivers.thresholds, before);
@@ -95,31 +109,72 @@ BakeResult run_bake(const BakeSettings& settings, const BakeOptions& options) {
   passes.push_back({{"name", "slivers"}, {"wall_seconds", seconds_since(t)}});
 
   t = Clock::now();
-  const BakePlan plan = plan_bake(scene, settings);
+  prep.plan = plan_bake(scene, settings);
   passes.push_back({{"name", "plan"}, {"wall_seconds", seconds_since(t)}});
 
-  const runtime::LightSet lights = collect_lights(scene, settings);
+  prep.lights = collect_lights(scene, settings);
   // Displaced materials: checked now, before any ray, so a bad description fails early.
-  const std::vector<DisplacedMaterial> displaced =
-      plan.enabled(formats::kChannelDisplacement) ? displaced_materials(scene, scene.stats.warnings)
-                                                  : std::vector<DisplacedMaterial>{};
+  if (prep.plan.enabled(formats::kChannelDisplacement)) prep.displaced = displaced_materials(scene, scene.stats.warnings);
 
   // Octree by mark and sweep, probes at its corners, kill volumes.
   report_progress(options, "octree", 0, 1);
-  const ProbePlacement placed = place_probes(scene, settings);
+  prep.placed = place_probes(scene, settings);
+  passes.push_back({{"name", "octree"}, {"wall_seconds", prep.placed.octree_seconds}, {"sweeps", prep.placed.octree.sweeps},
+                    {"leaves", prep.placed.octree.leaves.size()}});
+  passes.push_back({{"name", "probes"}, {"wall_seconds", prep.placed.probes_seconds}});
+  return prep;
+}
+
+// The unlit chunks of `only` (every chunk when empty) and what producing them measured.
+struct Captured {
+  std::vector<formats::ChunkData> chunks;
+  std::uint32_t channel_mask = 0;
+  std::uint64_t estimated_peak_bytes = 0;
+};
+
+Captured capture_chunks(Prepared& prep, const BakeSettings& settings, const BakeOptions& options,
+                        const std::vector<ChunkCoord>& only, nlohmann::json& r) {
+  Captured out;
+  nlohmann::json& passes = prep.passes;
+  Scene& scene = prep.scene;
+  const BakePlan& plan = prep.plan;
+  const runtime::LightSet& lights = prep.lights;
+  const std::vector<DisplacedMaterial>& displaced = prep.displaced;
+  const ProbePlacement& placed = prep.placed;
   const std::uint32_t depth = placed.depth;
   const Vec3d lo = placed.bounds_min, hi = placed.bounds_max;
-  const std::vector<ChunkCoord>& coords = placed.chunks;
   const Octree& octree = placed.octree;
   const ProbeLattice& lattice = placed.lattice;
-  const std::vector<ProbeToCapture>& to_capture = placed.to_capture;
-  const std::vector<std::size_t>& capture_index = placed.capture_index;
   const std::size_t killed = placed.killed;
+  auto t = Clock::now();
+  // A chunk job captures the probes of its chunks' cells only (shared border probes too:
+  // each probe's rays are seeded by its lattice key, so every job traces them alike).
+  std::vector<ChunkCoord> coords = placed.chunks;
+  std::vector<ProbeToCapture> to_capture = placed.to_capture;
+  std::vector<std::size_t> capture_index = placed.capture_index;
+  if (!only.empty()) {
+    for (const ChunkCoord& c : only)
+      if (std::find(coords.begin(), coords.end(), c) == coords.end())
+        throw Error("chunk " + std::to_string(c[0]) + "," + std::to_string(c[1]) + "," + std::to_string(c[2]) +
+                    " is not one of this bake's " + std::to_string(coords.size()) + " chunks (see probeforge plan)");
+    std::vector<ChunkCoord> kept;
+    for (const ChunkCoord& c : coords)
+      if (std::find(only.begin(), only.end(), c) != only.end()) kept.push_back(c);
+    coords = kept;
+    std::vector<char> wanted(lattice.keys.size(), 0);
+    for (std::size_t li = 0; li < octree.leaves.size(); ++li)
+      if (std::find(coords.begin(), coords.end(), chunk_of_leaf(octree.leaves[li], depth)) != coords.end())
+        for (std::uint32_t p : lattice.leaf_corners[li]) wanted[p] = 1;
+    to_capture.clear();
+    capture_index.clear();
+    for (std::size_t i = 0; i < placed.capture_index.size(); ++i)
+      if (wanted[placed.capture_index[i]]) {
+        to_capture.push_back(placed.to_capture[i]);
+        capture_index.push_back(placed.capture_index[i]);
+      }
+  }
   std::vector<ProbeOutcome> outcomes(lattice.keys.size());
   for (ProbeOutcome& o : outcomes) o.pruned_reason = formats::kPrunedKillVolume;  // until captured
-  passes.push_back({{"name", "octree"}, {"wall_seconds", placed.octree_seconds}, {"sweeps", octree.sweeps},
-                    {"leaves", octree.leaves.size()}});
-  passes.push_back({{"name", "probes"}, {"wall_seconds", placed.probes_seconds}});
 
   // The tessellator's base meshes from the surface as modelled; then shadows and GI see it
   // at the talk's "forced min displacement" (tessellation_base_mesh.h).
@@ -231,8 +286,54 @@ BakeResult run_bake(const BakeSettings& settings, const BakeOptions& options) {
   std::map<ChunkCoord, TessellationChunk>().swap(tess_chunks);
   passes.push_back({{"name", "prune"}, {"wall_seconds", seconds_since(t)}});
 
+  r["tessellation"] = {{"displaced_materials", displaced.size()},
+                       {"triangles", tess_stats.triangles},
+                       {"vertices", tess_stats.vertices},
+                       {"needles", tess_stats.needles},
+                       {"caps", tess_stats.caps},
+                       {"degenerate", tess_stats.degenerate},
+                       {"outside_baked_chunks", tess_stats.outside_baked_chunks},
+                       {"forced_min_displacement_vertices", forced_vertices}};
+  r["lattice_depth"] = depth;
+  nlohmann::json per_level = nlohmann::json::array();
+  for (std::size_t level = 0; level < octree.leaves_per_level.size(); ++level)
+    per_level.push_back({{"level", level}, {"edge_m", 64.0 / double(1u << level)}, {"leaves", octree.leaves_per_level[level]}});
+  r["cells"] = {{"generated", octree.leaves.size()},
+                {"removed_no_valid_probe", assembly.cells_removed},
+                {"kept", assembly.cells_kept},
+                {"per_level", per_level}};
+  std::vector<std::size_t> probes_per_level(depth + 1, 0);
+  for (std::size_t p = 0; p < lattice.keys.size(); ++p)
+    if (outcomes[p].kept) probes_per_level[lattice.finest_adjacent_level[p]] += 1;
+  r["probes"] = {{"generated", lattice.keys.size()},
+                 {"removed_kill_volume", killed},
+                 {"removed_inside_geometry", inside},
+                 {"relocated", relocated},
+                 {"kept", lattice.keys.size() - killed - inside},
+                 {"stored_records", assembly.probe_records},
+                 {"kept_per_finest_adjacent_level", probes_per_level}};
+  out.chunks = std::move(chunk_data);
+  out.channel_mask = channel_mask;
+  out.estimated_peak_bytes = memory.peak_bytes;
+  return out;
+}
+
+// Lights the chunks (all of the bake's: bounce light crosses chunk borders), writes them
+// and the manifest, and completes the report.
+BakeResult light_and_write(Prepared& prep, const BakeSettings& settings, const BakeOptions& options,
+                           std::vector<formats::ChunkData> chunk_data, std::uint32_t channel_mask,
+                           std::uint64_t estimated_peak_bytes, nlohmann::json r) {
+  BakeResult result;
+  nlohmann::json& passes = prep.passes;
+  const Scene& scene = prep.scene;
+  const BakePlan& plan = prep.plan;
+  const runtime::LightSet& lights = prep.lights;
+  const std::uint32_t depth = prep.placed.depth;
+  std::size_t probe_records = 0;
+  for (const formats::ChunkData& c : chunk_data) probe_records += c.probes.size();
+
   // Lighting: only when something emits light.
-  t = Clock::now();
+  auto t = Clock::now();
   LightingStats lighting;
   if (has_any_light(lights)) {
     report_progress(options, "lighting", 0, 1);
@@ -295,7 +396,9 @@ BakeResult run_bake(const BakeSettings& settings, const BakeOptions& options) {
   std::vector<std::filesystem::path> stale;
   for (const auto& item : std::filesystem::directory_iterator(options.output_dir, ec)) {
     const std::string name = item.path().filename().string();
-    if (item.path().extension() == ".pfc" && !named.count(name)) stale.push_back(item.path());
+    // Only chunk files: a farm's parts (part_*.pfc) may share the folder.
+    if (item.path().extension() == ".pfc" && name.rfind("chunk_", 0) == 0 && !named.count(name))
+      stale.push_back(item.path());
     const std::size_t tmp = name.rfind(".tmp.");
     if (name.front() == '.' && tmp != std::string::npos) {
       const std::string pid = name.substr(tmp + 5);
@@ -308,51 +411,24 @@ BakeResult run_bake(const BakeSettings& settings, const BakeOptions& options) {
   passes.push_back({{"name", "write"}, {"wall_seconds", seconds_since(t)}, {"bytes", result.bytes_written}});
 
   result.warnings = scene.stats.warnings;
-  nlohmann::json& r = result.report;
   r["probeforge_version"] = kVersionString;
   r["format_version"] = formats::kFormatVersion;
   r["settings"] = settings_to_json(settings);
   r["scene"] = scene_summary(scene);
-  r["slivers"] = slivers;
-  r["tessellation"] = {{"displaced_materials", displaced.size()},
-                       {"triangles", tess_stats.triangles},
-                       {"vertices", tess_stats.vertices},
-                       {"needles", tess_stats.needles},
-                       {"caps", tess_stats.caps},
-                       {"degenerate", tess_stats.degenerate},
-                       {"outside_baked_chunks", tess_stats.outside_baked_chunks},
-                       {"forced_min_displacement_vertices", forced_vertices}};
+  r["slivers"] = prep.slivers;
   r["plan"] = plan_to_json(plan);
   // What the chunks really hold: a planned effect whose data has not been baked yet (the
   // lighting channels, until lighting lands) says so.
   for (auto& [name, entry] : r["plan"].items())
     for (std::uint32_t bit = 1; bit <= formats::kKnownChannels; bit <<= 1)
       if (formats::channel_name(bit) == name) entry["stored"] = (channel_mask & bit) != 0;
-  r["lattice_depth"] = depth;
-  nlohmann::json per_level = nlohmann::json::array();
-  for (std::size_t level = 0; level < octree.leaves_per_level.size(); ++level)
-    per_level.push_back({{"level", level}, {"edge_m", 64.0 / double(1u << level)}, {"leaves", octree.leaves_per_level[level]}});
-  r["cells"] = {{"generated", octree.leaves.size()},
-                {"removed_no_valid_probe", assembly.cells_removed},
-                {"kept", assembly.cells_kept},
-                {"per_level", per_level}};
-  std::vector<std::size_t> probes_per_level(depth + 1, 0);
-  for (std::size_t p = 0; p < lattice.keys.size(); ++p)
-    if (outcomes[p].kept) probes_per_level[lattice.finest_adjacent_level[p]] += 1;
-  r["probes"] = {{"generated", lattice.keys.size()},
-                 {"removed_kill_volume", killed},
-                 {"removed_inside_geometry", inside},
-                 {"relocated", relocated},
-                 {"kept", lattice.keys.size() - killed - inside},
-                 {"stored_records", assembly.probe_records},
-                 {"kept_per_finest_adjacent_level", probes_per_level}};
   r["finest_cell_m"] = 64.0 / double(1u << depth);
   r["passes"] = passes;
   {
     struct rusage usage {};
     if (::getrusage(RUSAGE_SELF, &usage) == 0)  // ru_maxrss is in KiB on Linux
       r["resources"] = {{"peak_resident_bytes", std::uint64_t(usage.ru_maxrss) * 1024}};
-    r["resources"]["estimated_peak_bytes"] = memory.peak_bytes;
+    r["resources"]["estimated_peak_bytes"] = estimated_peak_bytes;
   }
   r["output"] = {{"folder", options.output_dir.string()},
                  {"chunks", result.chunks_written},
@@ -364,10 +440,138 @@ BakeResult run_bake(const BakeSettings& settings, const BakeOptions& options) {
                  // G-buffer and, with local light shadow rays, the mean of the light factors.
                  {"relighting_bytes_per_probe",
                   double(sizeof(formats::ProbeGBuffer)) +
-                      double(light_factor_bytes) / double(std::max<std::size_t>(1, assembly.probe_records))},
+                      double(light_factor_bytes) / double(std::max<std::size_t>(1, probe_records))},
                  {"light_factor_bytes", light_factor_bytes}};
   r["warnings"] = result.warnings;
+  result.report = std::move(r);
   return result;
+}
+
+}  // namespace
+
+BakeResult run_bake(const BakeSettings& settings, const BakeOptions& options) {
+  Prepared prep = prepare(settings, options);
+  nlohmann::json r = nlohmann::json::object();
+  Captured captured = capture_chunks(prep, settings, options, {}, r);
+  return light_and_write(prep, settings, options, std::move(captured.chunks), captured.channel_mask,
+                         captured.estimated_peak_bytes, std::move(r));
+}
+
+ChunkJobPlan plan_bake_jobs(const BakeSettings& settings, const BakeOptions& options) {
+  const Prepared prep = prepare(settings, options);
+  return plan_chunk_jobs(prep.placed, prep.input_hash, capture_quality(settings));
+}
+
+BakeResult bake_chunk_parts(const BakeSettings& settings, const std::vector<ChunkCoord>& chunks,
+                            const BakeOptions& options) {
+  if (chunks.empty()) throw Error("chunk job: no chunks to bake");
+  Prepared prep = prepare(settings, options);
+  const ChunkJobPlan plan = plan_chunk_jobs(prep.placed, prep.input_hash, capture_quality(settings));
+  // Incremental: a chunk whose part in the output folder is valid and was baked from the same
+  // inputs is skipped.
+  std::vector<ChunkCoord> to_bake;
+  nlohmann::json skipped = nlohmann::json::array();
+  for (const ChunkCoord& c : chunks) {
+    const auto job = std::find_if(plan.chunks.begin(), plan.chunks.end(), [&](const ChunkJob& j) { return j.coord == c; });
+    std::string problem;
+    if (job != plan.chunks.end() && read_part(options.output_dir, c, job->input_hash, problem))
+      skipped.push_back(c);
+    else
+      to_bake.push_back(c);  // an unknown chunk fails in capture_chunks(), naming it
+  }
+  nlohmann::json r = nlohmann::json::object();
+  Captured captured;
+  if (!to_bake.empty()) captured = capture_chunks(prep, settings, options, to_bake, r);
+
+  auto t = Clock::now();
+  std::error_code ec;
+  std::filesystem::create_directories(options.output_dir, ec);
+  if (!std::filesystem::is_directory(options.output_dir, ec))
+    throw Error(options.output_dir.string() + ": cannot create the output folder");
+  BakeResult result;
+  nlohmann::json parts = nlohmann::json::array();
+  for (std::size_t i = 0; i < captured.chunks.size(); ++i) {
+    const formats::ChunkData& chunk = captured.chunks[i];
+    const ChunkCoord coord{chunk.info.coord[0], chunk.info.coord[1], chunk.info.coord[2]};
+    const auto job = std::find_if(plan.chunks.begin(), plan.chunks.end(), [&](const ChunkJob& j) { return j.coord == coord; });
+    if (job == plan.chunks.end()) throw Error("internal: a captured chunk is not in the plan");
+    result.bytes_written += write_part(options.output_dir, chunk, job->input_hash);
+    if (options.file_written) options.file_written(options.output_dir / part_file_name(coord));
+    result.chunks_written += 1;
+    parts.push_back({{"coord", coord}, {"file", part_file_name(coord)}, {"probes", chunk.probes.size()}});
+    report_progress(options, "write", i + 1, captured.chunks.size());
+  }
+  prep.passes.push_back({{"name", "write"}, {"wall_seconds", seconds_since(t)}, {"bytes", result.bytes_written}});
+  result.warnings = prep.scene.stats.warnings;
+  r["probeforge_version"] = kVersionString;
+  r["format_version"] = formats::kFormatVersion;
+  r["settings"] = settings_to_json(settings);
+  r["scene"] = scene_summary(prep.scene);
+  r["slivers"] = prep.slivers;
+  r["plan"] = plan_to_json(prep.plan);
+  r["lattice_depth"] = prep.placed.depth;
+  r["passes"] = prep.passes;
+  r["parts"] = parts;
+  r["skipped_parts"] = skipped;  // already in the folder, from the same inputs
+  r["output"] = {{"folder", options.output_dir.string()}, {"parts", result.chunks_written},
+                 {"skipped_parts", skipped.size()}, {"bytes", result.bytes_written}};
+  {
+    struct rusage usage {};
+    if (::getrusage(RUSAGE_SELF, &usage) == 0)
+      r["resources"] = {{"peak_resident_bytes", std::uint64_t(usage.ru_maxrss) * 1024}};
+    r["resources"]["estimated_peak_bytes"] = captured.estimated_peak_bytes;
+  }
+  r["warnings"] = result.warnings;
+  result.report = std::move(r);
+  return result;
+}
+
+BakeResult merge_chunk_parts(const BakeSettings& settings, const std::vector<std::filesystem::path>& part_dirs,
+                             const BakeOptions& options) {
+  if (part_dirs.empty()) throw Error("merge: no part folders");
+  Prepared prep = prepare(settings, options);
+  const ChunkJobPlan plan = plan_chunk_jobs(prep.placed, prep.input_hash, capture_quality(settings));
+  auto t = Clock::now();
+  std::vector<formats::ChunkData> chunks;
+  std::vector<std::string> problems;
+  std::uint32_t channel_mask = 0;
+  nlohmann::json from = nlohmann::json::array();
+  for (std::size_t i = 0; i < plan.chunks.size(); ++i) {
+    const ChunkJob& job = plan.chunks[i];
+    std::string why;
+    std::optional<formats::ChunkData> part;
+    std::string found_in;
+    for (const std::filesystem::path& dir : part_dirs) {
+      std::string problem;
+      part = read_part(dir, job.coord, job.input_hash, problem);
+      if (part) {
+        found_in = dir.string();
+        break;
+      }
+      if (problem != "missing") why += (why.empty() ? "" : "; ") + dir.string() + ": " + problem;
+    }
+    const std::string name =
+        std::to_string(job.coord[0]) + "," + std::to_string(job.coord[1]) + "," + std::to_string(job.coord[2]);
+    if (!part) {
+      problems.push_back("chunk " + name + ": " + (why.empty() ? std::string("missing from every part folder") : why));
+      continue;
+    }
+    channel_mask |= part->channel_mask;  // every part has the bake's mask, and its own displacement bit
+    from.push_back({{"coord", job.coord}, {"folder", found_in}});
+    chunks.push_back(std::move(*part));
+    report_progress(options, "read parts", i + 1, plan.chunks.size());
+  }
+  if (!problems.empty()) {
+    std::string message = "merge: " + std::to_string(problems.size()) + " of " + std::to_string(plan.chunks.size()) +
+                          " chunks are not ready; nothing was written:";
+    for (std::size_t i = 0; i < problems.size() && i < 50; ++i) message += "\n  " + problems[i];
+    if (problems.size() > 50) message += "\n  ... and " + std::to_string(problems.size() - 50) + " more";
+    throw Error(message);
+  }
+  prep.passes.push_back({{"name", "read_parts"}, {"wall_seconds", seconds_since(t)}, {"parts", chunks.size()}});
+  nlohmann::json r = nlohmann::json::object();
+  r["merged_from"] = from;
+  return light_and_write(prep, settings, options, std::move(chunks), channel_mask, 0, std::move(r));
 }
 
 }  // namespace probeforge::bake

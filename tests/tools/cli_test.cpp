@@ -285,6 +285,48 @@ TEST(Cli, ThreadCountDoesNotChangeOutput) {
 // The issue's determinism check on the example scene: --threads 1, --threads 2 and a second
 // --threads 2 run give the same bytes in every file, and the same report once what measures
 // time or memory (and the output folder's name) is taken out.
+// A farm as a user drives it: plan, one job per chunk, merge; the merge refuses while a
+// job's part is missing and names the chunk.
+TEST(Cli, PlanChunkJobsAndMergeGiveTheLocalBake) {
+  TempDir dir;
+  probeforge::bake::write_glb(probeforge::testing::box_scene({60, 1, 1}, {70, 2, 4}), dir / "scene.glb");
+  probeforge::testing::write_text(dir / "s.json", R"({"scene": "scene.glb", "probes": {"min_spacing": 4}, "quality": "draft",
+                                                     "sky": {"color": [0.3, 0.4, 0.5]}})");
+  const std::string in = (dir / "s.json").string();
+  CliRun plan = probeforge_cli("plan " + in + " -o " + (dir / "plan.json").string());
+  ASSERT_EQ(plan.exit_code, 0) << plan.out;
+  EXPECT_NE(plan.out.find("2 chunks"), std::string::npos) << plan.out;
+  EXPECT_NE(plan.out.find("1,0,0"), std::string::npos) << plan.out;
+  const nlohmann::json j = nlohmann::json::parse(probeforge::testing::read_text(dir / "plan.json"));
+  ASSERT_EQ(j["chunks"].size(), 2u);
+
+  ASSERT_EQ(probeforge_cli("bake -q " + in + " -o " + (dir / "local").string()).exit_code, 0);
+  CliRun job = probeforge_cli("bake " + in + " --chunks 0,0,0 -o " + (dir / "a").string());
+  ASSERT_EQ(job.exit_code, 0) << job.out;
+  EXPECT_NE(job.out.find("wrote 1 chunk parts"), std::string::npos) << job.out;
+  CliRun early = probeforge_cli("merge " + in + " " + (dir / "a").string() + " -o " + (dir / "out").string());
+  EXPECT_EQ(early.exit_code, 1);
+  EXPECT_NE(early.out.find("chunk 1,0,0: missing"), std::string::npos) << early.out;
+  EXPECT_FALSE(std::filesystem::exists(dir / "out"));
+  ASSERT_EQ(probeforge_cli("bake -q " + in + " --chunks \"1,0,0\" -o " + (dir / "b").string()).exit_code, 0);
+  CliRun merged = probeforge_cli("merge " + in + " " + (dir / "a").string() + " " + (dir / "b").string() + " -o " +
+                                 (dir / "out").string());
+  ASSERT_EQ(merged.exit_code, 0) << merged.out;
+  const auto names = probeforge::testing::files_in(dir / "local");
+  ASSERT_EQ(names, probeforge::testing::files_in(dir / "out"));
+  for (const auto& n : names)
+    EXPECT_EQ(probeforge::testing::read_bytes(dir / "local" / n), probeforge::testing::read_bytes(dir / "out" / n)) << n;
+  EXPECT_EQ(probeforge_cli("validate -q " + (dir / "out").string()).exit_code, 0);
+
+  CliRun bad = probeforge_cli("bake " + in + " --chunks 0,0 -o " + (dir / "c").string());
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_NE(bad.out.find("'0,0' is not a chunk coordinate"), std::string::npos) << bad.out;
+  CliRun outside = probeforge_cli("bake " + in + " --chunks 9,9,9 -o " + (dir / "c").string());
+  EXPECT_EQ(outside.exit_code, 1);
+  EXPECT_NE(outside.out.find("chunk 9,9,9 is not one of this bake's 2 chunks"), std::string::npos) << outside.out;
+  EXPECT_FALSE(std::filesystem::exists(dir / "c"));
+}
+
 TEST(Cli, ExampleSceneBakesByteIdenticallyWhateverTheThreadCount) {
   TempDir dir;
   const std::string settings = std::string(PROBEFORGE_EXAMPLES_DIR) + "/room.json";

@@ -4,6 +4,7 @@
 #include <iostream>
 
 #include "commands.h"
+#include "bake_input.h"
 #include "probeforge/bake/bake.h"
 #include "probeforge/bake/error.h"
 #include "probeforge/formats/file_io.h"
@@ -16,6 +17,7 @@ struct BakeArgs {
   std::string output;
   std::string report;
   std::string quality;
+  std::string chunks;
 };
 
 }  // namespace
@@ -27,20 +29,25 @@ Runner add_bake_command(CLI::App& app, const GlobalOptions& global) {
       "Bake a scene into 64 m chunk files and a manifest in OUT_DIR.\n"
       "INPUT is a glTF scene (.gltf/.glb, baked with the default settings) or a settings JSON\n"
       "file that names the scene and overrides defaults (see libbake/SETTINGS.md).\n"
-      "Nothing is written if the input is bad; every file is written atomically.");
+      "Nothing is written if the input is bad; every file is written atomically.\n"
+      "\n"
+      "Farms: with --chunks, bake only those chunks' captures as parts (part_X_Y_Z.pfc and\n"
+      ".json) in OUT_DIR and write no manifest; 'probeforge merge' lights every part and\n"
+      "writes the chunks and the manifest, byte-identical to a bake without --chunks.\n"
+      "'probeforge plan' lists the chunks.");
   cmd->add_option("INPUT", args->input, "Scene (.gltf, .glb, .obj, .ply, .off, .stl) or settings (.json)")
       ->required();
   cmd->add_option("-o,--output", args->output, "Output folder (created if missing)")->required();
   cmd->add_option("--report", args->report, "Also write the bake report (JSON) to this file");
   cmd->add_option("--quality", args->quality, "Quality preset, overriding the settings")
       ->check(CLI::IsMember({"draft", "default", "high", "reference"}));
+  cmd->add_option("--chunks", args->chunks,
+                  "Bake only these chunks as parts for a merge: \"X,Y,Z X,Y,Z ...\" (spaces or semicolons)");
   return [args, &global]() {
     std::vector<std::string> warnings;
-    const std::filesystem::path input(args->input);
-    bake::BakeSettings settings = input.extension() == ".json" ? bake::load_settings_file(input, warnings)
-                                                               : bake::default_settings(input);
-    if (!args->quality.empty()) bake::parse_quality(args->quality, settings.quality);  // CLI11 checked the name
-    for (const std::string& w : warnings) print_warning(global, w);
+    const bake::BakeSettings settings = load_bake_input(args->input, args->quality, global, warnings);
+    const std::vector<bake::ChunkCoord> chunks =
+        args->chunks.empty() ? std::vector<bake::ChunkCoord>{} : bake::parse_chunk_list(args->chunks);
 
     Progress progress(global);
     bake::BakeOptions options;
@@ -54,18 +61,17 @@ Runner add_bake_command(CLI::App& app, const GlobalOptions& global) {
         if (++written >= after) ::raise(SIGKILL);
       };
     }
-    bake::BakeResult result = bake::run_bake(settings, options);
+    bake::BakeResult result =
+        chunks.empty() ? bake::run_bake(settings, options) : bake::bake_chunk_parts(settings, chunks, options);
     progress.finish();
-    nlohmann::json all_warnings = warnings;
-    for (const std::string& w : result.warnings) all_warnings.push_back(w);
-    result.report["warnings"] = all_warnings;
-    for (const std::string& w : result.warnings) print_warning(global, w);
-    if (!args->report.empty()) {
-      const std::string text = result.report.dump(2) + "\n";
-      if (formats::Status s = formats::write_text_atomic(args->report, text); !s) throw bake::Error(s.message);
-    }
+    finish_report(result, warnings, global, args->report);
     if (global.json) {
       print_json(result.report);
+    } else if (!chunks.empty()) {
+      if (!global.quiet)
+        std::cout << "wrote " << result.chunks_written << " chunk parts to " << args->output << " ("
+                  << result.bytes_written << " bytes), skipped " << result.report["skipped_parts"].size()
+                  << " already there from the same inputs; 'probeforge merge' writes the chunks and the manifest\n";
     } else if (!global.quiet) {
       const auto& scene = result.report["scene"];
       std::cout << "baked " << scene["source"].get<std::string>() << ": " << scene["triangles"] << " triangles, "

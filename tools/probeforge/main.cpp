@@ -31,6 +31,8 @@ int main(int argc, char** argv) {
     runners[app.get_subcommand(name)] = std::move(r);
   };
   add(add_bake_command, "bake");
+  add(add_plan_command, "plan");
+  add(add_merge_command, "merge");
   add(add_validate_command, "validate");
   add(add_inspect_command, "inspect");
   add(add_sample_command, "sample");

@@ -15,6 +15,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "probeforge/bake/chunk_jobs.h"
 #include "probeforge/bake/settings.h"
 
 namespace probeforge::bake {
@@ -42,5 +43,25 @@ struct BakeResult {
 
 // Throws bake::Error on bad input or when the output cannot be written.
 BakeResult run_bake(const BakeSettings& settings, const BakeOptions& options);
+
+// A bake split into chunk jobs (chunk_jobs.h says why it takes parts and a merge). Each of
+// these repeats the import and probe placement, which are cheap next to the capture.
+//
+// The plan: every chunk with its input hash and its cost.
+ChunkJobPlan plan_bake_jobs(const BakeSettings& settings, const BakeOptions& options);
+
+// A chunk job: captures `chunks` (each one of the plan's; an error names any other) and
+// writes them as parts to options.output_dir. No manifest; parts of other chunks there are
+// left alone. A chunk whose part is already there, valid and from the same inputs, is
+// skipped (the report's "skipped_parts"; chunks_written counts the parts written).
+BakeResult bake_chunk_parts(const BakeSettings& settings, const std::vector<ChunkCoord>& chunks,
+                            const BakeOptions& options);
+
+// The merge: finds every chunk of the plan among the parts in `part_dirs` (the first folder
+// with a valid part wins), lights them and writes chunks and manifest to options.output_dir
+// exactly as run_bake() would. When any chunk is missing or its part is invalid or from other
+// inputs it throws bake::Error naming each such chunk, and writes nothing.
+BakeResult merge_chunk_parts(const BakeSettings& settings, const std::vector<std::filesystem::path>& part_dirs,
+                             const BakeOptions& options);
 
 }  // namespace probeforge::bake
