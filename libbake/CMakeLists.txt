@@ -23,6 +23,7 @@ add_library(probeforge_bake STATIC
   src/reference_irradiance.cpp
   src/scene.cpp
   src/settings.cpp
+  src/slurm_farm.cpp
   src/sliver_fix.cpp
   src/sliver_metrics.cpp
   src/tessellation_base_mesh.cpp

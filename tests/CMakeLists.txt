@@ -63,6 +63,7 @@ probeforge_test(bake_tests
   bake/settings_test.cpp
   bake/sliver_fix_test.cpp
   bake/sliver_metrics_test.cpp
+  bake/slurm_farm_test.cpp
   bake/tessellation_base_mesh_test.cpp)
 target_link_libraries(bake_tests PRIVATE probeforge::bake probeforge::formats TBB::tbb OpenEXR::OpenEXR)
 

@@ -7,6 +7,7 @@ add_executable(probeforge
   probeforge/merge_command.cpp
   probeforge/plan_command.cpp
   probeforge/cli_output.cpp
+  probeforge/farm_command.cpp
   probeforge/inspect_command.cpp
   probeforge/sample_command.cpp
   probeforge/slivers_command.cpp

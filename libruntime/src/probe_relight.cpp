@@ -238,8 +238,8 @@ Sh9Rgb relight_probe(const fmt::ProbeGBuffer& g, const Vec3& probe, const LightS
           stats.texels_shadowed += 1;
           continue;
         }
-        const LocalLight& l = lights.locals[factored_light[k]];
-        for (int c = 0; c < 3; ++c) e[std::size_t(c)] += l.intensity[std::size_t(c)] * f;
+        const LocalLight& light = lights.locals[factored_light[k]];
+        for (int c = 0; c < 3; ++c) e[std::size_t(c)] += light.intensity[std::size_t(c)] * f;
       }
       stats.texels_lit_by_locals += active.size() + active_boxes.size();
       for (std::uint32_t bi : active_boxes) {

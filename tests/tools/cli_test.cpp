@@ -327,6 +327,37 @@ TEST(Cli, PlanChunkJobsAndMergeGiveTheLocalBake) {
   EXPECT_FALSE(std::filesystem::exists(dir / "c"));
 }
 
+// The Slurm scripts, run by bash the way Slurm runs them (one process per array task with
+// SLURM_ARRAY_TASK_ID set, then the merge): the farm's bake is the local bake.
+TEST(Cli, FarmSlurmScriptsBakeWhatALocalBakeDoes) {
+  TempDir dir;
+  probeforge::bake::write_glb(probeforge::testing::box_scene({-70, 1, 1}, {70, 2, 4}), dir / "scene.glb");
+  probeforge::testing::write_text(dir / "s.json", R"({"scene": "scene.glb", "probes": {"min_spacing": 4}, "quality": "draft",
+                                                     "sky": {"color": [0.3, 0.4, 0.5]}})");
+  const std::string in = (dir / "s.json").string();
+  ASSERT_EQ(probeforge_cli("bake -q " + in + " -o " + (dir / "local").string()).exit_code, 0);
+  CliRun farm = probeforge_cli("farm slurm " + in + " -o " + (dir / "farm").string() + " --tasks 3");
+  ASSERT_EQ(farm.exit_code, 0) << farm.out;
+  EXPECT_NE(farm.out.find("4 chunks in 3 array tasks"), std::string::npos) << farm.out;
+  const std::string scripts = (dir / "farm" / "farm").string();
+  for (int task = 1; task <= 3; ++task) {
+    const std::string run = "SLURM_ARRAY_TASK_ID=" + std::to_string(task) + " bash " + scripts + "/bake_array.sbatch 2>&1";
+    ASSERT_EQ(std::system(run.c_str()), 0) << run;
+  }
+  ASSERT_EQ(std::system(("bash " + scripts + "/merge.sbatch").c_str()), 0);
+  const auto names = probeforge::testing::files_in(dir / "local");
+  ASSERT_EQ(names, probeforge::testing::files_in(dir / "farm" / "baked"));
+  for (const auto& n : names)
+    EXPECT_EQ(probeforge::testing::read_bytes(dir / "local" / n), probeforge::testing::read_bytes(dir / "farm" / "baked" / n)) << n;
+  EXPECT_TRUE(std::filesystem::exists(dir / "farm" / "farm" / "logs" / "bake_2.json"));
+  // Without Slurm on this machine, --submit says so and exits 1 (the scripts are written).
+  if (std::system("command -v sbatch > /dev/null 2>&1") != 0) {
+    CliRun submit = probeforge_cli("farm slurm " + in + " -o " + (dir / "farm2").string() + " --submit");
+    EXPECT_EQ(submit.exit_code, 1);
+    EXPECT_NE(submit.out.find("sbatch is not on PATH"), std::string::npos) << submit.out;
+  }
+}
+
 TEST(Cli, ExampleSceneBakesByteIdenticallyWhateverTheThreadCount) {
   TempDir dir;
   const std::string settings = std::string(PROBEFORGE_EXAMPLES_DIR) + "/room.json";

@@ -15,6 +15,7 @@ using Runner = std::function<int()>;
 Runner add_bake_command(CLI::App& app, const GlobalOptions& global);
 Runner add_plan_command(CLI::App& app, const GlobalOptions& global);
 Runner add_merge_command(CLI::App& app, const GlobalOptions& global);
+Runner add_farm_command(CLI::App& app, const GlobalOptions& global);
 Runner add_validate_command(CLI::App& app, const GlobalOptions& global);
 Runner add_inspect_command(CLI::App& app, const GlobalOptions& global);
 Runner add_bench_command(CLI::App& app, const GlobalOptions& global);

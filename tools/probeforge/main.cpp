@@ -33,6 +33,7 @@ int main(int argc, char** argv) {
   add(add_bake_command, "bake");
   add(add_plan_command, "plan");
   add(add_merge_command, "merge");
+  add(add_farm_command, "farm");
   add(add_validate_command, "validate");
   add(add_inspect_command, "inspect");
   add(add_sample_command, "sample");
