@@ -2,7 +2,8 @@
 # The two commands of the README, for a fresh Debian 12 machine (run as root, or with sudo):
 #   bash run.sh example   install what is missing, build (Release), bake examples/room.json,
 #                         validate what was baked
-#   bash run.sh test      install what is missing, build, run the whole test suite (ctest), then
+#   bash run.sh test      install what is missing (and Slurm for the farm test), build, run the
+#                         whole test suite (ctest), then
 #                         again built with ASan + UBSan (clang), then each fuzz target for 10 s
 # Both are idempotent: packages already installed and an up-to-date build are skipped.
 set -euo pipefail
@@ -11,12 +12,14 @@ cd "$(dirname "$0")"
 PACKAGES=(cmake ninja-build g++ clang-14 libclang-rt-14-dev pkg-config
           libembree-dev libopenmesh-dev libopenexr-dev libtinygltf-dev libcli11-dev nlohmann-json3-dev
           libtbb-dev libpng-dev libgtest-dev libgmock-dev libbenchmark-dev libosd-dev)
+# The test run also starts a single-node Slurm for the farm test (tests/farm/).
+TEST_PACKAGES=(slurmctld slurmd slurm-client munge)
 BUILD_DIR=${PROBEFORGE_BUILD_DIR:-build}
 JOBS=${PROBEFORGE_JOBS:-2}
 
 install_missing() {
   local missing=()
-  for p in "${PACKAGES[@]}"; do
+  for p in "${PACKAGES[@]}" "$@"; do
     dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
   done
   [ ${#missing[@]} -eq 0 ] && return 0
@@ -42,7 +45,7 @@ case "${1:-}" in
     echo "report: $BUILD_DIR/example_report.json"
     ;;
   test)
-    install_missing
+    install_missing "${TEST_PACKAGES[@]}"
     build
     ctest --test-dir "$BUILD_DIR" -j "$JOBS" --output-on-failure --timeout 600
     # ThreadSanitizer on the runtime's threading tests, over the example scene baked by the
@@ -64,7 +67,7 @@ case "${1:-}" in
     CC=clang-14 CXX=clang++-14 cmake -S . -B "$SAN_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release \
       -DPROBEFORGE_SANITIZE=ON -DPROBEFORGE_FUZZ=ON -DPROBEFORGE_BUILD_BENCHMARKS=OFF
     cmake --build "$SAN_DIR" -j "$JOBS"
-    ctest --test-dir "$SAN_DIR" -j "$JOBS" --output-on-failure --timeout 900 -E "install_package|consumer_|FurnaceBounces|ByteIdentical|ABakeKilledAfterAnyFile"
+    ctest --test-dir "$SAN_DIR" -j "$JOBS" --output-on-failure --timeout 900 -E "install_package|consumer_|FurnaceBounces|ByteIdentical|ABakeKilledAfterAnyFile|slurm_farm"
     # Fuzz every target for a fixed, short time (run the script with more seconds for more).
     bash tests/fuzz/run_fuzzers.sh "${PROBEFORGE_FUZZ_SECONDS:-10}" "$SAN_DIR"
     ;;

@@ -88,6 +88,13 @@ set_tests_properties(c_api_bake_example PROPERTIES FIXTURES_SETUP c_api_baked)
 add_test(NAME c_api COMMAND c_api_test ${CMAKE_CURRENT_BINARY_DIR}/c_api_bake)
 set_tests_properties(c_api PROPERTIES FIXTURES_REQUIRED c_api_baked PASS_REGULAR_EXPRESSION "c api: ok")
 
+# The farm on a real single-node Slurm (tests/farm/): run.sh test installs Debian's slurmctld,
+# slurmd, slurm-client and munge; without them, or without root, the script exits 77 and the
+# test shows as skipped, never as passed.
+add_test(NAME slurm_farm COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/farm/slurm_farm_test.sh $<TARGET_FILE:probeforge>
+         ${PROJECT_SOURCE_DIR}/examples ${CMAKE_CURRENT_BINARY_DIR}/slurm_farm)
+set_tests_properties(slurm_farm PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+
 # The layer rule holds for the tree (the same script also runs at configure time)...
 add_test(NAME layering COMMAND ${CMAKE_COMMAND} -DPROBEFORGE_ROOT=${PROJECT_SOURCE_DIR}
          -P ${PROJECT_SOURCE_DIR}/cmake/check_layering.cmake)

@@ -495,8 +495,7 @@ BakeResult bake_chunk_parts(const BakeSettings& settings, const std::vector<Chun
     const ChunkCoord coord{chunk.info.coord[0], chunk.info.coord[1], chunk.info.coord[2]};
     const auto job = std::find_if(plan.chunks.begin(), plan.chunks.end(), [&](const ChunkJob& j) { return j.coord == coord; });
     if (job == plan.chunks.end()) throw Error("internal: a captured chunk is not in the plan");
-    result.bytes_written += write_part(options.output_dir, chunk, job->input_hash);
-    if (options.file_written) options.file_written(options.output_dir / part_file_name(coord));
+    result.bytes_written += write_part(options.output_dir, chunk, job->input_hash, options.file_written);
     result.chunks_written += 1;
     parts.push_back({{"coord", coord}, {"file", part_file_name(coord)}, {"probes", chunk.probes.size()}});
     report_progress(options, "write", i + 1, captured.chunks.size());

@@ -192,50 +192,71 @@ std::vector<ChunkCoord> parse_chunk_list(const std::string& text) {
 std::string part_file_name(const ChunkCoord& coord) { return "part_" + coord_text(coord) + ".pfc"; }
 std::string part_record_name(const ChunkCoord& coord) { return "part_" + coord_text(coord) + ".json"; }
 
-std::uint64_t write_part(const std::filesystem::path& dir, const formats::ChunkData& chunk, std::uint64_t input_hash) {
+std::uint64_t write_part(const std::filesystem::path& dir, const formats::ChunkData& chunk, std::uint64_t input_hash,
+                         const std::function<void(const std::filesystem::path&)>& written) {
   const ChunkCoord coord{chunk.info.coord[0], chunk.info.coord[1], chunk.info.coord[2]};
   const std::vector<std::byte> bytes = formats::encode_chunk(chunk);
   if (formats::Status s = formats::write_file_atomic(dir / part_file_name(coord), bytes); !s) throw Error(s.message);
+  if (written) written(dir / part_file_name(coord));
   const nlohmann::json record = {{"coord", coord},
                                  {"input_hash", hex64(input_hash)},
                                  {"file_size", bytes.size()},
                                  {"file_crc32", formats::crc32(bytes)}};
   if (formats::Status s = formats::write_text_atomic(dir / part_record_name(coord), record.dump(2) + "\n"); !s)
     throw Error(s.message);
+  if (written) written(dir / part_record_name(coord));
   return bytes.size();
 }
 
-std::optional<formats::ChunkData> read_part(const std::filesystem::path& dir, const ChunkCoord& coord,
-                                            std::uint64_t input_hash, std::string& problem) {
-  std::vector<std::byte> record_bytes, bytes;
+namespace {
+
+// The record and file checks shared by read_part() and part_is_complete(); `bytes` gets the
+// part's file.
+bool check_part(const std::filesystem::path& dir, const ChunkCoord& coord, const std::optional<std::uint64_t>& input_hash,
+                std::vector<std::byte>& bytes, std::string& problem) {
+  std::vector<std::byte> record_bytes;
   if (!formats::read_file(dir / part_record_name(coord), record_bytes)) {
     problem = "missing";
-    return std::nullopt;
+    return false;
   }
   nlohmann::json record;
   try {
     record = nlohmann::json::parse(std::string(reinterpret_cast<const char*>(record_bytes.data()), record_bytes.size()));
     if (record.at("coord").get<ChunkCoord>() != coord) {
       problem = (dir / part_record_name(coord)).string() + " names another chunk";
-      return std::nullopt;
+      return false;
     }
-    if (record.at("input_hash").get<std::string>() != hex64(input_hash)) {
+    if (input_hash && record.at("input_hash").get<std::string>() != hex64(*input_hash)) {
       problem = "input hash differs: baked from other inputs (scene, settings or version)";
-      return std::nullopt;
+      return false;
     }
     if (formats::Status s = formats::read_file(dir / part_file_name(coord), bytes); !s) {
       problem = s.message;
-      return std::nullopt;
+      return false;
     }
     if (record.at("file_size").get<std::uint64_t>() != bytes.size() ||
         record.at("file_crc32").get<std::uint32_t>() != formats::crc32(bytes)) {
       problem = (dir / part_file_name(coord)).string() + ": size or CRC differs from its record (incomplete or changed)";
-      return std::nullopt;
+      return false;
     }
   } catch (const nlohmann::json::exception& e) {
     problem = (dir / part_record_name(coord)).string() + ": not a part record (" + e.what() + ")";
-    return std::nullopt;
+    return false;
   }
+  return true;
+}
+
+}  // namespace
+
+bool part_is_complete(const std::filesystem::path& dir, const ChunkCoord& coord, std::string& problem) {
+  std::vector<std::byte> bytes;
+  return check_part(dir, coord, std::nullopt, bytes, problem);
+}
+
+std::optional<formats::ChunkData> read_part(const std::filesystem::path& dir, const ChunkCoord& coord,
+                                            std::uint64_t input_hash, std::string& problem) {
+  std::vector<std::byte> bytes;
+  if (!check_part(dir, coord, input_hash, bytes, problem)) return std::nullopt;
   formats::ChunkView view;
   if (formats::Status s = formats::read_chunk(bytes, {true}, view); !s) {
     problem = (dir / part_file_name(coord)).string() + ": " + s.message;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <numeric>
+#include <sstream>
 
 #include "probeforge/bake/error.h"
 #include "probeforge/formats/file_io.h"
@@ -112,6 +113,37 @@ SlurmFarmFiles write_slurm_farm(const ChunkJobPlan& plan, const SlurmFarmOptions
   std::filesystem::permissions(files.submit_script, std::filesystem::perms::owner_exec | std::filesystem::perms::group_exec,
                                std::filesystem::perm_options::add, ec);
   return files;
+}
+
+std::vector<FarmTaskStatus> slurm_farm_status(const std::filesystem::path& folder) {
+  std::vector<std::byte> bytes;
+  const std::filesystem::path tasks_file = folder / "farm" / "tasks.txt";
+  if (formats::Status s = formats::read_file(tasks_file, bytes); !s)
+    throw Error(tasks_file.string() + ": not a farm folder (probeforge farm slurm writes it): " + s.message);
+  std::vector<FarmTaskStatus> out;
+  std::istringstream lines(std::string(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
+  std::string line;
+  while (std::getline(lines, line)) {
+    FarmTaskStatus t;
+    t.task = out.size() + 1;
+    try {
+      t.chunks = parse_chunk_list(line);
+    } catch (const Error& e) {
+      throw Error(tasks_file.string() + ": line " + std::to_string(t.task) + ": " + e.what());
+    }
+    for (const ChunkCoord& c : t.chunks) {
+      std::string problem;
+      if (!part_is_complete(folder / "parts", c, problem)) t.missing.push_back({c, problem});
+    }
+    std::vector<std::byte> log;
+    if (formats::read_file(folder / "farm" / "logs" / ("bake_" + std::to_string(t.task) + ".out"), log)) {
+      std::string text(reinterpret_cast<const char*>(log.data()), log.size());
+      while (!text.empty() && (text.back() == '\n' || text.back() == '\r')) text.pop_back();
+      t.last_log_line = text.substr(text.rfind('\n') == std::string::npos ? 0 : text.rfind('\n') + 1);
+    }
+    out.push_back(std::move(t));
+  }
+  return out;
 }
 
 }  // namespace probeforge::bake

@@ -340,10 +340,17 @@ TEST(Cli, FarmSlurmScriptsBakeWhatALocalBakeDoes) {
   ASSERT_EQ(farm.exit_code, 0) << farm.out;
   EXPECT_NE(farm.out.find("4 chunks in 3 array tasks"), std::string::npos) << farm.out;
   const std::string scripts = (dir / "farm" / "farm").string();
+  CliRun before = probeforge_cli("farm status " + (dir / "farm").string());
+  EXPECT_EQ(before.exit_code, 1);
+  EXPECT_NE(before.out.find("resubmit: sbatch --array=1,2,3 "), std::string::npos) << before.out;
   for (int task = 1; task <= 3; ++task) {
     const std::string run = "SLURM_ARRAY_TASK_ID=" + std::to_string(task) + " bash " + scripts + "/bake_array.sbatch 2>&1";
     ASSERT_EQ(std::system(run.c_str()), 0) << run;
   }
+  CliRun after = probeforge_cli("farm status " + (dir / "farm").string());
+  EXPECT_EQ(after.exit_code, 0) << after.out;
+  EXPECT_NE(after.out.find("task 3 ("), std::string::npos) << after.out;
+  EXPECT_EQ(after.out.find("not done"), std::string::npos) << after.out;
   ASSERT_EQ(std::system(("bash " + scripts + "/merge.sbatch").c_str()), 0);
   const auto names = probeforge::testing::files_in(dir / "local");
   ASSERT_EQ(names, probeforge::testing::files_in(dir / "farm" / "baked"));

@@ -29,6 +29,45 @@ std::filesystem::path this_executable() {
   return ec ? std::filesystem::path() : p;
 }
 
+int print_farm_status(const std::string& folder, const GlobalOptions& global) {
+  const std::vector<bake::FarmTaskStatus> tasks = bake::slurm_farm_status(folder);
+  auto coord_text = [](const bake::ChunkCoord& c) {
+    return std::to_string(c[0]) + "," + std::to_string(c[1]) + "," + std::to_string(c[2]);
+  };
+  std::string unfinished;
+  nlohmann::json j = nlohmann::json::array();
+  for (const bake::FarmTaskStatus& t : tasks) {
+    nlohmann::json missing = nlohmann::json::array();
+    for (const auto& [c, why] : t.missing) missing.push_back({{"coord", c}, {"problem", why}});
+    j.push_back({{"task", t.task}, {"chunks", t.chunks}, {"missing", missing}, {"last_log_line", t.last_log_line}});
+    if (!t.missing.empty()) unfinished += (unfinished.empty() ? "" : ",") + std::to_string(t.task);
+    if (global.json || global.quiet) continue;
+    std::string chunks;
+    for (const bake::ChunkCoord& c : t.chunks) chunks += (chunks.empty() ? "" : " ") + coord_text(c);
+    if (t.missing.empty()) {
+      std::cout << "task " << t.task << " (" << chunks << "): done\n";
+      continue;
+    }
+    std::cout << "task " << t.task << " (" << chunks << "): " << t.missing.size() << " of " << t.chunks.size()
+              << " chunks not done:";
+    for (const auto& [c, why] : t.missing) std::cout << " " << coord_text(c) << " (" << why << ")";
+    std::cout << "\n";
+    if (!t.last_log_line.empty()) std::cout << "  log: " << t.last_log_line << "\n";
+  }
+  const std::filesystem::path farm = std::filesystem::path(folder) / "farm";
+  if (global.json) {
+    print_json({{"tasks", j}, {"unfinished", unfinished}});
+  } else if (!global.quiet) {
+    if (unfinished.empty())
+      std::cout << "every task is done: sbatch " << (farm / "merge.sbatch").string() << " merges (if it has not run)\n";
+    else
+      std::cout << "resubmit: sbatch --array=" << unfinished << " " << (farm / "bake_array.sbatch").string()
+                << ", then sbatch --dependency=afterok:JOB --kill-on-invalid-dep=yes " << (farm / "merge.sbatch").string()
+                << "\n";
+  }
+  return unfinished.empty() ? kExitOk : kExitFailed;
+}
+
 }  // namespace
 
 Runner add_farm_command(CLI::App& app, const GlobalOptions& global) {
@@ -54,7 +93,16 @@ Runner add_farm_command(CLI::App& app, const GlobalOptions& global) {
       ->check(CLI::IsMember({"draft", "default", "high", "reference"}));
   cmd->add_option("--probeforge", args->probeforge, "The probeforge the tasks run (default: this one)");
   cmd->add_flag("--submit", args->submit, "Also submit with sbatch (run on a login node)");
-  return [args, &global]() {
+  auto status_dir = std::make_shared<std::string>();
+  CLI::App* status = farm->add_subcommand("status", "Which farm tasks are done, and how to resubmit the others");
+  status->footer(
+      "Reads FARM_DIR/farm/tasks.txt and checks each task's parts in FARM_DIR/parts (record,\n"
+      "size and CRC), printing per task done or the chunks still missing, the last line of its\n"
+      "log, and the sbatch line that resubmits just the unfinished tasks.\n"
+      "Exit 0 when every task is done, 1 when any is not.");
+  status->add_option("FARM_DIR", *status_dir, "The folder given to farm slurm -o")->required();
+  const Runner run_status = [status_dir, &global]() { return print_farm_status(*status_dir, global); };
+  const Runner run_slurm = [args, &global]() {
     std::vector<std::string> warnings;
     const bake::BakeSettings settings = load_bake_input(args->input, args->quality, global, warnings);
     const bake::ChunkJobPlan plan = bake::plan_bake_jobs(settings, {});
@@ -94,6 +142,7 @@ Runner add_farm_command(CLI::App& app, const GlobalOptions& global) {
                   {"submitted", submitted}});
     return kExitOk;
   };
+  return [status, run_status, run_slurm]() { return status->parsed() ? run_status() : run_slurm(); };
 }
 
 }  // namespace probeforge::cli

@@ -16,6 +16,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -61,12 +62,19 @@ std::vector<ChunkCoord> parse_chunk_list(const std::string& text);
 std::string part_file_name(const ChunkCoord& coord);    // part_X_Y_Z.pfc
 std::string part_record_name(const ChunkCoord& coord);  // part_X_Y_Z.json
 
-// Writes the part and then its record, each atomically. Throws bake::Error.
-std::uint64_t write_part(const std::filesystem::path& dir, const formats::ChunkData& chunk, std::uint64_t input_hash);
+// Writes the part and then its record, each atomically, calling `written` (when set) after
+// each file is in place. Returns the part's bytes. Throws bake::Error.
+std::uint64_t write_part(const std::filesystem::path& dir, const formats::ChunkData& chunk, std::uint64_t input_hash,
+                         const std::function<void(const std::filesystem::path&)>& written = {});
 
 // The part of `coord` in `dir`, if its record, file, checksums and hash all agree; otherwise
 // nothing, with `problem` saying why ("missing", "hash differs: baked from other inputs", ...).
 std::optional<formats::ChunkData> read_part(const std::filesystem::path& dir, const ChunkCoord& coord,
                                             std::uint64_t input_hash, std::string& problem);
+
+// Whether a chunk job finished `coord`'s part: its record is there and names the file's
+// exact size and CRC (the input hash is not checked: that needs the scene). `problem` says
+// what is wrong otherwise.
+bool part_is_complete(const std::filesystem::path& dir, const ChunkCoord& coord, std::string& problem);
 
 }  // namespace probeforge::bake

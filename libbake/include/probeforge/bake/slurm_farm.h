@@ -10,6 +10,7 @@
 #include <cstddef>
 #include <filesystem>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "probeforge/bake/chunk_jobs.h"
@@ -39,6 +40,19 @@ struct SlurmFarmFiles {
 // Writes folder/farm/{tasks.txt, bake_array.sbatch, merge.sbatch, submit.sh} (each
 // atomically) and creates folder/farm/logs. Throws bake::Error.
 SlurmFarmFiles write_slurm_farm(const ChunkJobPlan& plan, const SlurmFarmOptions& options);
+
+// What a farm folder's tasks have done: per array task (1-based, as Slurm numbers them) its
+// chunks, those whose parts are not complete yet with why, and the last line of its log.
+struct FarmTaskStatus {
+  std::size_t task = 0;
+  std::vector<ChunkCoord> chunks;
+  std::vector<std::pair<ChunkCoord, std::string>> missing;
+  std::string last_log_line;  // of farm/logs/bake_K.out, when there is one
+};
+
+// Reads folder/farm/tasks.txt and checks folder/parts. Throws bake::Error when the folder
+// has no farm.
+std::vector<FarmTaskStatus> slurm_farm_status(const std::filesystem::path& folder);
 
 // A path or word quoted for bash: single quotes, with each ' written as '\''.
 std::string shell_quote(const std::string& text);
