@@ -73,6 +73,10 @@ struct Prepared {
   runtime::LightSet lights;
   std::vector<DisplacedMaterial> displaced;
   ProbePlacement placed;
+  // For chunk_input_hash(): the positions as the capture sees them before the forced
+  // displacement, and how far that moves a vertex at most.
+  std::vector<Vec3d> positions;
+  double margin_m = 0;
 };
 
 Prepared prepare(const BakeSettings& settings, const BakeOptions& options) {
@@ -122,7 +126,21 @@ Prepared prepare(const BakeSettings& settings, const BakeOptions& options) {
   passes.push_back({{"name", "octree"}, {"wall_seconds", prep.placed.octree_seconds}, {"sweeps", prep.placed.octree.sweeps},
                     {"leaves", prep.placed.octree.leaves.size()}});
   passes.push_back({{"name", "probes"}, {"wall_seconds", prep.placed.probes_seconds}});
+  prep.positions = scene.positions;
+  for (const DisplacedMaterial& m : prep.displaced)
+    prep.margin_m = std::max(prep.margin_m, 1e-3 + std::fabs(double(m.record.min_displacement_m)));
   return prep;
+}
+
+ChunkJobPlan plan_for(const Prepared& prep, const BakeSettings& settings) {
+  return plan_chunk_jobs(prep.placed, prep.input_hash, capture_quality(settings), prep.scene, prep.positions, prep.margin_m);
+}
+
+// A job's input hash through a part's reach, over this run's scene.
+ExpectedHash expected_hash(const Prepared& prep, const ChunkJob& job) {
+  return [&prep, structure = job.structure_hash](const ReachBox& reach) {
+    return chunk_input_hash(structure, prep.scene, prep.positions, reach, prep.margin_m);
+  };
 }
 
 // The unlit chunks of `only` (every chunk when empty) and what producing them measured.
@@ -130,6 +148,7 @@ struct Captured {
   std::vector<formats::ChunkData> chunks;
   std::uint32_t channel_mask = 0;
   std::uint64_t estimated_peak_bytes = 0;
+  std::map<ChunkCoord, ReachBox> reach;  // per chunk: its cube and its probes' ray boxes
 };
 
 Captured capture_chunks(Prepared& prep, const BakeSettings& settings, const BakeOptions& options,
@@ -197,6 +216,7 @@ Captured capture_chunks(Prepared& prep, const BakeSettings& settings, const Bake
   CaptureOptions capture_options;
   capture_options.quality = capture_quality(settings);
   capture_options.backface_threshold = settings.probes.backface_threshold;
+  capture_options.record_reach = !only.empty();  // chunk jobs record what their rays reached
   if (plan.enabled(formats::kChannelSun)) {
     if (settings.sun) {
       capture_options.sun_direction = settings.sun->direction;
@@ -272,6 +292,30 @@ Captured capture_chunks(Prepared& prep, const BakeSettings& settings, const Bake
       assemble_chunks(octree, lattice, outcomes, coords, lo, hi, channel_mask, assembly, capture_options.local_lights);
   // The chunks hold their own copies now: free the captures before lighting allocates.
   for (ProbeOutcome& o : outcomes) o.gbuffer = nullptr, o.depth = nullptr, o.light_factors = nullptr;
+  // What each chunk's capture reached: the chunk itself (its cells and base meshes come from
+  // the geometry there) and every ray of its probes.
+  {
+    std::vector<const CapturedProbe*> capture_of(lattice.keys.size(), nullptr);
+    for (std::size_t i = 0; i < captured.size(); ++i) capture_of[capture_index[i]] = &captured[i];
+    for (const ChunkCoord& c : coords) {
+      ReachBox box;
+      for (int a = 0; a < 3; ++a) {
+        box.min[std::size_t(a)] = 64.0 * double(c[std::size_t(a)]);
+        box.max[std::size_t(a)] = 64.0 * double(c[std::size_t(a)]) + 64.0;
+      }
+      out.reach[c] = box;
+    }
+    for (std::size_t li = 0; li < octree.leaves.size(); ++li) {
+      const auto it = out.reach.find(chunk_of_leaf(octree.leaves[li], depth));
+      if (it == out.reach.end()) continue;
+      for (std::uint32_t p : lattice.leaf_corners[li])
+        if (const CapturedProbe* cp = capture_of[p])
+          for (std::size_t a = 0; a < 3; ++a) {
+            it->second.min[a] = std::min(it->second.min[a], cp->reach_min[a]);
+            it->second.max[a] = std::max(it->second.max[a], cp->reach_max[a]);
+          }
+    }
+  }
   std::vector<CapturedProbe>().swap(captured);
   for (formats::ChunkData& chunk : chunk_data) {
     const auto it = tess_chunks.find({chunk.info.coord[0], chunk.info.coord[1], chunk.info.coord[2]});
@@ -459,14 +503,14 @@ BakeResult run_bake(const BakeSettings& settings, const BakeOptions& options) {
 
 ChunkJobPlan plan_bake_jobs(const BakeSettings& settings, const BakeOptions& options) {
   const Prepared prep = prepare(settings, options);
-  return plan_chunk_jobs(prep.placed, prep.input_hash, capture_quality(settings));
+  return plan_for(prep, settings);
 }
 
 BakeResult bake_chunk_parts(const BakeSettings& settings, const std::vector<ChunkCoord>& chunks,
                             const BakeOptions& options) {
   if (chunks.empty()) throw Error("chunk job: no chunks to bake");
   Prepared prep = prepare(settings, options);
-  const ChunkJobPlan plan = plan_chunk_jobs(prep.placed, prep.input_hash, capture_quality(settings));
+  const ChunkJobPlan plan = plan_for(prep, settings);
   // Incremental: a chunk whose part in the output folder is valid and was baked from the same
   // inputs is skipped.
   std::vector<ChunkCoord> to_bake;
@@ -474,7 +518,7 @@ BakeResult bake_chunk_parts(const BakeSettings& settings, const std::vector<Chun
   for (const ChunkCoord& c : chunks) {
     const auto job = std::find_if(plan.chunks.begin(), plan.chunks.end(), [&](const ChunkJob& j) { return j.coord == c; });
     std::string problem;
-    if (job != plan.chunks.end() && read_part(options.output_dir, c, job->input_hash, problem))
+    if (job != plan.chunks.end() && read_part(options.output_dir, c, expected_hash(prep, *job), problem))
       skipped.push_back(c);
     else
       to_bake.push_back(c);  // an unknown chunk fails in capture_chunks(), naming it
@@ -495,7 +539,9 @@ BakeResult bake_chunk_parts(const BakeSettings& settings, const std::vector<Chun
     const ChunkCoord coord{chunk.info.coord[0], chunk.info.coord[1], chunk.info.coord[2]};
     const auto job = std::find_if(plan.chunks.begin(), plan.chunks.end(), [&](const ChunkJob& j) { return j.coord == coord; });
     if (job == plan.chunks.end()) throw Error("internal: a captured chunk is not in the plan");
-    result.bytes_written += write_part(options.output_dir, chunk, job->input_hash, options.file_written);
+    const ReachBox& reach = captured.reach.at(coord);
+    result.bytes_written +=
+        write_part(options.output_dir, chunk, expected_hash(prep, *job)(reach), reach, options.file_written);
     result.chunks_written += 1;
     parts.push_back({{"coord", coord}, {"file", part_file_name(coord)}, {"probes", chunk.probes.size()}});
     report_progress(options, "write", i + 1, captured.chunks.size());
@@ -529,7 +575,7 @@ BakeResult merge_chunk_parts(const BakeSettings& settings, const std::vector<std
                              const BakeOptions& options) {
   if (part_dirs.empty()) throw Error("merge: no part folders");
   Prepared prep = prepare(settings, options);
-  const ChunkJobPlan plan = plan_chunk_jobs(prep.placed, prep.input_hash, capture_quality(settings));
+  const ChunkJobPlan plan = plan_for(prep, settings);
   auto t = Clock::now();
   std::vector<formats::ChunkData> chunks;
   std::vector<std::string> problems;
@@ -542,7 +588,7 @@ BakeResult merge_chunk_parts(const BakeSettings& settings, const std::vector<std
     std::string found_in;
     for (const std::filesystem::path& dir : part_dirs) {
       std::string problem;
-      part = read_part(dir, job.coord, job.input_hash, problem);
+      part = read_part(dir, job.coord, expected_hash(prep, job), problem);
       if (part) {
         found_in = dir.string();
         break;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <cstring>
+#include <limits>
 #include <map>
 #include <sstream>
 
@@ -54,18 +55,6 @@ std::uint64_t bake_input_hash(const Scene& scene, const BakeSettings& settings) 
   Hasher h;
   h.text(kVersionString);
   h.value(formats::kFormatVersion);
-  h.array(scene.positions);
-  h.array(scene.normals);
-  h.array(scene.uvs);
-  h.array(scene.color_red);
-  h.array(scene.triangles);
-  h.array(scene.triangle_primitive);
-  h.value(std::uint64_t(scene.primitives.size()));
-  for (const Primitive& p : scene.primitives) {
-    h.text(p.name);  // warnings and errors name primitives
-    h.value(p.material);
-    h.value(p.first_vertex), h.value(p.vertex_count), h.value(p.first_triangle), h.value(p.triangle_count);
-  }
   h.value(std::uint64_t(scene.materials.size()));
   for (const Material& m : scene.materials) {
     h.text(m.name);  // settings name water materials
@@ -88,8 +77,9 @@ std::uint64_t bake_input_hash(const Scene& scene, const BakeSettings& settings) 
     h.value(l.position), h.value(l.direction), h.value(l.node);
     h.text(l.extras.dump());
   }
-  h.value(std::uint64_t(scene.nodes.size()));
-  for (const NodeInfo& n : scene.nodes) {  // kill volumes and box lights come from nodes
+  for (const NodeInfo& n : scene.nodes) {  // kill volumes and box lights come from nodes' extras
+    if (n.extras.empty()) continue;
+    h.value(n.index);
     h.text(n.name);
     h.value(n.world_from_node);
     h.text(n.extras.dump());
@@ -111,7 +101,37 @@ std::uint64_t bake_input_hash(const Scene& scene, const BakeSettings& settings) 
   return h.h;
 }
 
-ChunkJobPlan plan_chunk_jobs(const ProbePlacement& placed, std::uint64_t bake_hash, const CaptureQuality& quality) {
+std::uint64_t chunk_input_hash(std::uint64_t structure_hash, const Scene& scene, std::span<const Vec3d> positions,
+                               const ReachBox& reach, double margin_m) {
+  Hasher h;
+  h.value(structure_hash);
+  h.value(reach.min), h.value(reach.max);
+  std::uint64_t count = 0;
+  for (std::size_t t = 0; t < scene.triangles.size(); ++t) {
+    const auto& tri = scene.triangles[t];
+    bool outside = false;
+    for (int a = 0; a < 3 && !outside; ++a) {
+      const double lo = std::min({positions[tri[0]][a], positions[tri[1]][a], positions[tri[2]][a]}) - margin_m;
+      const double hi = std::max({positions[tri[0]][a], positions[tri[1]][a], positions[tri[2]][a]}) + margin_m;
+      outside = hi < reach.min[std::size_t(a)] || lo > reach.max[std::size_t(a)];
+    }
+    if (outside) continue;
+    for (std::uint32_t v : tri) {
+      h.value(positions[v]);
+      if (v < scene.normals.size()) h.value(scene.normals[v]);
+      if (v < scene.uvs.size()) h.value(scene.uvs[v]);
+      if (v < scene.color_red.size()) h.value(scene.color_red[v]);
+    }
+    const std::uint32_t prim = t < scene.triangle_primitive.size() ? scene.triangle_primitive[t] : 0;
+    h.value(prim < scene.primitives.size() ? scene.primitives[prim].material : 0u);
+    count += 1;
+  }
+  h.value(count);
+  return h.h;
+}
+
+ChunkJobPlan plan_chunk_jobs(const ProbePlacement& placed, std::uint64_t bake_hash, const CaptureQuality& quality,
+                             const Scene& scene, std::span<const Vec3d> positions, double margin_m) {
   ChunkJobPlan plan;
   plan.bake_hash = bake_hash;
   std::vector<std::size_t> capture_of(placed.lattice.keys.size(), SIZE_MAX);
@@ -122,6 +142,8 @@ ChunkJobPlan plan_chunk_jobs(const ProbePlacement& placed, std::uint64_t bake_ha
   const std::uint64_t rays_per_probe =
       std::uint64_t(formats::kGBufferSide * formats::kGBufferSide) * std::uint64_t(quality.gbuffer_rays_per_texel) +
       std::uint64_t(formats::kDepthSide * formats::kDepthSide) * std::uint64_t(quality.depth_rays_per_texel);
+  const double inf = std::numeric_limits<double>::infinity();
+  const ReachBox everything{{-inf, -inf, -inf}, {inf, inf, inf}};
   for (const ChunkCoord& coord : placed.chunks) {
     ChunkJob job;
     job.coord = coord;
@@ -145,7 +167,8 @@ ChunkJobPlan plan_chunk_jobs(const ProbePlacement& placed, std::uint64_t bake_ha
       job.probes += 1;
     }
     job.estimated_rays = job.probes * rays_per_probe;
-    job.input_hash = h.h;
+    job.structure_hash = h.h;
+    job.input_hash = chunk_input_hash(job.structure_hash, scene, positions, everything, margin_m);
     plan.chunks.push_back(job);
   }
   return plan;
@@ -193,13 +216,16 @@ std::string part_file_name(const ChunkCoord& coord) { return "part_" + coord_tex
 std::string part_record_name(const ChunkCoord& coord) { return "part_" + coord_text(coord) + ".json"; }
 
 std::uint64_t write_part(const std::filesystem::path& dir, const formats::ChunkData& chunk, std::uint64_t input_hash,
-                         const std::function<void(const std::filesystem::path&)>& written) {
+                         const ReachBox& reach, const std::function<void(const std::filesystem::path&)>& written) {
   const ChunkCoord coord{chunk.info.coord[0], chunk.info.coord[1], chunk.info.coord[2]};
   const std::vector<std::byte> bytes = formats::encode_chunk(chunk);
   if (formats::Status s = formats::write_file_atomic(dir / part_file_name(coord), bytes); !s) throw Error(s.message);
   if (written) written(dir / part_file_name(coord));
+  // The reach as exact doubles: JSON numbers round-trip through nlohmann-json's shortest form.
   const nlohmann::json record = {{"coord", coord},
                                  {"input_hash", hex64(input_hash)},
+                                 {"reach_min_m", reach.min},
+                                 {"reach_max_m", reach.max},
                                  {"file_size", bytes.size()},
                                  {"file_crc32", formats::crc32(bytes)}};
   if (formats::Status s = formats::write_text_atomic(dir / part_record_name(coord), record.dump(2) + "\n"); !s)
@@ -212,7 +238,7 @@ namespace {
 
 // The record and file checks shared by read_part() and part_is_complete(); `bytes` gets the
 // part's file.
-bool check_part(const std::filesystem::path& dir, const ChunkCoord& coord, const std::optional<std::uint64_t>& input_hash,
+bool check_part(const std::filesystem::path& dir, const ChunkCoord& coord, const ExpectedHash* expected,
                 std::vector<std::byte>& bytes, std::string& problem) {
   std::vector<std::byte> record_bytes;
   if (!formats::read_file(dir / part_record_name(coord), record_bytes)) {
@@ -226,7 +252,8 @@ bool check_part(const std::filesystem::path& dir, const ChunkCoord& coord, const
       problem = (dir / part_record_name(coord)).string() + " names another chunk";
       return false;
     }
-    if (input_hash && record.at("input_hash").get<std::string>() != hex64(*input_hash)) {
+    if (expected && record.at("input_hash").get<std::string>() !=
+                        hex64((*expected)(ReachBox{record.at("reach_min_m").get<Vec3d>(), record.at("reach_max_m").get<Vec3d>()}))) {
       problem = "input hash differs: baked from other inputs (scene, settings or version)";
       return false;
     }
@@ -250,13 +277,13 @@ bool check_part(const std::filesystem::path& dir, const ChunkCoord& coord, const
 
 bool part_is_complete(const std::filesystem::path& dir, const ChunkCoord& coord, std::string& problem) {
   std::vector<std::byte> bytes;
-  return check_part(dir, coord, std::nullopt, bytes, problem);
+  return check_part(dir, coord, nullptr, bytes, problem);
 }
 
 std::optional<formats::ChunkData> read_part(const std::filesystem::path& dir, const ChunkCoord& coord,
-                                            std::uint64_t input_hash, std::string& problem) {
+                                            const ExpectedHash& expected, std::string& problem) {
   std::vector<std::byte> bytes;
-  if (!check_part(dir, coord, input_hash, bytes, problem)) return std::nullopt;
+  if (!check_part(dir, coord, &expected, bytes, problem)) return std::nullopt;
   formats::ChunkView view;
   if (formats::Status s = formats::read_chunk(bytes, {true}, view); !s) {
     problem = (dir / part_file_name(coord)).string() + ": " + s.message;

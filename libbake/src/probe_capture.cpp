@@ -26,6 +26,7 @@ struct RayScene::Impl {
   std::vector<std::uint8_t> is_water;
   std::vector<std::uint32_t> opaque_to_triangle;  // primID in `opaque` -> triangle
   const Scene* scene = nullptr;
+  Vec3f bounds_lo{0, 0, 0}, bounds_hi{0, 0, 0};  // the scene's box relative to origin, a little wider
 };
 
 namespace {
@@ -92,6 +93,36 @@ void set_packet_ray(RTCRay16& r, std::size_t k, const Vec3f& org, const Vec3f& d
   r.flags[k] = 0;
 }
 
+// The box around the ray segments one probe's capture casts (CapturedProbe::reach_min),
+// kept per thread: capture_probes() runs each probe on one thread from start to end, and
+// every ray goes through trace(), occluded() or the short lift rays, which add to it.
+struct RayReach {
+  bool on = false;
+  Vec3f lo{0, 0, 0}, hi{0, 0, 0};
+  Vec3f bounds_lo{0, 0, 0}, bounds_hi{0, 0, 0};
+  void add(const Vec3f& p) {
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = std::min(lo[a], p[a]);
+      hi[a] = std::max(hi[a], p[a]);
+    }
+  }
+  // The segment from o along unit d up to t, or to where it leaves the scene's bounds (no
+  // geometry lies beyond them).
+  void add_ray(const Vec3f& o, const Vec3f& d, float t) {
+    if (!on) return;
+    float exit = t;
+    if (!(t < std::numeric_limits<float>::infinity()))  // a miss: to the bounds (a hit ends before them)
+      for (int a = 0; a < 3; ++a) {
+        if (d[a] > 0) exit = std::min(exit, (bounds_hi[a] - o[a]) / d[a]);
+        else if (d[a] < 0) exit = std::min(exit, (bounds_lo[a] - o[a]) / d[a]);
+      }
+    exit = std::max(exit, 0.0f);
+    add(o);
+    add({o[0] + d[0] * exit, o[1] + d[1] * exit, o[2] + d[2] * exit});
+  }
+};
+thread_local RayReach tls_reach;
+
 // Traces dirs from one origin in packets of 16.
 void trace(RTCScene scene, const std::vector<std::uint32_t>* prim_map, const Vec3f& org, const Vec3f* dirs,
            std::size_t count, RayHit* out) {
@@ -112,6 +143,7 @@ void trace(RTCScene scene, const std::vector<std::uint32_t>* prim_map, const Vec
     for (std::size_t k = 0; k < n; ++k) {
       RayHit& h = out[base + k];
       h.hit = rh.hit.geomID[k] != RTC_INVALID_GEOMETRY_ID;
+      tls_reach.add_ray(org, dirs[base + k], h.hit ? rh.ray.tfar[k] : std::numeric_limits<float>::infinity());
       if (!h.hit) continue;
       h.t = rh.ray.tfar[k];
       h.triangle = prim_map ? (*prim_map)[rh.hit.primID[k]] : rh.hit.primID[k];
@@ -137,6 +169,9 @@ void occluded(RTCScene scene, const Vec3f* orgs, const Vec3f* dirs, std::size_t 
       valid[k] = on ? -1 : 0;
       set_packet_ray(r, k, on ? orgs[base + k] : Vec3f{0, 0, 0}, on ? dirs[(base + k) * dir_step] : Vec3f{0, 1, 0});
       if (on && tfars) r.tfar[k] = tfars[base + k];
+      if (on)
+        tls_reach.add_ray(orgs[base + k], dirs[(base + k) * dir_step],
+                          tfars ? tfars[base + k] : std::numeric_limits<float>::infinity());
     }
     rtcOccluded16(valid, scene, &ctx, &r);
     for (std::size_t k = 0; k < n; ++k) visible[base + k] = r.tfar[k] >= 0.0f;  // -inf when occluded
@@ -451,6 +486,18 @@ RayScene::RayScene(const Scene& scene) : impl_(std::make_unique<Impl>()) {
 #endif
   if (!r.device) throw Error("Embree: cannot create a device");
   for (int a = 0; a < 3; ++a) r.origin[a] = std::round(0.5 * (scene.bounds_min[a] + scene.bounds_max[a]));
+  // The box of the positions the BVH is built from (after any forced displacement), 1 cm
+  // wider: a ray that misses leaves it without meeting anything.
+  Vec3d lo{0, 0, 0}, hi{0, 0, 0};
+  for (std::size_t v = 0; v < scene.positions.size(); ++v)
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = v == 0 ? scene.positions[v][a] : std::min(lo[a], scene.positions[v][a]);
+      hi[a] = v == 0 ? scene.positions[v][a] : std::max(hi[a], scene.positions[v][a]);
+    }
+  for (int a = 0; a < 3; ++a) {
+    r.bounds_lo[a] = float(lo[a] - r.origin[a] - 0.01);
+    r.bounds_hi[a] = float(hi[a] - r.origin[a] + 0.01);
+  }
   const std::size_t nt = scene.triangles.size();
   r.normal.resize(nt);
   r.is_water.resize(nt);
@@ -603,6 +650,8 @@ Vec3d lift_off_surfaces(const RayScene::Impl& rs, const Vec3f& org, double clear
       rh.ray.tfar = 2 * kSurfaceWindowM;
       rh.ray.mask = 0xFFFFFFFFu;
       rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+      tls_reach.add_ray({rh.ray.org_x, rh.ray.org_y, rh.ray.org_z}, {rh.ray.dir_x, rh.ray.dir_y, rh.ray.dir_z},
+                        rh.ray.tfar);
       rtcIntersect1(rs.all, &ctx, &rh);
       if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) continue;
       const std::uint32_t t = rh.hit.primID;
@@ -639,6 +688,25 @@ void capture_probes(const RayScene& rays, const Scene& scene, std::span<const Pr
     const std::uint64_t seed = probe_seed(p.key);
     const Vec3f lattice_org{float(p.position[0] - rs.origin[0]), float(p.position[1] - rs.origin[1]),
                             float(p.position[2] - rs.origin[2])};
+    tls_reach.on = options.record_reach;
+    tls_reach.lo = tls_reach.hi = lattice_org;
+    tls_reach.bounds_lo = rs.bounds_lo;
+    tls_reach.bounds_hi = rs.bounds_hi;
+    // Every way out of this probe's capture records the box (rays cast after this point
+    // belong to no probe).
+    struct ReachScope {
+      CapturedProbe& result;
+      const Vec3d& origin;
+      ~ReachScope() {
+        tls_reach.on = false;
+        for (int a = 0; a < 3; ++a) {
+          // Widened by a float step of the coordinates, so rounding never narrows it.
+          const double slack = 1e-6 * (1.0 + std::fabs(double(tls_reach.lo[a])) + std::fabs(double(tls_reach.hi[a])));
+          result.reach_min[std::size_t(a)] = origin[std::size_t(a)] + double(tls_reach.lo[a]) - slack;
+          result.reach_max[std::size_t(a)] = origin[std::size_t(a)] + double(tls_reach.hi[a]) + slack;
+        }
+      }
+    } reach_scope{result, rs.origin};
     // As far as the first step of the relocation below, which a probe on the top of a
     // closed floor box has always taken.
     const Vec3d lift = lift_off_surfaces(rs, lattice_org, p.max_relocation_m / 3);

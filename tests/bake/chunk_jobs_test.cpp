@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <utility>
+
 #include "../support/baked_files.h"
 #include "../support/temp_dir.h"
 #include "../support/test_scenes.h"
@@ -64,11 +66,16 @@ TEST(ChunkJobs, PartsFromSeparateJobsMergeIntoTheLocalBakeByteForByte) {
   // Why the merge lights all parts together: lit alone, chunk 0's probes miss the light
   // that bounces off the box in chunk 1, and its bytes differ from the local bake's.
   std::string problem;
-  std::optional<probeforge::formats::ChunkData> part = read_part(dir / "job1", {0, 0, 0}, plan_bake_jobs(s, {}).chunks[0].input_hash, problem);
+  const Scene scene = import_scene_file(s.scene);  // no slivers fixed, nothing displaced here
+  const std::uint64_t structure = plan_bake_jobs(s, {}).chunks[0].structure_hash;
+  const ExpectedHash expected = [&](const ReachBox& reach) {
+    return chunk_input_hash(structure, scene, scene.positions, reach, 0.0);
+  };
+  std::optional<probeforge::formats::ChunkData> part = read_part(dir / "job1", {0, 0, 0}, expected, problem);
   ASSERT_TRUE(part) << problem;
   std::vector<probeforge::formats::ChunkData> alone{*part};
   LightingStats stats;
-  light_chunks(alone, collect_lights(import_scene_file(s.scene), s), s.bounces, false, false, stats);
+  light_chunks(alone, collect_lights(scene, s), s.bounces, false, false, stats);
   EXPECT_NE(probeforge::formats::encode_chunk(alone[0]), read_bytes(probeforge::testing::chunk_file(dir / "local", {0, 0, 0})));
 
   // One job with both chunks, listed in the other order, merged into its own folder: the
@@ -141,6 +148,88 @@ TEST(ChunkJobs, ARebakeSkipsPartsFromTheSameInputsAndRedoesTheOthers) {
   other.probes.backface_threshold = 0.3;
   EXPECT_EQ(bake_chunk_parts(other, {{0, 0, 0}, {1, 0, 0}}, to(dir / "job")).chunks_written, 2u);
   EXPECT_TRUE(merge_chunk_parts(other, {dir / "job"}, to(dir / "out")).chunks_written == 2u);
+}
+
+namespace {
+
+// A closed corridor along x from 1 to 191 m (faces inward), cut into three rooms by closed
+// partitions on the chunk borders x = 64 and x = 128, with a crate at `crate_x` in the last
+// room and a lamp in the first. Kill volumes remove every probe outside the corridor, so
+// each chunk's rays stay in its own room and the rooms beyond its borders.
+BakeSettings corridor_scene(const TempDir& dir, float crate_x) {
+  GltfDocument doc = make_gltf_document();
+  std::vector<Vec3f> p;
+  std::vector<std::uint32_t> idx;
+  append_box(p, idx, {1, 1, 1}, {191, 5, 7});
+  for (std::size_t t = 0; t + 2 < idx.size(); t += 3) std::swap(idx[t + 1], idx[t + 2]);  // inward
+  const int grey = add_material(doc, "grey", {0.6f, 0.6f, 0.6f, 1});
+  add_node(doc, "corridor", add_triangle_mesh(doc, "corridor", p, idx, grey));
+  for (float x : {64.0f, 128.0f}) {  // through the walls, so no ray slips past a partition's edge
+    std::vector<Vec3f> q;
+    std::vector<std::uint32_t> qi;
+    append_box(q, qi, {x - 0.1f, 0.9f, 0.9f}, {x + 0.1f, 5.1f, 7.1f});
+    add_node(doc, "partition", add_triangle_mesh(doc, "partition", q, qi, grey));
+  }
+  std::vector<Vec3f> c;
+  std::vector<std::uint32_t> ci;
+  append_box(c, ci, {crate_x, 1, 3}, {crate_x + 1, 2, 4});
+  add_node(doc, "crate", add_triangle_mesh(doc, "crate", c, ci, add_material(doc, "crate", {0.8f, 0.3f, 0.2f, 1})));
+  add_light(doc, "lamp", "point", {1, 1, 1}, 20, {30, 4, 4}, {0, 0, 0, 1}, 30);
+  write_glb(doc, dir / "corridor.glb");
+  BakeSettings s = default_settings(dir / "corridor.glb");
+  s.quality = Quality::draft;
+  s.probes.min_spacing_m = 2;
+  s.bounces = 1;
+  const double big = 1000;
+  for (int a = 0; a < 3; ++a) {
+    const double lo[3] = {1, 1, 1}, hi[3] = {191, 5, 7};
+    OrientedBox below, above;
+    below.center = {0, 0, 0};
+    below.half_extents_m = {big, big, big};
+    above = below;
+    below.center[std::size_t(a)] = lo[a] - big - 0.01;
+    above.center[std::size_t(a)] = hi[a] + big + 0.01;
+    s.kill_volumes.push_back(below);
+    s.kill_volumes.push_back(above);
+  }
+  return s;
+}
+
+}  // namespace
+
+// The incremental test: moving one object rebakes only the chunks whose rays can
+// reach it, touching nothing rebakes nothing, and the merge of kept and new parts is the
+// local bake of the edited scene.
+TEST(ChunkJobs, MovingOneObjectRebakesOnlyTheChunksItsRaysReach) {
+  TempDir dir;
+  const std::vector<ChunkCoord> all = {{0, 0, 0}, {1, 0, 0}, {2, 0, 0}};
+  BakeSettings s = corridor_scene(dir, 150);
+  ASSERT_EQ(plan_bake_jobs(s, {}).chunks.size(), 3u);
+  EXPECT_EQ(bake_chunk_parts(s, all, to(dir / "parts")).chunks_written, 3u);
+  EXPECT_EQ(bake_chunk_parts(s, all, to(dir / "parts")).chunks_written, 0u);  // nothing touched
+
+  // The crate moves within the last room: chunk 0 sees only rooms 0 and 1, chunks 1 and 2
+  // see room 2.
+  s = corridor_scene(dir, 160);
+  BakeResult r = bake_chunk_parts(s, all, to(dir / "parts"));
+  EXPECT_EQ(r.report["skipped_parts"], (nlohmann::json{{0, 0, 0}})) << r.report["skipped_parts"];
+  EXPECT_EQ(r.chunks_written, 2u);
+  merge_chunk_parts(s, {dir / "parts"}, to(dir / "merged"));
+  run_bake(s, to(dir / "local"));
+  expect_same_files(dir / "local", dir / "merged");
+
+  // Into the first room: it leaves the last one and enters the first, every chunk sees that.
+  s = corridor_scene(dir, 20);
+  EXPECT_EQ(bake_chunk_parts(s, all, to(dir / "parts")).chunks_written, 3u);
+  // Within the first room: only chunk 0 sees it. (The probes on the partitions, inside
+  // them, move out to +x, the first way relocation tries: so chunk 1 sees rooms 1 and 2 but
+  // not room 0, and chunk 0 sees rooms 0 and 1.)
+  s = corridor_scene(dir, 30);
+  r = bake_chunk_parts(s, all, to(dir / "parts"));
+  EXPECT_EQ(r.report["skipped_parts"], (nlohmann::json{{1, 0, 0}, {2, 0, 0}})) << r.report["skipped_parts"];
+  merge_chunk_parts(s, {dir / "parts"}, to(dir / "merged2"));
+  run_bake(s, to(dir / "local2"));
+  expect_same_files(dir / "local2", dir / "merged2");
 }
 
 TEST(ChunkJobs, AChunkOutsideThePlanIsAnErrorThatWritesNothing) {

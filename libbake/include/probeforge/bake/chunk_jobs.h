@@ -9,15 +9,18 @@
 // and the manifest. The result is byte-identical to a local bake whatever the split.
 //
 // A part is PART_DIR/part_X_Y_Z.pfc (an unlit chunk file, formats/FORMAT.md) and, written
-// after it, PART_DIR/part_X_Y_Z.json: {"coord", "input_hash", "file_size", "file_crc32"}.
-// A part counts only when the record names the file's exact size and CRC and the input hash
-// the merge computes for that chunk.
+// after it, PART_DIR/part_X_Y_Z.json: {"coord", "input_hash", "reach_min_m", "reach_max_m",
+// "file_size", "file_crc32"}. A part counts only when the record names the file's exact size
+// and CRC and the input hash the merge computes for that chunk through the record's reach
+// (the box around every ray its capture cast): so a rebake after an edit the chunk's rays
+// never reached keeps the part (incremental bakes).
 #pragma once
 
 #include <cstdint>
 #include <filesystem>
 #include <functional>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -32,11 +35,17 @@
 
 namespace probeforge::bake {
 
+// A world box: what a chunk's capture rays reached (CapturedProbe::reach_min).
+struct ReachBox {
+  Vec3d min{0, 0, 0}, max{0, 0, 0};
+};
+
 struct ChunkJob {
   ChunkCoord coord{0, 0, 0};
   std::size_t probes = 0;             // probes the capture traces for this chunk
   std::uint64_t estimated_rays = 0;   // G-buffer and depth rays of those probes: the cost to balance
-  std::uint64_t input_hash = 0;       // bake_input_hash() and the chunk's cells and probes
+  std::uint64_t structure_hash = 0;   // bake_input_hash(), the coordinate, the chunk's cells and probes
+  std::uint64_t input_hash = 0;       // chunk_input_hash() over the whole scene: before any capture
 };
 
 struct ChunkJobPlan {
@@ -44,14 +53,26 @@ struct ChunkJobPlan {
   std::vector<ChunkJob> chunks;  // in chunk order (z, y, x), as the manifest lists them
 };
 
-// Everything outside a chunk that can change its bytes: the imported scene's geometry,
-// materials, textures, lights and node extras, the settings (the scene's path aside, the
-// sky's EXR by content) and the tool's and format's versions. Conservative: any change to
-// the scene changes every chunk's hash.
+// Everything but the geometry that can change a chunk's bytes: the scene's materials,
+// textures, lights, bounds and nodes with extras (kill volumes, box lights: their
+// transforms too), the settings (the scene's path aside, the sky's EXR by content) and the
+// tool's and format's versions. A change to any of these changes every chunk's hash.
 std::uint64_t bake_input_hash(const Scene& scene, const BakeSettings& settings);
 
-// One job per chunk of the placement, with the chunk's cells and probes in its hash.
-ChunkJobPlan plan_chunk_jobs(const ProbePlacement& placed, std::uint64_t bake_hash, const CaptureQuality& quality);
+// A chunk's full input hash: its structure hash and every triangle whose box, widened by
+// `margin_m` (the largest forced displacement: positions are taken before it), meets
+// `reach`: the triangle's corners' positions, normals, UVs and displacement weights and its
+// material, not its index, so geometry added or removed elsewhere leaves it alone. A capture
+// whose rays stayed inside `reach` is unchanged while this hash is: a triangle outside the
+// box meets none of its ray segments, and the scene's bounds (beyond which misses travel
+// unseen) are in bake_input_hash(). (Exact ties between a kept and a new triangle at the
+// same ray distance are outside this argument.)
+std::uint64_t chunk_input_hash(std::uint64_t structure_hash, const Scene& scene, std::span<const Vec3d> positions,
+                               const ReachBox& reach, double margin_m);
+
+// One job per chunk of the placement; input_hash with the whole scene in reach.
+ChunkJobPlan plan_chunk_jobs(const ProbePlacement& placed, std::uint64_t bake_hash, const CaptureQuality& quality,
+                             const Scene& scene, std::span<const Vec3d> positions, double margin_m);
 
 nlohmann::json chunk_job_plan_to_json(const ChunkJobPlan& plan, const std::string& settings_source);
 
@@ -62,15 +83,20 @@ std::vector<ChunkCoord> parse_chunk_list(const std::string& text);
 std::string part_file_name(const ChunkCoord& coord);    // part_X_Y_Z.pfc
 std::string part_record_name(const ChunkCoord& coord);  // part_X_Y_Z.json
 
-// Writes the part and then its record, each atomically, calling `written` (when set) after
-// each file is in place. Returns the part's bytes. Throws bake::Error.
+// Writes the part and then its record (with `reach` and its chunk_input_hash() through it),
+// each atomically, calling `written` (when set) after each file is in place. Returns the
+// part's bytes. Throws bake::Error.
 std::uint64_t write_part(const std::filesystem::path& dir, const formats::ChunkData& chunk, std::uint64_t input_hash,
-                         const std::function<void(const std::filesystem::path&)>& written = {});
+                         const ReachBox& reach, const std::function<void(const std::filesystem::path&)>& written = {});
+
+// What a part's input hash must be, given the reach its record names: chunk_input_hash()
+// over the current scene.
+using ExpectedHash = std::function<std::uint64_t(const ReachBox& reach)>;
 
 // The part of `coord` in `dir`, if its record, file, checksums and hash all agree; otherwise
 // nothing, with `problem` saying why ("missing", "hash differs: baked from other inputs", ...).
 std::optional<formats::ChunkData> read_part(const std::filesystem::path& dir, const ChunkCoord& coord,
-                                            std::uint64_t input_hash, std::string& problem);
+                                            const ExpectedHash& expected, std::string& problem);
 
 // Whether a chunk job finished `coord`'s part: its record is there and names the file's
 // exact size and CRC (the input hash is not checked: that needs the scene). `problem` says

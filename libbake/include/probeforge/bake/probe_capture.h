@@ -83,6 +83,7 @@ struct CaptureOptions {
   // Point and spot lights whose per-texel factors are traced (light_factors); empty: none.
   std::vector<runtime::LocalLight> local_lights;
   double backface_threshold = 0.25;
+  bool record_reach = false;  // fill CapturedProbe::reach_min/max (chunk jobs need it; a bake does not)
 };
 
 struct ProbeToCapture {
@@ -103,6 +104,11 @@ struct CapturedProbe {
   bool relocated = false;
   bool inside = false;    // still inside geometry: prune it
   float backface_fraction = 0;
+  // World box around every ray segment the capture cast for this probe (origin to hit, or
+  // to where a miss leaves the scene's bounds): geometry outside it cannot have changed any
+  // of the probe's bytes. A farm's incremental rebake keys on it (chunk_jobs.h). Only with
+  // CaptureOptions::record_reach.
+  Vec3d reach_min{0, 0, 0}, reach_max{0, 0, 0};
 };
 
 struct CaptureStats {
