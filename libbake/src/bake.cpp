@@ -151,8 +151,11 @@ struct Captured {
   std::map<ChunkCoord, ReachBox> reach;  // per chunk: its cube and its probes' ray boxes
 };
 
+// `only`: the chunks to capture (nullptr: every chunk of the bake).
 Captured capture_chunks(Prepared& prep, const BakeSettings& settings, const BakeOptions& options,
-                        const std::vector<ChunkCoord>& only, nlohmann::json& r) {
+                        const std::vector<ChunkCoord>* only_chunks, nlohmann::json& r) {
+  static const std::vector<ChunkCoord> none;
+  const std::vector<ChunkCoord>& only = only_chunks ? *only_chunks : none;
   Captured out;
   nlohmann::json& passes = prep.passes;
   Scene& scene = prep.scene;
@@ -171,7 +174,7 @@ Captured capture_chunks(Prepared& prep, const BakeSettings& settings, const Bake
   std::vector<ChunkCoord> coords = placed.chunks;
   std::vector<ProbeToCapture> to_capture = placed.to_capture;
   std::vector<std::size_t> capture_index = placed.capture_index;
-  if (!only.empty()) {
+  if (only_chunks) {
     for (const ChunkCoord& c : only)
       if (std::find(coords.begin(), coords.end(), c) == coords.end())
         throw Error("chunk " + std::to_string(c[0]) + "," + std::to_string(c[1]) + "," + std::to_string(c[2]) +
@@ -216,7 +219,7 @@ Captured capture_chunks(Prepared& prep, const BakeSettings& settings, const Bake
   CaptureOptions capture_options;
   capture_options.quality = capture_quality(settings);
   capture_options.backface_threshold = settings.probes.backface_threshold;
-  capture_options.record_reach = !only.empty();  // chunk jobs record what their rays reached
+  capture_options.record_reach = true;  // for incremental rebakes (chunk_jobs.h)
   if (plan.enabled(formats::kChannelSun)) {
     if (settings.sun) {
       capture_options.sun_direction = settings.sun->direction;
@@ -366,7 +369,8 @@ Captured capture_chunks(Prepared& prep, const BakeSettings& settings, const Bake
 // and the manifest, and completes the report.
 BakeResult light_and_write(Prepared& prep, const BakeSettings& settings, const BakeOptions& options,
                            std::vector<formats::ChunkData> chunk_data, std::uint32_t channel_mask,
-                           std::uint64_t estimated_peak_bytes, nlohmann::json r) {
+                           std::uint64_t estimated_peak_bytes, const std::map<ChunkCoord, ChunkInputs>& inputs,
+                           nlohmann::json r) {
   BakeResult result;
   nlohmann::json& passes = prep.passes;
   const Scene& scene = prep.scene;
@@ -424,6 +428,22 @@ BakeResult light_and_write(Prepared& prep, const BakeSettings& settings, const B
     result.bytes_written += bytes.size();
     manifest.chunks.push_back(std::move(entry));
     report_progress(options, "write", i + 1, chunk_data.size());
+  }
+  // What each chunk's capture depended on, for the next bake into this folder (before the
+  // manifest: each entry names its chunk's file, so a bake killed between the two leaves
+  // entries that match nothing).
+  {
+    nlohmann::json entries = nlohmann::json::array();
+    for (const formats::ManifestEntry& e : manifest.chunks) {
+      const auto it = inputs.find({e.coord[0], e.coord[1], e.coord[2]});
+      if (it == inputs.end()) continue;
+      entries.push_back(chunk_inputs_to_json(it->second, e.file_name));
+    }
+    if (formats::Status s = formats::write_text_atomic(options.output_dir / kChunkInputsFileName,
+                                                       nlohmann::json{{"chunks", entries}}.dump(1) + "\n");
+        !s)
+      throw Error(s.message);
+    if (options.file_written) options.file_written(options.output_dir / kChunkInputsFileName);
   }
   const std::vector<std::byte> manifest_bytes = formats::encode_manifest(manifest);
   if (formats::Status s =
@@ -495,10 +515,43 @@ BakeResult light_and_write(Prepared& prep, const BakeSettings& settings, const B
 
 BakeResult run_bake(const BakeSettings& settings, const BakeOptions& options) {
   Prepared prep = prepare(settings, options);
+  const ChunkJobPlan plan = plan_for(prep, settings);
+  // Incremental: chunks of an earlier bake in the output folder whose inputs, seen through
+  // what their rays reached, are unchanged keep their capture; the rest are captured again.
+  std::map<ChunkCoord, formats::ChunkData> kept;
+  std::map<ChunkCoord, ChunkInputs> inputs;
+  std::vector<ChunkCoord> recapture;
+  for (const ChunkJob& job : plan.chunks) {
+    ChunkInputs previous;
+    if (std::optional<formats::ChunkData> c = reuse_capture(options.output_dir, job.coord, expected_hash(prep, job), previous)) {
+      kept.emplace(job.coord, std::move(*c));
+      inputs.emplace(job.coord, previous);
+    } else {
+      recapture.push_back(job.coord);
+    }
+  }
   nlohmann::json r = nlohmann::json::object();
-  Captured captured = capture_chunks(prep, settings, options, {}, r);
-  return light_and_write(prep, settings, options, std::move(captured.chunks), captured.channel_mask,
-                         captured.estimated_peak_bytes, std::move(r));
+  Captured captured;
+  if (kept.empty()) captured = capture_chunks(prep, settings, options, nullptr, r);
+  else if (!recapture.empty()) captured = capture_chunks(prep, settings, options, &recapture, r);
+  std::vector<formats::ChunkData> chunks;
+  std::uint32_t channel_mask = 0;
+  std::size_t next = 0;
+  for (const ChunkJob& job : plan.chunks) {  // plan order, as a bake of every chunk assembles them
+    if (const auto it = kept.find(job.coord); it != kept.end()) {
+      chunks.push_back(std::move(it->second));
+    } else {
+      chunks.push_back(std::move(captured.chunks.at(next++)));
+      const ReachBox& reach = captured.reach.at(job.coord);
+      inputs[job.coord] = {expected_hash(prep, job)(reach), reach};
+    }
+    channel_mask |= chunks.back().channel_mask;  // the bake's mask, and each chunk's displacement bit
+  }
+  nlohmann::json reused = nlohmann::json::array();
+  for (const auto& [c, data] : kept) reused.push_back(c);
+  r["incremental"] = {{"captured_chunks", recapture.size()}, {"reused_chunks", reused}};
+  return light_and_write(prep, settings, options, std::move(chunks), channel_mask, captured.estimated_peak_bytes,
+                         inputs, std::move(r));
 }
 
 ChunkJobPlan plan_bake_jobs(const BakeSettings& settings, const BakeOptions& options) {
@@ -525,7 +578,7 @@ BakeResult bake_chunk_parts(const BakeSettings& settings, const std::vector<Chun
   }
   nlohmann::json r = nlohmann::json::object();
   Captured captured;
-  if (!to_bake.empty()) captured = capture_chunks(prep, settings, options, to_bake, r);
+  if (!to_bake.empty()) captured = capture_chunks(prep, settings, options, &to_bake, r);
 
   auto t = Clock::now();
   std::error_code ec;
@@ -580,15 +633,17 @@ BakeResult merge_chunk_parts(const BakeSettings& settings, const std::vector<std
   std::vector<formats::ChunkData> chunks;
   std::vector<std::string> problems;
   std::uint32_t channel_mask = 0;
+  std::map<ChunkCoord, ChunkInputs> inputs;
   nlohmann::json from = nlohmann::json::array();
   for (std::size_t i = 0; i < plan.chunks.size(); ++i) {
     const ChunkJob& job = plan.chunks[i];
     std::string why;
     std::optional<formats::ChunkData> part;
+    ChunkInputs part_inputs;
     std::string found_in;
     for (const std::filesystem::path& dir : part_dirs) {
       std::string problem;
-      part = read_part(dir, job.coord, expected_hash(prep, job), problem);
+      part = read_part(dir, job.coord, expected_hash(prep, job), problem, &part_inputs);
       if (part) {
         found_in = dir.string();
         break;
@@ -602,6 +657,7 @@ BakeResult merge_chunk_parts(const BakeSettings& settings, const std::vector<std
       continue;
     }
     channel_mask |= part->channel_mask;  // every part has the bake's mask, and its own displacement bit
+    inputs[job.coord] = part_inputs;
     from.push_back({{"coord", job.coord}, {"folder", found_in}});
     chunks.push_back(std::move(*part));
     report_progress(options, "read parts", i + 1, plan.chunks.size());
@@ -616,7 +672,7 @@ BakeResult merge_chunk_parts(const BakeSettings& settings, const std::vector<std
   prep.passes.push_back({{"name", "read_parts"}, {"wall_seconds", seconds_since(t)}, {"parts", chunks.size()}});
   nlohmann::json r = nlohmann::json::object();
   r["merged_from"] = from;
-  return light_and_write(prep, settings, options, std::move(chunks), channel_mask, 0, std::move(r));
+  return light_and_write(prep, settings, options, std::move(chunks), channel_mask, 0, inputs, std::move(r));
 }
 
 }  // namespace probeforge::bake

@@ -10,6 +10,7 @@
 #include "probeforge/bake/error.h"
 #include "probeforge/formats/crc32.h"
 #include "probeforge/formats/file_io.h"
+#include "probeforge/formats/manifest.h"
 #include "probeforge/formats/octahedral.h"
 #include "probeforge/version.h"
 
@@ -239,7 +240,7 @@ namespace {
 // The record and file checks shared by read_part() and part_is_complete(); `bytes` gets the
 // part's file.
 bool check_part(const std::filesystem::path& dir, const ChunkCoord& coord, const ExpectedHash* expected,
-                std::vector<std::byte>& bytes, std::string& problem) {
+                std::vector<std::byte>& bytes, std::string& problem, ChunkInputs* inputs) {
   std::vector<std::byte> record_bytes;
   if (!formats::read_file(dir / part_record_name(coord), record_bytes)) {
     problem = "missing";
@@ -252,8 +253,10 @@ bool check_part(const std::filesystem::path& dir, const ChunkCoord& coord, const
       problem = (dir / part_record_name(coord)).string() + " names another chunk";
       return false;
     }
-    if (expected && record.at("input_hash").get<std::string>() !=
-                        hex64((*expected)(ReachBox{record.at("reach_min_m").get<Vec3d>(), record.at("reach_max_m").get<Vec3d>()}))) {
+    const ReachBox reach{record.at("reach_min_m").get<Vec3d>(), record.at("reach_max_m").get<Vec3d>()};
+    const std::uint64_t want = expected ? (*expected)(reach) : 0;
+    if (inputs) *inputs = {want, reach};
+    if (expected && record.at("input_hash").get<std::string>() != hex64(want)) {
       problem = "input hash differs: baked from other inputs (scene, settings or version)";
       return false;
     }
@@ -277,13 +280,13 @@ bool check_part(const std::filesystem::path& dir, const ChunkCoord& coord, const
 
 bool part_is_complete(const std::filesystem::path& dir, const ChunkCoord& coord, std::string& problem) {
   std::vector<std::byte> bytes;
-  return check_part(dir, coord, nullptr, bytes, problem);
+  return check_part(dir, coord, nullptr, bytes, problem, nullptr);
 }
 
 std::optional<formats::ChunkData> read_part(const std::filesystem::path& dir, const ChunkCoord& coord,
-                                            const ExpectedHash& expected, std::string& problem) {
+                                            const ExpectedHash& expected, std::string& problem, ChunkInputs* inputs) {
   std::vector<std::byte> bytes;
-  if (!check_part(dir, coord, &expected, bytes, problem)) return std::nullopt;
+  if (!check_part(dir, coord, &expected, bytes, problem, inputs)) return std::nullopt;
   formats::ChunkView view;
   if (formats::Status s = formats::read_chunk(bytes, {true}, view); !s) {
     problem = (dir / part_file_name(coord)).string() + ": " + s.message;
@@ -294,6 +297,51 @@ std::optional<formats::ChunkData> read_part(const std::filesystem::path& dir, co
     return std::nullopt;
   }
   return formats::chunk_data_from_view(view);
+}
+
+nlohmann::json chunk_inputs_to_json(const ChunkInputs& inputs, const std::string& chunk_file) {
+  return {{"file", chunk_file},
+          {"input_hash", hex64(inputs.input_hash)},
+          {"reach_min_m", inputs.reach.min},
+          {"reach_max_m", inputs.reach.max}};
+}
+
+std::optional<formats::ChunkData> reuse_capture(const std::filesystem::path& dir, const ChunkCoord& coord,
+                                                const ExpectedHash& expected, ChunkInputs& inputs) {
+  std::vector<std::byte> manifest_bytes, inputs_bytes, bytes;
+  formats::Manifest manifest;
+  if (!formats::read_file(dir / formats::kManifestFileName, manifest_bytes) ||
+      !formats::read_manifest(manifest_bytes, manifest) || !formats::read_file(dir / kChunkInputsFileName, inputs_bytes))
+    return std::nullopt;
+  std::string file;
+  for (const formats::ManifestEntry& e : manifest.chunks)
+    if (e.coord[0] == coord[0] && e.coord[1] == coord[1] && e.coord[2] == coord[2]) file = e.file_name;
+  if (file.empty()) return std::nullopt;
+  try {
+    const nlohmann::json j =
+        nlohmann::json::parse(std::string(reinterpret_cast<const char*>(inputs_bytes.data()), inputs_bytes.size()));
+    bool found = false;
+    for (const nlohmann::json& e : j.at("chunks")) {
+      if (e.at("file").get<std::string>() != file) continue;
+      inputs.reach = {e.at("reach_min_m").get<Vec3d>(), e.at("reach_max_m").get<Vec3d>()};
+      inputs.input_hash = expected(inputs.reach);
+      if (e.at("input_hash").get<std::string>() != hex64(inputs.input_hash)) return std::nullopt;
+      found = true;
+      break;
+    }
+    if (!found) return std::nullopt;
+  } catch (const nlohmann::json::exception&) {
+    return std::nullopt;  // not ours, or damaged: capture again
+  }
+  formats::ChunkView view;
+  if (!formats::read_file(dir / file, bytes) || !formats::read_chunk(bytes, {true}, view)) return std::nullopt;
+  if (view.info.coord[0] != coord[0] || view.info.coord[1] != coord[1] || view.info.coord[2] != coord[2])
+    return std::nullopt;
+  formats::ChunkData data = formats::chunk_data_from_view(view);
+  data.sh.clear();  // the lighting: the bake lights every chunk again
+  data.irradiance.clear();
+  data.dominant_light.clear();
+  return data;
 }
 
 }  // namespace probeforge::bake

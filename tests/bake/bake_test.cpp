@@ -38,7 +38,7 @@ TEST(Bake, WritesAChunkPerOverlappedChunkAndAManifestThatValidate) {
   const BakeResult r = bake_to(dir / "scene.glb", dir / "out");
   EXPECT_EQ(r.chunks_written, 2u);  // x from 60 to 70 crosses the border at 64
   EXPECT_EQ(files_without_hash(dir / "out"),
-            (std::vector<std::string>{"chunk_0_0_0.pfc", "chunk_1_0_0.pfc", "manifest.pfm"}));
+            (std::vector<std::string>{"chunk_0_0_0.pfc", "chunk_1_0_0.pfc", "chunk_inputs.json", "manifest.pfm"}));
   probeforge::formats::ValidationReport v;
   probeforge::formats::validate_folder(dir / "out", v);
   EXPECT_TRUE(v.ok()) << v.problems.front().message;
@@ -198,7 +198,8 @@ TEST(Bake, RebakeRemovesChunksTheNewManifestDoesNotName) {
   write_glb(probeforge::testing::box_scene({1, 1, 1}, {3, 2, 4}), dir / "small.glb");
   bake_to(dir / "wide.glb", dir / "out");
   bake_to(dir / "small.glb", dir / "out");
-  EXPECT_EQ(files_without_hash(dir / "out"), (std::vector<std::string>{"chunk_0_0_0.pfc", "manifest.pfm"}));
+  EXPECT_EQ(files_without_hash(dir / "out"),
+            (std::vector<std::string>{"chunk_0_0_0.pfc", "chunk_inputs.json", "manifest.pfm"}));
 }
 
 TEST(Bake, ProgressIsReported) {

@@ -54,7 +54,7 @@ TEST(ChunkJobs, PartsFromSeparateJobsMergeIntoTheLocalBakeByteForByte) {
   TempDir dir;
   const BakeSettings s = border_scene(dir);
   run_bake(s, to(dir / "local"));
-  ASSERT_EQ(files_in(dir / "local").size(), 3u);  // two chunks and the manifest
+  ASSERT_EQ(files_in(dir / "local").size(), 4u);  // two chunks, chunk_inputs.json and the manifest
 
   EXPECT_EQ(bake_chunk_parts(s, {{0, 0, 0}}, to(dir / "job1")).chunks_written, 1u);
   EXPECT_EQ(bake_chunk_parts(s, {{1, 0, 0}}, to(dir / "job2")).chunks_written, 1u);
@@ -83,7 +83,7 @@ TEST(ChunkJobs, PartsFromSeparateJobsMergeIntoTheLocalBakeByteForByte) {
   bake_chunk_parts(s, {{1, 0, 0}, {0, 0, 0}}, to(dir / "both"));
   merge_chunk_parts(s, {dir / "both"}, to(dir / "both"));
   for (const std::string& n : files_in(dir / "local")) EXPECT_EQ(read_bytes(dir / "local" / n), read_bytes(dir / "both" / n)) << n;
-  EXPECT_EQ(files_in(dir / "both").size(), 3u + 4u);
+  EXPECT_EQ(files_in(dir / "both").size(), 4u + 4u);
 }
 
 TEST(ChunkJobs, MergeNamesEveryChunkThatIsNotReadyAndWritesNothing) {
@@ -230,6 +230,32 @@ TEST(ChunkJobs, MovingOneObjectRebakesOnlyTheChunksItsRaysReach) {
   merge_chunk_parts(s, {dir / "parts"}, to(dir / "merged2"));
   run_bake(s, to(dir / "local2"));
   expect_same_files(dir / "local2", dir / "merged2");
+}
+
+// The same for a plain bake into the folder of the last one: chunk_inputs.json beside the
+// manifest says what each chunk's capture depended on.
+TEST(ChunkJobs, ABakeIntoItsOwnFolderCapturesOnlyTheChunksAnEditReaches) {
+  TempDir dir;
+  BakeSettings s = corridor_scene(dir, 150);
+  BakeResult first = run_bake(s, to(dir / "out"));
+  EXPECT_EQ(first.report["incremental"]["captured_chunks"], 3);
+  const BakeResult again = run_bake(s, to(dir / "out"));  // touching nothing captures nothing
+  EXPECT_EQ(again.report["incremental"]["captured_chunks"], 0);
+  EXPECT_EQ(again.report["incremental"]["reused_chunks"].size(), 3u);
+  for (const auto& pass : again.report["passes"]) EXPECT_NE(pass["name"], "capture");
+  run_bake(s, to(dir / "fresh"));
+  expect_same_files(dir / "fresh", dir / "out");
+
+  s = corridor_scene(dir, 160);
+  const BakeResult edited = run_bake(s, to(dir / "out"));
+  EXPECT_EQ(edited.report["incremental"]["captured_chunks"], 2);
+  EXPECT_EQ(edited.report["incremental"]["reused_chunks"], (nlohmann::json{{0, 0, 0}}));
+  run_bake(s, to(dir / "fresh2"));
+  expect_same_files(dir / "fresh2", dir / "out");
+  // A damaged inputs file costs a full capture, never a wrong reuse.
+  probeforge::testing::write_text(dir / "out" / kChunkInputsFileName, "{not json");
+  EXPECT_EQ(run_bake(s, to(dir / "out")).report["incremental"]["captured_chunks"], 3);
+  expect_same_files(dir / "fresh2", dir / "out");
 }
 
 TEST(ChunkJobs, AChunkOutsideThePlanIsAnErrorThatWritesNothing) {

@@ -277,7 +277,7 @@ TEST(Cli, ThreadCountDoesNotChangeOutput) {
   ASSERT_EQ(probeforge_cli("bake -q --threads 2 " + in + " -o " + (dir / "b").string()).exit_code, 0);
   const auto names = probeforge::testing::files_in(dir / "a");
   ASSERT_EQ(names, probeforge::testing::files_in(dir / "b"));
-  ASSERT_EQ(names.size(), 5u);  // x from -70 to 70 spans chunks -2..1, plus the manifest
+  ASSERT_EQ(names.size(), 6u);  // x from -70 to 70 spans chunks -2..1, plus chunk_inputs.json and the manifest
   for (const auto& n : names)
     EXPECT_EQ(probeforge::testing::read_bytes(dir / "a" / n), probeforge::testing::read_bytes(dir / "b" / n)) << n;
 }
@@ -385,7 +385,7 @@ TEST(Cli, ExampleSceneBakesByteIdenticallyWhateverTheThreadCount) {
     reports.push_back(r);
   }
   const auto names = probeforge::testing::files_in(dir / "run0");
-  ASSERT_EQ(names.size(), 3u);  // two chunks and the manifest
+  ASSERT_EQ(names.size(), 4u);  // two chunks, chunk_inputs.json and the manifest
   for (int i = 1; i < 3; ++i) {
     ASSERT_EQ(probeforge::testing::files_in(dir / ("run" + std::to_string(i))), names);
     for (const auto& n : names)
@@ -460,8 +460,9 @@ TEST(Cli, ABakeKilledAfterAnyFileLeavesThePreviousBakeOrTheNewOne) {
   ASSERT_EQ(bake("a.json", dir / "a").exit_code, 0);
   ASSERT_EQ(bake("b.json", dir / "b").exit_code, 0);
   const auto a = contents(dir / "a"), b = contents(dir / "b");
-  ASSERT_EQ(a.size(), 5u);  // four chunks and the manifest
-  for (const auto& [name, bytes] : a) EXPECT_TRUE(name == "manifest.pfm" || !b.count(name)) << name;
+  ASSERT_EQ(a.size(), 6u);  // four chunks, chunk_inputs.json and the manifest
+  for (const auto& [name, bytes] : a)
+    EXPECT_TRUE(name == "manifest.pfm" || name == "chunk_inputs.json" || !b.count(name)) << name;
   for (std::size_t k = 1; k <= a.size(); ++k) {
     const std::filesystem::path out = dir / ("out" + std::to_string(k));
     std::filesystem::copy(dir / "a", out);
@@ -473,6 +474,9 @@ TEST(Cli, ABakeKilledAfterAnyFileLeavesThePreviousBakeOrTheNewOne) {
     const auto& expect = left.at("manifest.pfm") == a.at("manifest.pfm") ? a : b;
     EXPECT_EQ(&expect == &a, k < a.size()) << "k = " << k << ": the manifest is the commit, written last";
     for (const auto& [name, bytes] : expect) {
+      // Bake B's chunk_inputs.json lands just before its manifest; its entries name B's
+      // chunk files, so beside A's manifest it matches nothing (the next bake tests that).
+      if (name == "chunk_inputs.json" && &expect == &a) continue;
       ASSERT_TRUE(left.count(name)) << "k = " << k << ": " << name << " is gone";
       EXPECT_EQ(left.at(name), bytes) << "k = " << k << ": " << name;
     }

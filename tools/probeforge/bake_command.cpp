@@ -35,12 +35,9 @@ Runner add_bake_command(CLI::App& app, const GlobalOptions& global) {
       ".json) in OUT_DIR and write no manifest; 'probeforge merge' lights every part and\n"
       "writes the chunks and the manifest, byte-identical to a bake without --chunks.\n"
       "'probeforge plan' lists the chunks.");
-  cmd->add_option("INPUT", args->input, "Scene (.gltf, .glb, .obj, .ply, .off, .stl) or settings (.json)")
-      ->required();
+  add_input_options(*cmd, args->input, args->quality);
   cmd->add_option("-o,--output", args->output, "Output folder (created if missing)")->required();
   cmd->add_option("--report", args->report, "Also write the bake report (JSON) to this file");
-  cmd->add_option("--quality", args->quality, "Quality preset, overriding the settings")
-      ->check(CLI::IsMember({"draft", "default", "high", "reference"}));
   cmd->add_option("--chunks", args->chunks,
                   "Bake only these chunks as parts for a merge: \"X,Y,Z X,Y,Z ...\" (spaces or semicolons)");
   return [args, &global]() {

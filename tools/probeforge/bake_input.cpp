@@ -8,6 +8,11 @@
 
 namespace probeforge::cli {
 
+void add_input_options(CLI::App& cmd, std::string& input, std::string& quality, const char* quality_help) {
+  cmd.add_option("INPUT", input, "Scene (.gltf, .glb, .obj, .ply, .off, .stl) or settings (.json)")->required();
+  cmd.add_option("--quality", quality, quality_help)->check(CLI::IsMember({"draft", "default", "high", "reference"}));
+}
+
 bake::BakeSettings load_bake_input(const std::string& input, const std::string& quality,
                                    const GlobalOptions& global, std::vector<std::string>& warnings) {
   const std::filesystem::path path(input);

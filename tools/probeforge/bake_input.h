@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
 #include "cli_output.h"
@@ -12,6 +13,11 @@
 #include "probeforge/bake/settings.h"
 
 namespace probeforge::cli {
+
+// The INPUT positional (a scene or a settings file) and --quality, as bake, plan, merge and
+// farm take them.
+void add_input_options(CLI::App& cmd, std::string& input, std::string& quality,
+                       const char* quality_help = "Quality preset, overriding the settings");
 
 // A glTF (or other mesh) scene with the default settings, or a settings JSON; `quality`,
 // when not empty, overrides the preset. Prints the settings' warnings and adds them to

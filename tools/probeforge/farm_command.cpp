@@ -85,12 +85,10 @@ Runner add_farm_command(CLI::App& app, const GlobalOptions& global) {
       "After a failure: sbatch --array=K OUT_DIR/farm/bake_array.sbatch redoes task K (parts\n"
       "already there from the same inputs are skipped), then sbatch OUT_DIR/farm/merge.sbatch.\n"
       "INPUT, OUT_DIR and the tool must be on storage every node sees.");
-  cmd->add_option("INPUT", args->input, "Scene or settings (.json)")->required();
+  add_input_options(*cmd, args->input, args->quality);
   cmd->add_option("-o,--output", args->output, "Farm folder: parts/, baked/ and farm/ go here")->required();
   cmd->add_option("--tasks", args->tasks, "Array tasks (at most one per chunk)")->check(CLI::Range(1, 100000));
   cmd->add_option("--partition", args->partition, "Slurm partition for both jobs");
-  cmd->add_option("--quality", args->quality, "Quality preset, overriding the settings")
-      ->check(CLI::IsMember({"draft", "default", "high", "reference"}));
   cmd->add_option("--probeforge", args->probeforge, "The probeforge the tasks run (default: this one)");
   cmd->add_flag("--submit", args->submit, "Also submit with sbatch (run on a login node)");
   auto status_dir = std::make_shared<std::string>();

@@ -27,12 +27,10 @@ Runner add_merge_command(CLI::App& app, const GlobalOptions& global) {
       "identical to a bake of INPUT without --chunks. INPUT and --quality must be what the jobs\n"
       "were given: a part baked from other inputs does not count. When any chunk is missing or\n"
       "its part is invalid, merge names each one, exits 1 and writes nothing.");
-  cmd->add_option("INPUT", args->input, "The scene or settings the chunk jobs baked")->required();
+  add_input_options(*cmd, args->input, args->quality, "Quality preset, as given to the jobs");
   cmd->add_option("PARTS", args->parts, "Folders with the jobs' parts (part_X_Y_Z.pfc and .json)")->required();
   cmd->add_option("-o,--output", args->output, "Output folder (created if missing)")->required();
   cmd->add_option("--report", args->report, "Also write the report (JSON) to this file");
-  cmd->add_option("--quality", args->quality, "Quality preset, as given to the jobs")
-      ->check(CLI::IsMember({"draft", "default", "high", "reference"}));
   return [args, &global]() {
     std::vector<std::string> warnings;
     const bake::BakeSettings settings = load_bake_input(args->input, args->quality, global, warnings);

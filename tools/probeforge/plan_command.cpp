@@ -28,11 +28,8 @@ Runner add_plan_command(CLI::App& app, const GlobalOptions& global) {
       "the settings, the chunk's cells and probes, the tool's version).\n"
       "Then: 'probeforge bake INPUT --chunks \"X,Y,Z ...\" -o PARTS' per job, and\n"
       "'probeforge merge INPUT PARTS... -o OUT_DIR' once every job is done.");
-  cmd->add_option("INPUT", args->input, "Scene (.gltf, .glb, .obj, .ply, .off, .stl) or settings (.json)")
-      ->required();
+  add_input_options(*cmd, args->input, args->quality);
   cmd->add_option("-o,--output", args->output, "Write the plan (JSON) to this file");
-  cmd->add_option("--quality", args->quality, "Quality preset, overriding the settings")
-      ->check(CLI::IsMember({"draft", "default", "high", "reference"}));
   return [args, &global]() {
     std::vector<std::string> warnings;
     const bake::BakeSettings settings = load_bake_input(args->input, args->quality, global, warnings);

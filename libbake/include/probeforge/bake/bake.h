@@ -1,9 +1,11 @@
 // The bake pipeline: import, plan, place, capture, light, write. Each pass is its own
 // algorithm file; this runs them in order, times them and writes the report.
 //
-// Output: OUT_DIR/chunk_<x>_<y>_<z>.pfc per 64 m chunk and OUT_DIR/manifest.pfm, each
-// written atomically, the manifest last; .pfc files of an earlier bake that the new
-// manifest does not name are removed. Nothing is written when any input is bad.
+// Output: OUT_DIR/chunk_<x>_<y>_<z>.pfc per 64 m chunk, OUT_DIR/chunk_inputs.json (what each
+// chunk's capture depended on, chunk_jobs.h) and OUT_DIR/manifest.pfm, each written
+// atomically, the manifest last; chunk files of an earlier bake that the new manifest does
+// not name are removed. A bake into the folder of an earlier one reuses the captures of
+// chunks whose inputs did not change. Nothing is written when any input is bad.
 #pragma once
 
 #include <cstddef>

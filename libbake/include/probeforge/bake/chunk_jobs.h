@@ -93,10 +93,31 @@ std::uint64_t write_part(const std::filesystem::path& dir, const formats::ChunkD
 // over the current scene.
 using ExpectedHash = std::function<std::uint64_t(const ReachBox& reach)>;
 
+// What a chunk's capture depended on: its input hash through the box its rays reached.
+struct ChunkInputs {
+  std::uint64_t input_hash = 0;
+  ReachBox reach;
+};
+
+// A bake's folder keeps these beside the manifest, so that the next bake into it captures
+// only the chunks whose inputs changed: {"chunks": [{"coord", "file", "input_hash",
+// "reach_min_m", "reach_max_m"}]}, "file" the chunk file the entry belongs to.
+inline constexpr const char* kChunkInputsFileName = "chunk_inputs.json";
+nlohmann::json chunk_inputs_to_json(const ChunkInputs& inputs, const std::string& chunk_file);
+
+// The capture of `coord` from an earlier bake in `dir` (the chunk the manifest names, with
+// its lighting taken out: exactly what capturing it again would give), when the folder's
+// chunk_inputs.json entry belongs to that file and its hash is still `expected` through
+// its reach; `inputs` gets the entry. Nothing otherwise (no earlier bake, changed inputs,
+// an invalid file).
+std::optional<formats::ChunkData> reuse_capture(const std::filesystem::path& dir, const ChunkCoord& coord,
+                                                const ExpectedHash& expected, ChunkInputs& inputs);
+
 // The part of `coord` in `dir`, if its record, file, checksums and hash all agree; otherwise
 // nothing, with `problem` saying why ("missing", "hash differs: baked from other inputs", ...).
 std::optional<formats::ChunkData> read_part(const std::filesystem::path& dir, const ChunkCoord& coord,
-                                            const ExpectedHash& expected, std::string& problem);
+                                            const ExpectedHash& expected, std::string& problem,
+                                            ChunkInputs* inputs = nullptr);
 
 // Whether a chunk job finished `coord`'s part: its record is there and names the file's
 // exact size and CRC (the input hash is not checked: that needs the scene). `problem` says
