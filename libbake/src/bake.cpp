@@ -133,7 +133,11 @@ Prepared prepare(const BakeSettings& settings, const BakeOptions& options) {
 }
 
 ChunkJobPlan plan_for(const Prepared& prep, const BakeSettings& settings) {
-  return plan_chunk_jobs(prep.placed, prep.input_hash, capture_quality(settings), prep.scene, prep.positions, prep.margin_m);
+  const std::span<const runtime::LocalLight> shadowed =
+      settings.local_light_shadows == BakeSettings::LocalShadows::rays ? std::span<const runtime::LocalLight>(prep.lights.locals)
+                                                                        : std::span<const runtime::LocalLight>();
+  return plan_chunk_jobs(prep.placed, prep.input_hash, capture_quality(settings), prep.scene, prep.positions,
+                         prep.margin_m, shadowed);
 }
 
 // A job's input hash through a part's reach, over this run's scene.

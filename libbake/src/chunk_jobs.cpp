@@ -132,7 +132,8 @@ std::uint64_t chunk_input_hash(std::uint64_t structure_hash, const Scene& scene,
 }
 
 ChunkJobPlan plan_chunk_jobs(const ProbePlacement& placed, std::uint64_t bake_hash, const CaptureQuality& quality,
-                             const Scene& scene, std::span<const Vec3d> positions, double margin_m) {
+                             const Scene& scene, std::span<const Vec3d> positions, double margin_m,
+                             std::span<const runtime::LocalLight> shadowed_lights) {
   ChunkJobPlan plan;
   plan.bake_hash = bake_hash;
   std::vector<std::size_t> capture_of(placed.lattice.keys.size(), SIZE_MAX);
@@ -167,7 +168,18 @@ ChunkJobPlan plan_chunk_jobs(const ProbePlacement& placed, std::uint64_t bake_ha
       h.value(placed.to_capture[capture_of[p]].max_relocation_m);
       job.probes += 1;
     }
-    job.estimated_rays = job.probes * rays_per_probe;
+    std::uint64_t lights_reaching = 0;
+    for (const runtime::LocalLight& l : shadowed_lights) {
+      double d2 = 0;
+      for (int a = 0; a < 3; ++a) {
+        const double lo = 64.0 * double(coord[std::size_t(a)]), hi = lo + 64.0, p = l.position[std::size_t(a)];
+        const double e = std::max({lo - p, 0.0, p - hi});
+        d2 += e * e;
+      }
+      lights_reaching += l.range_m <= 0 || d2 <= double(l.range_m) * double(l.range_m);
+    }
+    job.estimated_rays = job.probes * (rays_per_probe + lights_reaching * std::uint64_t(formats::kGBufferSide * formats::kGBufferSide) *
+                                                            std::uint64_t(quality.light_shadow_rays_per_texel));
     job.structure_hash = h.h;
     job.input_hash = chunk_input_hash(job.structure_hash, scene, positions, everything, margin_m);
     plan.chunks.push_back(job);

@@ -278,10 +278,17 @@ TEST(ChunkJobs, ThePlanListsEveryChunkWithAHashOfItsInputs) {
   EXPECT_EQ(a.chunks[0].coord, (ChunkCoord{0, 0, 0}));
   EXPECT_EQ(a.chunks[1].coord, (ChunkCoord{1, 0, 0}));
   const CaptureQuality q = capture_quality(s);
-  for (const ChunkJob& j : a.chunks) {
+  // G-buffer and depth rays, and the lamp (its 20 m range reaches both chunks) at most
+  // light_shadow_rays_per_texel a texel; none for it when it is shadowed by depth.
+  BakeSettings by_depth = s;
+  by_depth.local_light_shadows = BakeSettings::LocalShadows::depth;
+  const ChunkJobPlan d = plan_bake_jobs(by_depth, {});
+  for (std::size_t i = 0; i < a.chunks.size(); ++i) {
+    const ChunkJob& j = a.chunks[i];
     EXPECT_GT(j.probes, 0u);
-    EXPECT_EQ(j.estimated_rays, j.probes * (16 * 16 * std::uint64_t(q.gbuffer_rays_per_texel) +
-                                            24 * 24 * std::uint64_t(q.depth_rays_per_texel)));
+    const std::uint64_t capture = 16 * 16 * std::uint64_t(q.gbuffer_rays_per_texel) + 24 * 24 * std::uint64_t(q.depth_rays_per_texel);
+    EXPECT_EQ(j.estimated_rays, j.probes * (capture + 16 * 16 * std::uint64_t(q.light_shadow_rays_per_texel)));
+    EXPECT_EQ(d.chunks[i].estimated_rays, j.probes * capture);
   }
   EXPECT_NE(a.chunks[0].input_hash, a.chunks[1].input_hash);
   // The same inputs: the same hashes.

@@ -32,6 +32,7 @@
 #include "probeforge/bake/scene.h"
 #include "probeforge/bake/settings.h"
 #include "probeforge/formats/chunk.h"
+#include "probeforge/runtime/probe_relight.h"
 
 namespace probeforge::bake {
 
@@ -43,7 +44,10 @@ struct ReachBox {
 struct ChunkJob {
   ChunkCoord coord{0, 0, 0};
   std::size_t probes = 0;             // probes the capture traces for this chunk
-  std::uint64_t estimated_rays = 0;   // G-buffer and depth rays of those probes: the cost to balance
+  // What capturing those probes costs, to balance jobs by: G-buffer and depth rays, and at
+  // most light_shadow_rays_per_texel a texel for each local light whose range reaches the
+  // chunk (an upper bound: only texels with a front-face hit the light faces cast them).
+  std::uint64_t estimated_rays = 0;
   std::uint64_t structure_hash = 0;   // bake_input_hash(), the coordinate, the chunk's cells and probes
   std::uint64_t input_hash = 0;       // chunk_input_hash() over the whole scene: before any capture
 };
@@ -71,8 +75,11 @@ std::uint64_t chunk_input_hash(std::uint64_t structure_hash, const Scene& scene,
                                const ReachBox& reach, double margin_m);
 
 // One job per chunk of the placement; input_hash with the whole scene in reach.
+// `shadowed_lights`: the local lights the capture casts shadow rays to (none when settings
+// shadow them by depth or not at all).
 ChunkJobPlan plan_chunk_jobs(const ProbePlacement& placed, std::uint64_t bake_hash, const CaptureQuality& quality,
-                             const Scene& scene, std::span<const Vec3d> positions, double margin_m);
+                             const Scene& scene, std::span<const Vec3d> positions, double margin_m,
+                             std::span<const runtime::LocalLight> shadowed_lights = {});
 
 nlohmann::json chunk_job_plan_to_json(const ChunkJobPlan& plan, const std::string& settings_source);
 
