@@ -102,11 +102,12 @@ std::uint64_t bake_input_hash(const Scene& scene, const BakeSettings& settings) 
   return h.h;
 }
 
-std::uint64_t chunk_input_hash(std::uint64_t structure_hash, const Scene& scene, std::span<const Vec3d> positions,
-                               const ReachBox& reach, double margin_m) {
+namespace {
+
+// The triangles meeting `reach` (widened by margin_m), by content.
+std::uint64_t reach_geometry_hash(const Scene& scene, std::span<const Vec3d> positions, const ReachBox& reach,
+                                  double margin_m) {
   Hasher h;
-  h.value(structure_hash);
-  h.value(reach.min), h.value(reach.max);
   std::uint64_t count = 0;
   for (std::size_t t = 0; t < scene.triangles.size(); ++t) {
     const auto& tri = scene.triangles[t];
@@ -131,6 +132,21 @@ std::uint64_t chunk_input_hash(std::uint64_t structure_hash, const Scene& scene,
   return h.h;
 }
 
+std::uint64_t combine(std::uint64_t structure_hash, const ReachBox& reach, std::uint64_t geometry_hash) {
+  Hasher h;
+  h.value(structure_hash);
+  h.value(reach.min), h.value(reach.max);
+  h.value(geometry_hash);
+  return h.h;
+}
+
+}  // namespace
+
+std::uint64_t chunk_input_hash(std::uint64_t structure_hash, const Scene& scene, std::span<const Vec3d> positions,
+                               const ReachBox& reach, double margin_m) {
+  return combine(structure_hash, reach, reach_geometry_hash(scene, positions, reach, margin_m));
+}
+
 ChunkJobPlan plan_chunk_jobs(const ProbePlacement& placed, std::uint64_t bake_hash, const CaptureQuality& quality,
                              const Scene& scene, std::span<const Vec3d> positions, double margin_m,
                              std::span<const runtime::LocalLight> shadowed_lights) {
@@ -146,6 +162,7 @@ ChunkJobPlan plan_chunk_jobs(const ProbePlacement& placed, std::uint64_t bake_ha
       std::uint64_t(formats::kDepthSide * formats::kDepthSide) * std::uint64_t(quality.depth_rays_per_texel);
   const double inf = std::numeric_limits<double>::infinity();
   const ReachBox everything{{-inf, -inf, -inf}, {inf, inf, inf}};
+  const std::uint64_t all_geometry = reach_geometry_hash(scene, positions, everything, margin_m);  // once, not per chunk
   for (const ChunkCoord& coord : placed.chunks) {
     ChunkJob job;
     job.coord = coord;
@@ -181,7 +198,7 @@ ChunkJobPlan plan_chunk_jobs(const ProbePlacement& placed, std::uint64_t bake_ha
     job.estimated_rays = job.probes * (rays_per_probe + lights_reaching * std::uint64_t(formats::kGBufferSide * formats::kGBufferSide) *
                                                             std::uint64_t(quality.light_shadow_rays_per_texel));
     job.structure_hash = h.h;
-    job.input_hash = chunk_input_hash(job.structure_hash, scene, positions, everything, margin_m);
+    job.input_hash = combine(job.structure_hash, everything, all_geometry);  // = chunk_input_hash() through everything
     plan.chunks.push_back(job);
   }
   return plan;

@@ -88,6 +88,7 @@ SlurmFarmFiles write_slurm_farm(const ChunkJobPlan& plan, const SlurmFarmOptions
              "#SBATCH --output=" + logs + "/bake_%a.out\n" + partition +
              "set -euo pipefail\n"
              "chunks=$(sed -n \"${SLURM_ARRAY_TASK_ID}p\" " + shell_quote(files.tasks_file.string()) + ")\n"
+             "[ -n \"$chunks\" ] || { echo \"task ${SLURM_ARRAY_TASK_ID}: no such line in tasks.txt\" >&2; exit 1; }\n"
              "exec " + tool + " bake -q " + input + quality + " --chunks \"$chunks\" -o " +
              shell_quote((options.folder / "parts").string()) + " --report " +
              shell_quote(logs) + "/bake_\"${SLURM_ARRAY_TASK_ID}\".json\n");

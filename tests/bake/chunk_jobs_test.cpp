@@ -178,7 +178,7 @@ BakeSettings corridor_scene(const TempDir& dir, float crate_x) {
   write_glb(doc, dir / "corridor.glb");
   BakeSettings s = default_settings(dir / "corridor.glb");
   s.quality = Quality::draft;
-  s.probes.min_spacing_m = 2;
+  s.probes.min_spacing_m = 2;  // at 4 m a stale capture of chunk 1 happens to match: the check would be weaker
   s.bounces = 1;
   const double big = 1000;
   for (int a = 0; a < 3; ++a) {

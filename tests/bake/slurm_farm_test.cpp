@@ -73,6 +73,7 @@ TEST(SlurmFarm, ScriptsRunTheTasksAndAMergeThatWaitsForAllOfThem) {
   EXPECT_NE(bake.find("#SBATCH --array=1-3\n"), std::string::npos) << bake;
   EXPECT_NE(bake.find("#SBATCH --partition=bake\n"), std::string::npos) << bake;
   EXPECT_NE(bake.find("${SLURM_ARRAY_TASK_ID}p"), std::string::npos) << bake;
+  EXPECT_NE(bake.find("no such line in tasks.txt"), std::string::npos) << bake;  // an empty list is no whole bake
   EXPECT_NE(bake.find("'/opt/pf/bin/probeforge' bake -q " + shell_quote(o.input.string()) + " --quality 'high' --chunks \"$chunks\" -o " +
                       shell_quote((o.folder / "parts").string())),
             std::string::npos)

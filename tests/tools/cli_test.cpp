@@ -318,6 +318,9 @@ TEST(Cli, PlanChunkJobsAndMergeGiveTheLocalBake) {
     EXPECT_EQ(probeforge::testing::read_bytes(dir / "local" / n), probeforge::testing::read_bytes(dir / "out" / n)) << n;
   EXPECT_EQ(probeforge_cli("validate -q " + (dir / "out").string()).exit_code, 0);
 
+  CliRun empty = probeforge_cli("bake " + in + " --chunks \"\" -o " + (dir / "c").string());
+  EXPECT_EQ(empty.exit_code, 1);  // never a whole bake into a parts folder
+  EXPECT_NE(empty.out.find("no chunk coordinates"), std::string::npos) << empty.out;
   CliRun bad = probeforge_cli("bake " + in + " --chunks 0,0 -o " + (dir / "c").string());
   EXPECT_EQ(bad.exit_code, 1);
   EXPECT_NE(bad.out.find("'0,0' is not a chunk coordinate"), std::string::npos) << bad.out;

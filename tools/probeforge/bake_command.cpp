@@ -40,11 +40,12 @@ Runner add_bake_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_option("--report", args->report, "Also write the bake report (JSON) to this file");
   cmd->add_option("--chunks", args->chunks,
                   "Bake only these chunks as parts for a merge: \"X,Y,Z X,Y,Z ...\" (spaces or semicolons)");
-  return [args, &global]() {
+  return [args, cmd, &global]() {
     std::vector<std::string> warnings;
     const bake::BakeSettings settings = load_bake_input(args->input, args->quality, global, warnings);
+    // An empty --chunks is an error (parse_chunk_list says so), never a bake of everything.
     const std::vector<bake::ChunkCoord> chunks =
-        args->chunks.empty() ? std::vector<bake::ChunkCoord>{} : bake::parse_chunk_list(args->chunks);
+        cmd->count("--chunks") == 0 ? std::vector<bake::ChunkCoord>{} : bake::parse_chunk_list(args->chunks);
 
     Progress progress(global);
     bake::BakeOptions options;
