@@ -147,7 +147,7 @@ ExpectedHash expected_hash(const Prepared& prep, const ChunkJob& job) {
   };
 }
 
-// The unlit chunks of `only` (every chunk when empty) and what producing them measured.
+// The unlit chunks capture_chunks() produced and what producing them measured.
 struct Captured {
   std::vector<formats::ChunkData> chunks;
   std::uint32_t channel_mask = 0;
@@ -181,7 +181,7 @@ Captured capture_chunks(Prepared& prep, const BakeSettings& settings, const Bake
   if (only_chunks) {
     for (const ChunkCoord& c : only)
       if (std::find(coords.begin(), coords.end(), c) == coords.end())
-        throw Error("chunk " + std::to_string(c[0]) + "," + std::to_string(c[1]) + "," + std::to_string(c[2]) +
+        throw Error("chunk " + chunk_coord_text(c) +
                     " is not one of this bake's " + std::to_string(coords.size()) + " chunks (see probeforge plan)");
     std::vector<ChunkCoord> kept;
     for (const ChunkCoord& c : coords)
@@ -654,8 +654,7 @@ BakeResult merge_chunk_parts(const BakeSettings& settings, const std::vector<std
       }
       if (problem != "missing") why += (why.empty() ? "" : "; ") + dir.string() + ": " + problem;
     }
-    const std::string name =
-        std::to_string(job.coord[0]) + "," + std::to_string(job.coord[1]) + "," + std::to_string(job.coord[2]);
+    const std::string name = chunk_coord_text(job.coord);
     if (!part) {
       problems.push_back("chunk " + name + ": " + (why.empty() ? std::string("missing from every part folder") : why));
       continue;

@@ -242,6 +242,19 @@ std::vector<ChunkCoord> parse_chunk_list(const std::string& text) {
   return out;
 }
 
+std::string chunk_coord_text(const ChunkCoord& c) {
+  return std::to_string(c[0]) + "," + std::to_string(c[1]) + "," + std::to_string(c[2]);
+}
+
+std::string chunk_list_text(const std::vector<ChunkCoord>& chunks) {
+  std::string out;
+  for (const ChunkCoord& c : chunks) {
+    if (!out.empty()) out += ' ';
+    out += chunk_coord_text(c);
+  }
+  return out;
+}
+
 std::string part_file_name(const ChunkCoord& coord) { return "part_" + coord_text(coord) + ".pfc"; }
 std::string part_record_name(const ChunkCoord& coord) { return "part_" + coord_text(coord) + ".json"; }
 

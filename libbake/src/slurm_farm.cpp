@@ -10,15 +10,6 @@
 namespace probeforge::bake {
 namespace {
 
-std::string coord_list(const std::vector<ChunkCoord>& chunks) {
-  std::string out;
-  for (const ChunkCoord& c : chunks) {
-    if (!out.empty()) out += ' ';
-    out += std::to_string(c[0]) + "," + std::to_string(c[1]) + "," + std::to_string(c[2]);
-  }
-  return out;
-}
-
 void write_text(const std::filesystem::path& path, const std::string& text) {
   if (formats::Status s = formats::write_text_atomic(path, text); !s) throw Error(s.message);
 }
@@ -71,7 +62,7 @@ SlurmFarmFiles write_slurm_farm(const ChunkJobPlan& plan, const SlurmFarmOptions
   files.submit_script = farm / "submit.sh";
 
   std::string tasks;
-  for (const std::vector<ChunkCoord>& g : groups) tasks += coord_list(g) + "\n";
+  for (const std::vector<ChunkCoord>& g : groups) tasks += chunk_list_text(g) + "\n";
   write_text(files.tasks_file, tasks);
 
   const std::string tool = shell_quote(options.probeforge.string());

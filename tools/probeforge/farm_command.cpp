@@ -31,9 +31,6 @@ std::filesystem::path this_executable() {
 
 int print_farm_status(const std::string& folder, const GlobalOptions& global) {
   const std::vector<bake::FarmTaskStatus> tasks = bake::slurm_farm_status(folder);
-  auto coord_text = [](const bake::ChunkCoord& c) {
-    return std::to_string(c[0]) + "," + std::to_string(c[1]) + "," + std::to_string(c[2]);
-  };
   std::string unfinished;
   nlohmann::json j = nlohmann::json::array();
   for (const bake::FarmTaskStatus& t : tasks) {
@@ -42,15 +39,14 @@ int print_farm_status(const std::string& folder, const GlobalOptions& global) {
     j.push_back({{"task", t.task}, {"chunks", t.chunks}, {"missing", missing}, {"last_log_line", t.last_log_line}});
     if (!t.missing.empty()) unfinished += (unfinished.empty() ? "" : ",") + std::to_string(t.task);
     if (global.json || global.quiet) continue;
-    std::string chunks;
-    for (const bake::ChunkCoord& c : t.chunks) chunks += (chunks.empty() ? "" : " ") + coord_text(c);
+    const std::string chunks = bake::chunk_list_text(t.chunks);
     if (t.missing.empty()) {
       std::cout << "task " << t.task << " (" << chunks << "): done\n";
       continue;
     }
     std::cout << "task " << t.task << " (" << chunks << "): " << t.missing.size() << " of " << t.chunks.size()
               << " chunks not done:";
-    for (const auto& [c, why] : t.missing) std::cout << " " << coord_text(c) << " (" << why << ")";
+    for (const auto& [c, why] : t.missing) std::cout << " " << bake::chunk_coord_text(c) << " (" << why << ")";
     std::cout << "\n";
     if (!t.last_log_line.empty()) std::cout << "  log: " << t.last_log_line << "\n";
   }

@@ -44,12 +44,11 @@ Runner add_plan_command(CLI::App& app, const GlobalOptions& global) {
       for (const bake::ChunkJob& c : plan.chunks) rays += c.estimated_rays;
       std::cout << plan.chunks.size() << " chunks, " << rays << " capture rays in all\n";
       std::printf("%-20s %10s %16s  %s\n", "chunk", "probes", "capture rays", "input hash");
-      for (const auto& c : j["chunks"]) {
-        const std::string coord = std::to_string(c["coord"][0].get<int>()) + "," +
-                                  std::to_string(c["coord"][1].get<int>()) + "," +
-                                  std::to_string(c["coord"][2].get<int>());
-        std::printf("%-20s %10llu %16llu  %s\n", coord.c_str(), c["probes"].get<unsigned long long>(),
-                    c["estimated_rays"].get<unsigned long long>(), c["input_hash"].get<std::string>().c_str());
+      for (std::size_t i = 0; i < plan.chunks.size(); ++i) {
+        const bake::ChunkJob& c = plan.chunks[i];
+        std::printf("%-20s %10llu %16llu  %s\n", bake::chunk_coord_text(c.coord).c_str(),
+                    static_cast<unsigned long long>(c.probes), static_cast<unsigned long long>(c.estimated_rays),
+                    j["chunks"][i]["input_hash"].get<std::string>().c_str());
       }
       std::fflush(stdout);
     }

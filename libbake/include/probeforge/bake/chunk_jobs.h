@@ -87,6 +87,11 @@ nlohmann::json chunk_job_plan_to_json(const ChunkJobPlan& plan, const std::strin
 // the bad item.
 std::vector<ChunkCoord> parse_chunk_list(const std::string& text);
 
+// "X,Y,Z", and coordinates separated by spaces: what parse_chunk_list() reads back, and how
+// messages name chunks.
+std::string chunk_coord_text(const ChunkCoord& coord);
+std::string chunk_list_text(const std::vector<ChunkCoord>& chunks);
+
 std::string part_file_name(const ChunkCoord& coord);    // part_X_Y_Z.pfc
 std::string part_record_name(const ChunkCoord& coord);  // part_X_Y_Z.json
 
