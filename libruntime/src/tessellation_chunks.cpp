@@ -19,6 +19,16 @@ std::uint32_t bits(float f) {
 
 constexpr double kTwoPi = 6.283185307179586;
 
+// sin(2 pi t) in float: the whole turns taken off in double (exact), so points kilometres
+// from the origin keep their phase, then sinf on [0, 2 pi). Within 2.5e-7 of the double
+// sine for |t| < 5000 (measured on 2e7 random t); the SubD vertex keeps displacement to
+// 1.5e-5 m anyway (tessellation_chunks_test holds displaced points to 1e-6 m of the
+// formula). The double sines were a ninth of the displaced tessellation's instructions.
+float sine_of_turns(double t) {
+  const double turns = t - std::floor(t);
+  return std::sin(float(kTwoPi * turns));
+}
+
 float sample_height_map(const TessellationBaseMesh& mesh, const formats::TessMaterial& m, float u, float v) {
   // Texel centres at (i + 0.5) / width; repeat wrapping. Work in double, wrap in 64 bits.
   const double x = double(u) * m.map_width - 0.5, y = double(v) * m.map_height - 0.5;
@@ -132,7 +142,7 @@ std::array<float, 3> material_displacement(const TessellationBaseMesh& mesh, std
   if (m.kind == formats::kTessSine) {
     const double x = double(base_point[0]) + double(mesh.frame_chunk[0]) * formats::kChunkSizeM;
     const double z = double(base_point[2]) + double(mesh.frame_chunk[2]) * formats::kChunkSizeM;
-    height = float(double(m.amplitude_m) * std::sin(kTwoPi * x / m.wavelength_m) * std::sin(kTwoPi * z / m.wavelength_m));
+    height = m.amplitude_m * sine_of_turns(x / m.wavelength_m) * sine_of_turns(z / m.wavelength_m);
   } else if (m.kind == formats::kTessHeightMap) {
     const std::array<float, 2> uv = blend_values(blend, mesh.uvs.data());
     height = sample_height_map(mesh, m, uv[0], uv[1]);

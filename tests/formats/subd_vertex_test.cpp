@@ -72,3 +72,23 @@ TEST(SubdVertex, DisplacementPrecisionClampAndHostileValues) {
   const SubdVertexValue e = decode_subd_vertex(encode_subd_vertex({0, 0.50012f, 0.49990f, {}}));
   EXPECT_LE(e.u + e.v, 1.0f);
 }
+
+// subd_round() stands in for std::lround in the encoder: the same integer for every float
+// the encoder can scale, checked where rounding decides (64 floats either side of every
+// half-integer of both scales) and at random values in between.
+TEST(SubdVertex, InlineRoundingIsLroundAtEveryTieOfBothScales) {
+  auto check = [](double scale, float f) {
+    const double x = double(f) * scale;
+    ASSERT_EQ(subd_round(x), std::lround(x)) << "float " << f << " scaled by " << scale;
+  };
+  for (double scale : {double(kSubdBarycentricScale), 32767.0}) {
+    for (int k = -int(scale); k <= int(scale); ++k) {
+      float f = float((k + 0.5) / scale);
+      for (int i = 0; i < 64; ++i) f = std::nextafter(f, -2.0f);
+      for (int i = 0; i < 128; ++i, f = std::nextafter(f, 2.0f)) check(scale, f);
+    }
+    std::mt19937 rng(3);
+    std::uniform_real_distribution<float> r(-1, 1);
+    for (int i = 0; i < 200000; ++i) check(scale, r(rng));
+  }
+}

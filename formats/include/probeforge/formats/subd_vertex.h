@@ -35,10 +35,21 @@ struct SubdVertexValue {
   std::array<float, 3> displacement_m{};  // within +/- 1 m
 };
 
+// std::lround's result (nearest, halves away from zero) for finite |x| < 2^31, inline: the
+// tessellator encodes every output vertex with five of these, and the libm call was a
+// tenth of its time. Exact: the truncation and x minus it are exact in double.
+inline std::int32_t subd_round(double x) {
+  std::int32_t t = std::int32_t(x);  // toward zero
+  const double rest = x - double(t);
+  if (rest >= 0.5) ++t;
+  if (rest <= -0.5) --t;
+  return t;
+}
+
 inline std::uint32_t subd_quantize_barycentric(float b) {
   if (!(b > 0)) return 0;  // NaN and negatives to 0
   if (b >= 1) return kSubdBarycentricScale;
-  return std::uint32_t(std::lround(double(b) * kSubdBarycentricScale));
+  return std::uint32_t(subd_round(double(b) * kSubdBarycentricScale));
 }
 
 inline SubdVertex encode_subd_vertex(const SubdVertexValue& v) {
@@ -51,7 +62,7 @@ inline SubdVertex encode_subd_vertex(const SubdVertexValue& v) {
   for (int a = 0; a < 3; ++a) {
     float d = v.displacement_m[std::size_t(a)];
     d = d > 1 ? 1 : (d < -1 ? -1 : (d == d ? d : 0));
-    const std::int16_t q = std::int16_t(std::lround(double(d) * 32767.0));
+    const std::int16_t q = std::int16_t(subd_round(double(d) * 32767.0));
     const std::uint16_t uq = std::uint16_t(q);
     out.bytes[6 + 2 * a] = std::uint8_t(uq & 0xFF);
     out.bytes[7 + 2 * a] = std::uint8_t(uq >> 8);
