@@ -4,14 +4,30 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>
+#include <cstdlib>
 #include <string>
 
 #include "probeforge/bake/error.h"
 #include "probeforge/bake/gltf_import.h"
 
+namespace {
+
+// tinygltf reads files: one scratch file a process (parallel fuzz jobs stay apart) in
+// $TMPDIR, removed when the process ends normally (a crash leaves it beside the artifact).
+struct ScratchFile {
+  std::string path;
+  ScratchFile() {
+    const char* dir = std::getenv("TMPDIR");
+    path = std::string(dir && *dir ? dir : "/tmp") + "/probeforge_gltf_fuzz_" + std::to_string(::getpid()) + ".glb";
+  }
+  ~ScratchFile() { std::remove(path.c_str()); }
+};
+
+}  // namespace
+
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  // tinygltf reads files; a per-process scratch file keeps parallel fuzz jobs apart.
-  static const std::string path = "/tmp/probeforge_gltf_fuzz_" + std::to_string(::getpid()) + ".glb";
+  static const ScratchFile scratch;
+  const std::string& path = scratch.path;
   FILE* f = std::fopen(path.c_str(), "wb");
   if (!f) return 0;
   std::fwrite(data, 1, size, f);
