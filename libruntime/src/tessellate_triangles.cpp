@@ -13,6 +13,7 @@ namespace {
 struct LodTemplate {
   std::vector<std::uint32_t> slot_of_worker;
   std::vector<formats::SubdVertex> vertex_of_worker;
+  std::vector<formats::SubdVertex> vertex_of_slot;  // the same vertices in slot order
   std::vector<std::array<float, 2>> uv_of_worker;  // (u, v) exactly: multiples of 2^-lod
   std::vector<std::uint32_t> local_indices;         // 3 per triangle, by triangle_index slot
   std::vector<std::uint32_t> row_first_index;       // local_indices offset of row y, y = 0 .. N
@@ -30,6 +31,8 @@ std::array<LodTemplate, kMaxTessellationLod + 1> build_templates() {
       t.vertex_of_worker.push_back(formats::encode_subd_vertex({0, u, v, {}}));
       t.uv_of_worker.push_back({u, v});
     }
+    t.vertex_of_slot.resize(g.num_verts);
+    for (std::uint32_t i = 0; i < g.num_verts; ++i) t.vertex_of_slot[t.slot_of_worker[i]] = t.vertex_of_worker[i];
     t.local_indices.resize(g.index_count);
     for (std::uint32_t y = 0; y < g.num_edges; ++y) {
       t.row_first_index.push_back(3 * triangle_index(g, 0, y));
@@ -78,17 +81,36 @@ std::vector<TessellationWork> setup_work(const std::vector<TriangleTally>& talli
 void tessellate(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies, const PoolAllocation& allocation,
                 const std::vector<TessellationWork>& work, const Displacement& displace,
                 std::vector<formats::SubdVertex>& vertex_pool, std::vector<std::uint32_t>& index_pool) {
-  for (const TessellationWork& w : work) {
+  // Locals for everything the loop reads: the vertex writes are byte stores, which may alias
+  // any object, so fields read through references would be reloaded after each one.
+  formats::SubdVertex* const vertices = vertex_pool.data();
+  std::uint32_t* const indices = index_pool.data();
+  const TessellationWork* const items = work.data();
+  const std::size_t item_count = work.size();
+  for (std::size_t k = 0; k < item_count; ++k) {
+    const TessellationWork w = items[k];
     const LodTemplate& t = lod_template(tallies[w.triangle].lod);
     const std::uint32_t vbase = allocation.first_vertex[w.triangle], ibase = allocation.first_index[w.triangle];
     if (!w.rows) {
-      formats::SubdVertex* out = vertex_pool.data() + vbase;
+      formats::SubdVertex* out = vertices + vbase;
       const std::uint32_t tri = w.triangle & formats::kSubdMaxBaseTriangle;
       if (displace) {
         for (std::uint32_t i = w.first; i < w.first + w.count; ++i) {
           const auto& uv = t.uv_of_worker[i];
           out[t.slot_of_worker[i]] = formats::encode_subd_vertex(
               {tri, uv[0], uv[1], displace(w.triangle, uv[0], uv[1], base_position(mesh, w.triangle, uv[0], uv[1]))});
+        }
+      } else if (w.first == 0 && w.count == t.vertex_of_slot.size()) {
+        // The whole triangle in one item (every LOD up to 4 at the default item size): the
+        // template in slot order, one contiguous run of writes.
+        const formats::SubdVertex* src = t.vertex_of_slot.data();
+        for (std::uint32_t j = 0; j < w.count; ++j) {
+          std::uint64_t low;
+          std::memcpy(&low, src[j].bytes, 8);
+          low |= tri;
+          unsigned char* dst = out[j].bytes;
+          std::memcpy(dst, &low, 8);
+          std::memcpy(dst + 8, src[j].bytes + 8, 4);
         }
       } else {
         // The template's first 8 bytes with the triangle in bits 0 .. 23 (its bits there
@@ -104,7 +126,7 @@ void tessellate(const TessellationMesh& mesh, const std::vector<TriangleTally>& 
       }
     } else {
       const std::uint32_t begin = t.row_first_index[w.first], end = t.row_first_index[w.first + w.count];
-      std::uint32_t* out = index_pool.data() + ibase;
+      std::uint32_t* out = indices + ibase;
       const std::uint32_t* local = t.local_indices.data();
       for (std::uint32_t j = begin; j < end; ++j) out[j] = vbase + local[j];
     }

@@ -253,3 +253,46 @@ TEST(Tessellator, TemplatesWriteWhatMakeSubdVertexWould) {
           }
     }
 }
+
+// Undisplaced, tessellating copies per-LOD templates (whole triangles in slot order when one
+// item holds them); the displaced path encodes every vertex itself. With a zero
+// displacement both must write the same pools, at every LOD and item size, and every output
+// triangle must be a grid triangle: 1 / 4^L of its base triangle's area, facing the same way.
+TEST(Tessellator, TemplateCopiesWriteWhatEncodingEachVertexWrites) {
+  const GridMesh m = grid_mesh(2, 2, 0.0f);
+  const Displacement zero = [](std::uint32_t, float, float, const std::array<float, 3>&) {
+    return std::array<float, 3>{0, 0, 0};
+  };
+  for (std::uint32_t lod = 0; lod <= kMaxTessellationLod; ++lod) {
+    std::vector<TriangleTally> t(m.indices.size() / 3);
+    const TriangleGrid g = make_triangle_grid(lod);
+    for (auto& x : t) {
+      x.visible = true;
+      x.lod = lod;
+      x.edge_lods = {float(lod), float(lod), float(lod)};
+      x.vertices = g.num_verts;
+      x.indices = g.index_count;
+    }
+    const PoolAllocation a = allocate_pools(t, {1u << 22, 3u << 22});
+    ASSERT_EQ(a.dropped, 0u);
+    for (std::uint32_t per_item : {256u, 5u}) {
+      const std::vector<TessellationWork> work = setup_work(t, a, per_item);
+      std::vector<formats::SubdVertex> copied(a.vertices_used), encoded(a.vertices_used);
+      std::vector<std::uint32_t> indices(a.indices_used), indices2(a.indices_used);
+      tessellate(m.view(), t, a, work, {}, copied, indices);
+      tessellate(m.view(), t, a, work, zero, encoded, indices2);
+      ASSERT_EQ(std::memcmp(copied.data(), encoded.data(), copied.size() * sizeof(formats::SubdVertex)), 0)
+          << "LOD " << lod << ", " << per_item << " workers an item";
+      ASSERT_EQ(indices, indices2);
+      for (std::size_t tri = 0; tri < t.size(); ++tri)
+        for (std::uint32_t k = 0; k < g.index_count; k += 3) {
+          P p[3];
+          for (int c = 0; c < 3; ++c) p[c] = subd_position(m.view(), copied[indices[a.first_index[tri] + k + std::uint32_t(c)]]);
+          // Signed area seen from +Y (the grid's base triangles are 0.5 m^2, counter-clockwise).
+          const double area = 0.5 * ((double(p[2][0]) - p[0][0]) * (double(p[1][2]) - p[0][2]) -
+                                     (double(p[1][0]) - p[0][0]) * (double(p[2][2]) - p[0][2]));
+          ASSERT_NEAR(area, 0.5 / double(1u << (2 * lod)), 1e-9) << "LOD " << lod << " triangle " << tri << " index " << k;
+        }
+    }
+  }
+}
