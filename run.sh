@@ -61,15 +61,16 @@ case "${1:-}" in
     # test). The install/consumer chain is left to the plain build: it links the package with
     # the system compiler; so are the slowest numeric checks (the furnace series, the
     # determinism bakes, which TSan's two-thread bake repeats, and the lighting and relighting
-    # checks that take 9-20 s each under ASan), the kill-at-every-file test (its subject is
-    # the file system, not memory), the farm on Slurm and the two incremental-bake tests
-    # (ChunkJobs.Parts*, ARebake* and the CLI farm tests run the same code under ASan): every
-    # other bake test runs their code too.
+    # checks that take 9-20 s each under ASan, the leak wall among them), the kill-at-every-file
+    # test (its subject is the file system, not memory), the farm on Slurm, the two
+    # incremental-bake tests (ChunkJobs.Parts*, ARebake* and the CLI farm tests run the same
+    # code under ASan) and the two sample-while-streaming tests (8-9 s each here; the TSan
+    # build runs the same scenarios, tests/tsan): every other test runs their code too.
     SAN_DIR=${BUILD_DIR}-sanitize
     CC=clang-14 CXX=clang++-14 cmake -S . -B "$SAN_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release \
       -DPROBEFORGE_SANITIZE=ON -DPROBEFORGE_FUZZ=ON -DPROBEFORGE_BUILD_BENCHMARKS=OFF
     cmake --build "$SAN_DIR" -j "$JOBS"
-    ctest --test-dir "$SAN_DIR" -j "$JOBS" --output-on-failure --timeout 900 -E "install_package|consumer_|FurnaceBounces|ByteIdentical|ABakeKilledAfterAnyFile|slurm_farm|AGiOnlyAreaLight|ALampAroundACorner|IrradianceMapAndDominantLightOnly|ABoxLightOverTheWholeScene|NoSunMeansNoSunRays|BlendingIsLinearInTime|DoublingEveryLightDoubles|ConvergesToAFreshBake|ExrSkyOfOneColour|MovingOneObjectRebakes|ABakeIntoItsOwnFolder"
+    ctest --test-dir "$SAN_DIR" -j "$JOBS" --output-on-failure --timeout 900 -E "install_package|consumer_|FurnaceBounces|ByteIdentical|ABakeKilledAfterAnyFile|slurm_farm|AGiOnlyAreaLight|ALampAroundACorner|IrradianceMapAndDominantLightOnly|ABoxLightOverTheWholeScene|NoSunMeansNoSunRays|BlendingIsLinearInTime|DoublingEveryLightDoubles|ConvergesToAFreshBake|ExrSkyOfOneColour|MovingOneObjectRebakes|ABakeIntoItsOwnFolder|LightDoesNotLeakThroughAFiveCentimetreWall|SamplingWhileAnotherThreadStreams|SamplingFromAnotherThreadWhileRelightingAndStreaming"
     # Fuzz every target for a fixed, short time (run the script with more seconds for more).
     bash tests/fuzz/run_fuzzers.sh "${PROBEFORGE_FUZZ_SECONDS:-10}" "$SAN_DIR"
     ;;

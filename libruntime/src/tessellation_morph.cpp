@@ -13,15 +13,24 @@ std::array<double, 2> morph_interior(std::uint32_t x, std::uint32_t y, double m)
   return {double(x), double(y)};
 }
 
-double morph_edge(std::uint32_t j, std::uint32_t lod, float edge_lod) {
+EdgeMorph edge_morph(std::uint32_t lod, float edge_lod) {
   const float e = std::clamp(std::isfinite(edge_lod) ? edge_lod : 0.0f, 0.0f, float(lod));
   const std::uint32_t level = std::min(lod, std::uint32_t(std::ceil(e)));
-  const std::uint32_t k = j >> (lod - level);  // snapped toward the edge's start
-  const double m = double(level) - double(e);
-  const double t = (k & 1u) ? (double(k) - m) / double(1u << level) : double(k) / double(1u << level);
+  EdgeMorph out;
+  out.shift = lod - level;
+  out.slide = double(level) - double(e);
+  out.step = 1.0 / double(1u << level);  // a power of two: multiplying by it is dividing, exactly
+  return out;
+}
+
+double EdgeMorph::at(std::uint32_t j) const {
+  const std::uint32_t k = j >> shift;  // snapped toward the edge's start
+  const double t = (k & 1u) ? (double(k) - slide) * step : double(k) * step;
   // Rounded to the SubD vertex's 1/2048 here, once, so both sides split the same value.
   return std::round(t * formats::kSubdBarycentricScale) / formats::kSubdBarycentricScale;
 }
+
+double morph_edge(std::uint32_t j, std::uint32_t lod, float edge_lod) { return edge_morph(lod, edge_lod).at(j); }
 
 void morph(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies, const PoolAllocation& allocation,
            const Displacement& displace, std::vector<formats::SubdVertex>& vertex_pool) {
@@ -41,6 +50,13 @@ void morph(const TessellationMesh& mesh, const std::vector<TriangleTally>& talli
     if (tally.edge_lods[0] == whole && tally.edge_lods[1] == whole && tally.edge_lods[2] == whole) continue;
     // Weights (of base corners 0, 1, 2) of grid point (x, y) on the triangle's boundary, by
     // the edge rule; false inside.
+    // Each edge's direction and morph, once per triangle rather than once per vertex.
+    bool forward[3];
+    EdgeMorph edge_rule[3];
+    for (int e = 0; e < 3; ++e) {
+      forward[e] = edge_starts_at(mesh, id[e], id[(e + 1) % 3]);  // counted from the edge's start
+      edge_rule[e] = edge_morph(tally.lod, tally.edge_lods[std::size_t(e)]);
+    }
     auto boundary_weights = [&](std::uint32_t x, std::uint32_t y, float w[3]) {
       int edge = -1;
       std::uint32_t step = 0;  // steps from the edge's first corner
@@ -49,9 +65,8 @@ void morph(const TessellationMesh& mesh, const std::vector<TriangleTally>& talli
       else if (x == 0) edge = 2, step = n - y;   // corner 2 -> corner 0
       if (edge < 0) return false;
       const int ca = edge, cb = (edge + 1) % 3;
-      const bool forward = edge_starts_at(mesh, id[ca], id[cb]);  // counted from the edge's start
-      const double s = morph_edge(forward ? step : n - step, tally.lod, tally.edge_lods[std::size_t(edge)]);
-      const int low = forward ? ca : cb, high = forward ? cb : ca;
+      const double s = edge_rule[edge].at(forward[edge] ? step : n - step);
+      const int low = forward[edge] ? ca : cb, high = forward[edge] ? cb : ca;
       w[low] = float(1.0 - s);
       w[high] = float(s);
       w[3 - ca - cb] = 0.0f;

@@ -246,32 +246,35 @@ nlohmann::json benchmark_tessellation(const TessellationBenchmarkOptions& option
     }
     const double tally_seconds =
         best_seconds(reps, nullptr, [&] { totals = rt::cull_and_tally(mesh, camera, lod, tallies); });
-    const PassTimes p = run_passes(mesh, tallies, displace, reps);
-    const double out = double(p.indices / 3);
-    const double bytes = double(pool_bytes(p.vertices, p.indices));
     std::map<std::uint32_t, std::size_t> per_lod;
     for (const auto& t : tallies) per_lod[t.lod] += 1;
     nlohmann::json lods = nlohmann::json::object();
     for (const auto& [l, n] : per_lod) lods[std::to_string(l)] = n;
-    rows.push_back({{"suite", "tessellate"},
-                    {"scenario", "view_" + std::to_string(int(target / 1000)) + "k"},
-                    {"variant", "probeforge_displaced"},
-                    {"base_triangles", base},
-                    {"target_edge_pixels", lod.target_edge_pixels},
-                    {"output_triangles", p.indices / 3},
-                    {"per_lod", lods},
-                    {"seconds", tally_seconds + p.total()},
-                    {"cull_and_tally_seconds", tally_seconds},
-                    {"allocate_seconds", p.allocate},
-                    {"setup_work_seconds", p.setup},
-                    {"tessellate_seconds", p.tessellate},
-                    {"morph_seconds", p.morph},
-                    {"output_triangles_per_s", out / (tally_seconds + p.total())},
-                    {"pool_bytes", bytes},
-                    {"pool_mib", bytes / double(1 << 20)},
-                    {"talk_pool_mib_for_1.3M", kTalkPoolMiB},
-                    {"write_bytes_per_s", bytes / (p.tessellate + p.morph)},
-                    {"fraction_of_memset_bandwidth", bytes / (p.tessellate + p.morph) / bandwidth}});
+    // Undisplaced too: the peers above displace nothing, so this is the like-for-like row.
+    for (bool displaced : {false, true}) {
+      const PassTimes p = run_passes(mesh, tallies, displaced ? displace : rt::Displacement{}, reps);
+      const double out = double(p.indices / 3);
+      const double bytes = double(pool_bytes(p.vertices, p.indices));
+      rows.push_back({{"suite", "tessellate"},
+                      {"scenario", "view_" + std::to_string(int(target / 1000)) + "k"},
+                      {"variant", displaced ? "probeforge_displaced" : "probeforge"},
+                      {"base_triangles", base},
+                      {"target_edge_pixels", lod.target_edge_pixels},
+                      {"output_triangles", p.indices / 3},
+                      {"per_lod", lods},
+                      {"seconds", tally_seconds + p.total()},
+                      {"cull_and_tally_seconds", tally_seconds},
+                      {"allocate_seconds", p.allocate},
+                      {"setup_work_seconds", p.setup},
+                      {"tessellate_seconds", p.tessellate},
+                      {"morph_seconds", p.morph},
+                      {"output_triangles_per_s", out / (tally_seconds + p.total())},
+                      {"pool_bytes", bytes},
+                      {"pool_mib", bytes / double(1 << 20)},
+                      {"talk_pool_mib_for_1.3M", kTalkPoolMiB},
+                      {"write_bytes_per_s", bytes / (p.tessellate + p.morph)},
+                      {"fraction_of_memset_bandwidth", bytes / (p.tessellate + p.morph) / bandwidth}});
+    }
   }
   return rows;
 }

@@ -48,6 +48,16 @@ std::array<double, 2> morph_interior(std::uint32_t x, std::uint32_t y, double m)
 // from the start at grid LOD L, and the edge's LOD.
 double morph_edge(std::uint32_t j, std::uint32_t lod, float edge_lod);
 
+// The same rule with what depends only on the edge worked out once (morph() walks every
+// vertex of an edge): edge_morph(lod, e).at(j) is morph_edge(j, lod, e), which calls it.
+struct EdgeMorph {
+  std::uint32_t shift = 0;  // L - E: grid steps per step of the edge's own resolution
+  double slide = 0;         // m_e
+  double step = 1;          // 1 / 2^E, exact
+  double at(std::uint32_t j) const;
+};
+EdgeMorph edge_morph(std::uint32_t lod, float edge_lod);
+
 void morph(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies, const PoolAllocation& allocation,
            const Displacement& displace, std::vector<formats::SubdVertex>& vertex_pool);
 
