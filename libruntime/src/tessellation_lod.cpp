@@ -15,8 +15,14 @@ float edge_lod(const std::array<float, 3>& a, const std::array<float, 3>& b, con
   const double ex = double(a[0]) - b[0], ey = double(a[1]) - b[1], ez = double(a[2]) - b[2];
   const double length = std::sqrt(ex * ex + ey * ey + ez * ez);
   if (!std::isfinite(d) || !std::isfinite(length) || !(s.target_edge_pixels > 0)) return 0;
+  // Past the ramp, or at most one target length on screen, the LOD is 0 (log2(1) and the
+  // ramp's factor 0 give exactly that): most edges of a view are, and the libm log2 was
+  // most of the pass's time.
+  if (d > s.ramp_start_m && !(double(s.ramp_end_m) - d > 0)) return 0;
   const double pixels = length * camera.pixels_per_radian / std::max(d, 0.01);
-  double lod = std::clamp(std::log2(std::max(pixels / double(s.target_edge_pixels), 1.0)), 0.0, double(kMaxTessellationLod));
+  const double ratio = pixels / double(s.target_edge_pixels);
+  if (!(ratio > 1.0)) return 0;
+  double lod = std::clamp(std::log2(ratio), 0.0, double(kMaxTessellationLod));
   if (d > s.ramp_start_m) {
     const double width = std::max(1e-6, double(s.ramp_end_m) - double(s.ramp_start_m));
     lod *= std::clamp((double(s.ramp_end_m) - d) / width, 0.0, 1.0);
