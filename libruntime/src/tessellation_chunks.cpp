@@ -19,20 +19,29 @@ std::uint32_t bits(float f) {
 
 constexpr double kTwoPi = 6.283185307179586;
 
+// std::floor's value, inline: on baseline x86-64 (no SSE4.1) std::floor is a libm call,
+// and the displacement takes two or three a vertex. Exact (the truncation is; checked
+// against std::floor on 5e7 random doubles, -0, halves and the edges of the range).
+double floor_inline(double x) {
+  if (!(std::fabs(x) < 4.0e18) || x == 0) return std::floor(x);  // huge, infinite, NaN; -0 stays -0
+  const double t = double(std::int64_t(x));
+  return t > x ? t - 1.0 : t;
+}
+
 // sin(2 pi t) in float: the whole turns taken off in double (exact), so points kilometres
 // from the origin keep their phase, then sinf on [0, 2 pi). Within 2.5e-7 of the double
 // sine for |t| < 5000 (measured on 2e7 random t); the SubD vertex keeps displacement to
 // 1.5e-5 m anyway (tessellation_chunks_test holds displaced points to 1e-6 m of the
 // formula). The double sines were a ninth of the displaced tessellation's instructions.
 float sine_of_turns(double t) {
-  const double turns = t - std::floor(t);
+  const double turns = t - floor_inline(t);
   return std::sin(float(kTwoPi * turns));
 }
 
 float sample_height_map(const TessellationBaseMesh& mesh, const formats::TessMaterial& m, float u, float v) {
   // Texel centres at (i + 0.5) / width; repeat wrapping. Work in double, wrap in 64 bits.
   const double x = double(u) * m.map_width - 0.5, y = double(v) * m.map_height - 0.5;
-  const double fx = std::floor(x), fy = std::floor(y);
+  const double fx = floor_inline(x), fy = floor_inline(y);
   const double tx = x - fx, ty = y - fy;
   auto wrap = [](double i, std::uint32_t n) {
     const double r = std::fmod(i, double(n));
