@@ -53,6 +53,16 @@ const LodTemplate& lod_template(std::uint32_t lod) {
   return templates[std::min(lod, kMaxTessellationLod)];
 }
 
+// A template vertex for `triangle`: its first 8 bytes with the triangle in bits 0 .. 23
+// (the template's bits there are zero), then its last 4.
+inline void copy_template_vertex(const formats::SubdVertex& from, std::uint32_t triangle, formats::SubdVertex& to) {
+  std::uint64_t low;
+  std::memcpy(&low, from.bytes, 8);
+  low |= triangle;
+  std::memcpy(to.bytes, &low, 8);
+  std::memcpy(to.bytes + 8, from.bytes + 8, 4);
+}
+
 }  // namespace
 
 std::vector<TessellationWork> setup_work(const std::vector<TriangleTally>& tallies, const PoolAllocation& allocation,
@@ -104,25 +114,10 @@ void tessellate(const TessellationMesh& mesh, const std::vector<TriangleTally>& 
         // The whole triangle in one item (every LOD up to 4 at the default item size): the
         // template in slot order, one contiguous run of writes.
         const formats::SubdVertex* src = t.vertex_of_slot.data();
-        for (std::uint32_t j = 0; j < w.count; ++j) {
-          std::uint64_t low;
-          std::memcpy(&low, src[j].bytes, 8);
-          low |= tri;
-          unsigned char* dst = out[j].bytes;
-          std::memcpy(dst, &low, 8);
-          std::memcpy(dst + 8, src[j].bytes + 8, 4);
-        }
+        for (std::uint32_t j = 0; j < w.count; ++j) copy_template_vertex(src[j], tri, out[j]);
       } else {
-        // The template's first 8 bytes with the triangle in bits 0 .. 23 (its bits there
-        // are zero), then its last 4.
-        for (std::uint32_t i = w.first; i < w.first + w.count; ++i) {
-          std::uint64_t low;
-          std::memcpy(&low, t.vertex_of_worker[i].bytes, 8);
-          low |= tri;
-          unsigned char* dst = out[t.slot_of_worker[i]].bytes;
-          std::memcpy(dst, &low, 8);
-          std::memcpy(dst + 8, t.vertex_of_worker[i].bytes + 8, 4);
-        }
+        for (std::uint32_t i = w.first; i < w.first + w.count; ++i)
+          copy_template_vertex(t.vertex_of_worker[i], tri, out[t.slot_of_worker[i]]);
       }
     } else {
       const std::uint32_t begin = t.row_first_index[w.first], end = t.row_first_index[w.first + w.count];

@@ -48,8 +48,6 @@ void morph(const TessellationMesh& mesh, const std::vector<TriangleTally>& talli
     // below give, bit for bit (test: MorphAtAWholeLodLeavesTheGridAsTessellated).
     const float whole = float(tally.lod);
     if (tally.edge_lods[0] == whole && tally.edge_lods[1] == whole && tally.edge_lods[2] == whole) continue;
-    // Weights (of base corners 0, 1, 2) of grid point (x, y) on the triangle's boundary, by
-    // the edge rule; false inside.
     // Each edge's direction and morph, once per triangle rather than once per vertex.
     bool forward[3];
     EdgeMorph edge_rule[3];
@@ -57,6 +55,8 @@ void morph(const TessellationMesh& mesh, const std::vector<TriangleTally>& talli
       forward[e] = edge_starts_at(mesh, id[e], id[(e + 1) % 3]);  // counted from the edge's start
       edge_rule[e] = edge_morph(tally.lod, tally.edge_lods[std::size_t(e)]);
     }
+    // Weights (of base corners 0, 1, 2) of grid point (x, y) on the triangle's boundary, by
+    // the edge rule; false inside.
     auto boundary_weights = [&](std::uint32_t x, std::uint32_t y, float w[3]) {
       int edge = -1;
       std::uint32_t step = 0;  // steps from the edge's first corner
