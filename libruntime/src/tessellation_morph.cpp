@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
 namespace probeforge::runtime {
 
@@ -26,81 +27,111 @@ EdgeMorph edge_morph(std::uint32_t lod, float edge_lod) {
 double EdgeMorph::at(std::uint32_t j) const {
   const std::uint32_t k = j >> shift;  // snapped toward the edge's start
   const double t = (k & 1u) ? (double(k) - slide) * step : double(k) * step;
-  // Rounded to the SubD vertex's 1/2048 here, once, so both sides split the same value.
-  return std::round(t * formats::kSubdBarycentricScale) / formats::kSubdBarycentricScale;
+  // Rounded to the SubD vertex's 1/2048 here, once, so both sides split the same value
+  // (subd_round is std::round's integer here, inline: t is in [0, 1]).
+  return double(formats::subd_round(t * formats::kSubdBarycentricScale)) / formats::kSubdBarycentricScale;
 }
 
 double morph_edge(std::uint32_t j, std::uint32_t lod, float edge_lod) { return edge_morph(lod, edge_lod).at(j); }
 
+namespace {
+
+// Weights of base corners 0, 1, 2 for a point the fraction s of the way along edge e's
+// (corner e -> corner e + 1) stored direction: the edge's low end takes 1 - s.
+inline void edge_weights(int e, bool forward, double s, float w[3]) {
+  const int ca = e, cb = (e + 1) % 3;
+  w[forward ? ca : cb] = float(1.0 - s);
+  w[forward ? cb : ca] = float(s);
+  w[3 - ca - cb] = 0.0f;
+}
+
+}  // namespace
+
+// The rules in the header, walked edge by edge and then over the interior by the parity of
+// each vertex, so no vertex asks which part of the triangle it is in: edge e's fractions are
+// worked out once per step j (from the edge's first corner) and serve both its own vertices
+// and the interior vertices that slide toward it. Which interior vertices do (exactly those
+// whose full-morph target is a boundary point): x odd, y even slides to (x - 1, y), on edge 2
+// when x = 1; x even, y odd to (x, y - 1) and both odd to (x + 1, y - 1), on edge 0 when
+// y = 1; both even stays and is skipped (its weights are its grid point's, exactly). The
+// arithmetic is the rule's own, operation for operation (test:
+// MorphWritesWhatTheRuleGivesForEveryVertex compares with a vertex-at-a-time rule).
 void morph(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies, const PoolAllocation& allocation,
            const Displacement& displace, std::vector<formats::SubdVertex>& vertex_pool) {
+  formats::SubdVertex* const pool = vertex_pool.data();
+  double fraction[3][(1u << kMaxTessellationLod) + 1];  // edge e, step j from corner e
   for (std::uint32_t t = 0; t < tallies.size(); ++t) {
-    if (allocation.first_vertex[t] == kNotAllocated) continue;
     const TriangleTally& tally = tallies[t];
-    const TriangleGrid g = make_triangle_grid(tally.lod);
-    const std::uint32_t n = g.num_edges;
-    if (n < 2) continue;  // LOD 0: corners only
-    std::uint32_t id[3];
-    for (int k = 0; k < 3; ++k) id[k] = mesh.indices[3 * std::size_t(t) + std::size_t(k)];
-    const float f = std::max({tally.edge_lods[0], tally.edge_lods[1], tally.edge_lods[2]});
-    const double m = std::clamp(double(tally.lod) - double(f), 0.0, 1.0);
+    if (tally.lod == 0 || allocation.first_vertex[t] == kNotAllocated) continue;  // LOD 0: corners only
     // At a whole LOD on every edge nothing moves: the grid as tessellated is what the rules
-    // below give, bit for bit (test: MorphAtAWholeLodLeavesTheGridAsTessellated).
+    // give, bit for bit (test: MorphAtAWholeLodLeavesTheGridAsTessellated).
     const float whole = float(tally.lod);
     if (tally.edge_lods[0] == whole && tally.edge_lods[1] == whole && tally.edge_lods[2] == whole) continue;
-    // Each edge's direction and morph, once per triangle rather than once per vertex.
+    const TriangleGrid g = make_triangle_grid(tally.lod);
+    const std::uint32_t n = g.num_edges;
+    const double inv_n = 1.0 / double(n);  // n is a power of two: multiplying by this is dividing, exactly
+    const std::uint32_t grid_step = formats::kSubdBarycentricScale / n;
+    formats::SubdVertex* const out = pool + allocation.first_vertex[t];
+    std::uint32_t id[3];
+    for (int k = 0; k < 3; ++k) id[k] = mesh.indices[3 * std::size_t(t) + std::size_t(k)];
+    // A non-finite edge LOD counts as 0, as edge_morph() takes it: m stays a number.
+    float f = 0;
+    for (const float e : tally.edge_lods) f = std::max(f, std::isfinite(e) ? e : 0.0f);
+    const double m = std::clamp(double(tally.lod) - double(f), 0.0, 1.0);
     bool forward[3];
-    EdgeMorph edge_rule[3];
     for (int e = 0; e < 3; ++e) {
       forward[e] = edge_starts_at(mesh, id[e], id[(e + 1) % 3]);  // counted from the edge's start
-      edge_rule[e] = edge_morph(tally.lod, tally.edge_lods[std::size_t(e)]);
+      const EdgeMorph rule = edge_morph(tally.lod, tally.edge_lods[std::size_t(e)]);
+      for (std::uint32_t j = 0; j <= n; ++j) fraction[e][j] = rule.at(forward[e] ? j : n - j);
     }
-    // Weights (of base corners 0, 1, 2) of grid point (x, y) on the triangle's boundary, by
-    // the edge rule; false inside.
-    auto boundary_weights = [&](std::uint32_t x, std::uint32_t y, float w[3]) {
-      int edge = -1;
-      std::uint32_t step = 0;  // steps from the edge's first corner
-      if (y == 0) edge = 0, step = x;            // corner 0 -> corner 1
-      else if (x + y == n) edge = 1, step = y;   // corner 1 -> corner 2
-      else if (x == 0) edge = 2, step = n - y;   // corner 2 -> corner 0
-      if (edge < 0) return false;
-      const int ca = edge, cb = (edge + 1) % 3;
-      const double s = edge_rule[edge].at(forward[edge] ? step : n - step);
-      const int low = forward[edge] ? ca : cb, high = forward[edge] ? cb : ca;
-      w[low] = float(1.0 - s);
-      w[high] = float(s);
-      w[3 - ca - cb] = 0.0f;
-      return true;
+    // Writes grid vertex (x, y) with weights w unless they are its grid point's. Undisplaced,
+    // the vertex is its barycentric bits and zeros: what make_subd_vertex encodes, without
+    // quantizing the weights a second time.
+    auto put = [&](std::uint32_t x, std::uint32_t y, const float w[3]) {
+      const std::uint32_t qu = formats::subd_quantize_barycentric(w[0]), qv = formats::subd_quantize_barycentric(w[1]);
+      if (qu == (n - x - y) * grid_step && qv == x * grid_step) return;
+      formats::SubdVertex& v = out[vertex_index(g, x, y)];
+      if (displace) {
+        v = make_subd_vertex(mesh, t, w[0], w[1], displace);
+        return;
+      }
+      const std::uint64_t bits = formats::subd_barycentric_bits(t, qu, qv);  // bytes 6 and 7 zero
+      std::memcpy(v.bytes, &bits, 8);
+      std::memset(v.bytes + 8, 0, 4);
     };
-    for (std::uint32_t y = 0; y <= n; ++y)
-      for (std::uint32_t x = 0; x + y <= n; ++x) {
-        // Corners of the grid: (0, 0) is base corner 0, (N, 0) corner 1, (0, N) corner 2.
-        const bool corner = (x == 0 && y == 0) || (x == n && y == 0) || (x == 0 && y == n);
-        if (corner) continue;
-        float w[3];  // weights of base corners 0, 1, 2
-        if (!boundary_weights(x, y, w)) {
-          // Inside: from the grid point toward where LOD - 1 draws its target. A target on
-          // the boundary is where that LOD's edge rule puts it (the edge's own LOD may be
-          // lower than the triangle's), so at full morph the grid is exactly the coarser
-          // triangle as drawn, edges included: no pop when the LOD drops.
-          const std::array<double, 2> full = morph_interior(x, y, 1.0);
-          const std::uint32_t tx = std::uint32_t(full[0]), ty = std::uint32_t(full[1]);
-          float target[3];
-          if (!boundary_weights(tx, ty, target)) {
-            target[1] = float(double(tx) / n);
-            target[2] = float(double(ty) / n);
-            target[0] = 1.0f - target[1] - target[2];
-          }
-          w[1] = float((1 - m) * double(x) / n + m * double(target[1]));
-          w[2] = float((1 - m) * double(y) / n + m * double(target[2]));
-          w[0] = 1.0f - w[1] - w[2];
+    float w[3];
+    // Edge 0 is row y = 0 (step x), edge 1 the diagonal x + y = n (step y), edge 2 the column
+    // x = 0 (step n - y); corners never move.
+    for (std::uint32_t j = 1; j < n; ++j) {
+      edge_weights(0, forward[0], fraction[0][j], w);
+      put(j, 0, w);
+      edge_weights(1, forward[1], fraction[1][j], w);
+      put(n - j, j, w);
+      edge_weights(2, forward[2], fraction[2][n - j], w);
+      put(0, j, w);
+    }
+    // Inside: from the grid point toward where LOD - 1 draws its target. A target on the
+    // boundary is where that LOD's edge rule puts it (the edge's own LOD may be lower than
+    // the triangle's), so at full morph the grid is exactly the coarser triangle as drawn,
+    // edges included: no pop when the LOD drops.
+    for (std::uint32_t y = 1; y + 1 < n; ++y)
+      for (std::uint32_t x = 1; x + y < n; ++x) {
+        const bool ox = x & 1u, oy = y & 1u;
+        if (!ox && !oy) continue;
+        const std::uint32_t tx = ox && oy ? x + 1 : ox ? x - 1 : x, ty = oy ? y - 1 : y;
+        float target[3];
+        if (ty == 0)
+          edge_weights(0, forward[0], fraction[0][tx], target);
+        else if (tx == 0)
+          edge_weights(2, forward[2], fraction[2][n - ty], target);
+        else {
+          target[1] = float(double(tx) * inv_n);
+          target[2] = float(double(ty) * inv_n);
         }
-        // A vertex the rules leave on its grid point (same stored barycentrics) is already
-        // what make_subd_vertex would write: skip it, and its displacement lookup.
-        if (formats::subd_quantize_barycentric(w[0]) == (n - x - y) * (formats::kSubdBarycentricScale / n) &&
-            formats::subd_quantize_barycentric(w[1]) == x * (formats::kSubdBarycentricScale / n))
-          continue;
-        vertex_pool[allocation.first_vertex[t] + vertex_index(g, x, y)] = make_subd_vertex(mesh, t, w[0], w[1], displace);
+        w[1] = float((1 - m) * double(x) * inv_n + m * double(target[1]));
+        w[2] = float((1 - m) * double(y) * inv_n + m * double(target[2]));
+        w[0] = 1.0f - w[1] - w[2];
+        put(x, y, w);
       }
   }
 }

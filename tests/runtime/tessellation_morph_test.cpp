@@ -5,9 +5,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <map>
+#include <random>
 #include <set>
 
 using namespace probeforge;
@@ -161,4 +163,137 @@ TEST(TessellationMorph, MorphAtAWholeLodLeavesTheGridAsTessellated) {
         EXPECT_EQ(c[1], double(y));
       }
   }
+}
+
+namespace {
+
+// The morph rules of tessellation_morph.h applied one vertex at a time, each vertex asking
+// which part of the triangle it is in: the plain statement of the rules that morph() walks
+// edge by edge and by parity.
+void morph_vertex_at_a_time(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies,
+                            const PoolAllocation& allocation, const Displacement& displace,
+                            std::vector<formats::SubdVertex>& pool) {
+  for (std::uint32_t t = 0; t < tallies.size(); ++t) {
+    if (allocation.first_vertex[t] == kNotAllocated) continue;
+    const TriangleTally& tally = tallies[t];
+    const TriangleGrid g = make_triangle_grid(tally.lod);
+    const std::uint32_t n = g.num_edges;
+    if (n < 2) continue;
+    std::uint32_t id[3];
+    for (int k = 0; k < 3; ++k) id[k] = mesh.indices[3 * std::size_t(t) + std::size_t(k)];
+    float f = 0;  // the largest edge LOD, a non-finite one counting as 0
+    for (const float e : tally.edge_lods) f = std::max(f, std::isfinite(e) ? e : 0.0f);
+    const double m = std::clamp(double(tally.lod) - double(f), 0.0, 1.0);
+    auto boundary_weights = [&](std::uint32_t x, std::uint32_t y, float w[3]) {
+      int edge = -1;
+      std::uint32_t step = 0;
+      if (y == 0) edge = 0, step = x;
+      else if (x + y == n) edge = 1, step = y;
+      else if (x == 0) edge = 2, step = n - y;
+      if (edge < 0) return false;
+      const int ca = edge, cb = (edge + 1) % 3;
+      const bool forward = edge_starts_at(mesh, id[ca], id[cb]);
+      const double s = morph_edge(forward ? step : n - step, tally.lod, tally.edge_lods[std::size_t(edge)]);
+      w[forward ? ca : cb] = float(1.0 - s);
+      w[forward ? cb : ca] = float(s);
+      w[3 - ca - cb] = 0.0f;
+      return true;
+    };
+    for (std::uint32_t y = 0; y <= n; ++y)
+      for (std::uint32_t x = 0; x + y <= n; ++x) {
+        if ((x == 0 && y == 0) || (x == n && y == 0) || (x == 0 && y == n)) continue;
+        float w[3];
+        if (!boundary_weights(x, y, w)) {
+          const std::array<double, 2> full = morph_interior(x, y, 1.0);
+          const std::uint32_t tx = std::uint32_t(full[0]), ty = std::uint32_t(full[1]);
+          float target[3];
+          if (!boundary_weights(tx, ty, target)) {
+            target[1] = float(double(tx) / n);
+            target[2] = float(double(ty) / n);
+          }
+          w[1] = float((1 - m) * double(x) / n + m * double(target[1]));
+          w[2] = float((1 - m) * double(y) / n + m * double(target[2]));
+          w[0] = 1.0f - w[1] - w[2];
+        }
+        pool[allocation.first_vertex[t] + vertex_index(g, x, y)] = make_subd_vertex(mesh, t, w[0], w[1], displace);
+      }
+  }
+}
+
+}  // namespace
+
+// morph() skips vertices the rules leave on their grid point and takes each edge's
+// fractions once per triangle; what it writes must still be, bit for bit, what the rules
+// give each vertex: at every LOD, for edge LODs whole and fractional, above the triangle's
+// LOD, negative and NaN, both directions of every edge, displaced or not.
+TEST(TessellationMorph, MorphWritesWhatTheRuleGivesForEveryVertex) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> coord(-2, 2);
+  std::vector<std::array<float, 3>> positions;
+  for (int i = 0; i < 40; ++i) positions.push_back({coord(rng), coord(rng), coord(rng)});
+  positions[7] = positions[3];  // a tie: the edge's direction falls to the index order
+  std::vector<std::uint32_t> indices;
+  const std::uint32_t triangles = 600;
+  for (std::uint32_t t = 0; t < triangles; ++t) {
+    std::uint32_t a = rng() % 40, b = rng() % 40, c = rng() % 40;
+    if (t % 50 == 0) a = 3, b = 7;
+    indices.insert(indices.end(), {a, b, c});
+  }
+  const TessellationMesh mesh{positions.data(), positions.size(), indices.data(), triangles};
+  std::vector<TriangleTally> tallies(triangles);
+  std::uniform_real_distribution<float> frac(0, 1);
+  for (std::uint32_t t = 0; t < triangles; ++t) {
+    TriangleTally& x = tallies[t];
+    x.visible = true;
+    x.lod = t % (kMaxTessellationLod + 1);
+    for (float& e : x.edge_lods) {
+      const std::uint32_t kind = rng() % 8;
+      e = kind == 0   ? float(x.lod)
+          : kind == 1 ? float(rng() % (x.lod + 1))
+          : kind == 2 ? float(x.lod) + 0.5f
+          : kind == 3 ? -0.25f
+          : kind == 4 && t % 7 == 0 ? std::nanf("")
+                      : float(x.lod) - frac(rng) * float(std::min(x.lod, 2u));
+    }
+    x.vertices = make_triangle_grid(x.lod).num_verts;
+    x.indices = make_triangle_grid(x.lod).index_count;
+  }
+  const PoolAllocation a = allocate_pools(tallies, {1u << 24, 1u << 26});
+  const Displacement wave = [](std::uint32_t, float, float, const std::array<float, 3>& p) {
+    return std::array<float, 3>{0.03f * std::sin(5.0f * p[0]), 0.05f * std::cos(3.0f * p[2]), 0};
+  };
+  std::size_t moved = 0;
+  for (const Displacement& d : {Displacement{}, wave}) {
+    std::vector<formats::SubdVertex> tessellated(a.vertices_used);
+    std::vector<std::uint32_t> idx(a.indices_used);
+    tessellate(mesh, tallies, a, setup_work(tallies, a), d, tessellated, idx);
+    std::vector<formats::SubdVertex> got = tessellated, expect = tessellated;
+    morph(mesh, tallies, a, d, got);
+    morph_vertex_at_a_time(mesh, tallies, a, d, expect);
+    for (std::uint32_t t = 0; t < triangles; ++t)
+      for (std::uint32_t i = 0; i < tallies[t].vertices; ++i) {
+        const std::size_t k = a.first_vertex[t] + i;
+        ASSERT_EQ(std::memcmp(got[k].bytes, expect[k].bytes, sizeof(formats::SubdVertex)), 0)
+            << "triangle " << t << " lod " << tallies[t].lod << " slot " << i << " edge lods " << tallies[t].edge_lods[0]
+            << " " << tallies[t].edge_lods[1] << " " << tallies[t].edge_lods[2] << (d ? " displaced" : "");
+        moved += std::memcmp(got[k].bytes, tessellated[k].bytes, sizeof(formats::SubdVertex)) != 0;
+      }
+  }
+  EXPECT_GT(moved, 10000u);  // the comparison covers vertices that move, not only the grid
+  // A non-finite edge LOD counts as 0 (it used to make m NaN, and every vertex the interior
+  // rule moved collapsed onto corner 2): the same output as the tallies with 0 there.
+  std::vector<TriangleTally> zeroed = tallies;
+  std::size_t non_finite = 0;
+  for (TriangleTally& x : zeroed)
+    for (float& e : x.edge_lods)
+      if (!std::isfinite(e)) e = 0, ++non_finite;
+  ASSERT_GT(non_finite, 5u);
+  std::vector<formats::SubdVertex> with_nan(a.vertices_used), with_zero(a.vertices_used);
+  std::vector<std::uint32_t> idx(a.indices_used);
+  tessellate(mesh, tallies, a, setup_work(tallies, a), {}, with_nan, idx);
+  with_zero = with_nan;
+  morph(mesh, tallies, a, {}, with_nan);
+  morph(mesh, zeroed, a, {}, with_zero);
+  EXPECT_EQ(std::memcmp(with_nan.data(), with_zero.data(), with_nan.size() * sizeof(formats::SubdVertex)), 0);
+
 }

@@ -52,11 +52,16 @@ inline std::uint32_t subd_quantize_barycentric(float b) {
   return std::uint32_t(subd_round(double(b) * kSubdBarycentricScale));
 }
 
+// Bits 0 .. 47 from the base triangle and the quantized barycentrics u, w (each at most
+// kSubdBarycentricScale); w is lowered where rounding took u + w past the triangle.
+inline std::uint64_t subd_barycentric_bits(std::uint32_t base_triangle, std::uint32_t u, std::uint32_t w) {
+  if (u + w > kSubdBarycentricScale) w = kSubdBarycentricScale - u;
+  return std::uint64_t(base_triangle & kSubdMaxBaseTriangle) | (std::uint64_t(u) << 24) | (std::uint64_t(w) << 36);
+}
+
 inline SubdVertex encode_subd_vertex(const SubdVertexValue& v) {
-  std::uint32_t u = subd_quantize_barycentric(v.u), w = subd_quantize_barycentric(v.v);
-  if (u + w > kSubdBarycentricScale) w = kSubdBarycentricScale - u;  // rounding may not leave the triangle
-  const std::uint64_t bits = std::uint64_t(v.base_triangle & kSubdMaxBaseTriangle) | (std::uint64_t(u) << 24) |
-                             (std::uint64_t(w) << 36);
+  const std::uint64_t bits =
+      subd_barycentric_bits(v.base_triangle, subd_quantize_barycentric(v.u), subd_quantize_barycentric(v.v));
   SubdVertex out{};
   for (int i = 0; i < 6; ++i) out.bytes[i] = std::uint8_t(bits >> (8 * i));
   for (int a = 0; a < 3; ++a) {
