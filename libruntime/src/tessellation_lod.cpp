@@ -5,20 +5,26 @@
 
 namespace probeforge::runtime {
 
-float edge_lod(const std::array<float, 3>& a, const std::array<float, 3>& b, const TessellationCamera& camera,
-               const LodSettings& s) {
-  auto dist = [&](const std::array<float, 3>& p) {
-    const double dx = p[0] - camera.position[0], dy = p[1] - camera.position[1], dz = p[2] - camera.position[2];
-    return std::sqrt(dx * dx + dy * dy + dz * dz);
-  };
-  const double d = std::min(dist(a), dist(b));
-  const double ex = double(a[0]) - b[0], ey = double(a[1]) - b[1], ez = double(a[2]) - b[2];
-  const double length = std::sqrt(ex * ex + ey * ey + ez * ez);
-  if (!std::isfinite(d) || !std::isfinite(length) || !(s.target_edge_pixels > 0)) return 0;
+namespace {
+
+double camera_distance(const std::array<float, 3>& p, const TessellationCamera& camera) {
+  const double dx = p[0] - camera.position[0], dy = p[1] - camera.position[1], dz = p[2] - camera.position[2];
+  return std::sqrt(dx * dx + dy * dy + dz * dz);
+}
+
+// edge_lod() given d, the smaller of its ends' camera distances (cull_and_tally() works out
+// each corner's once, not twice a triangle). The length is needed only when the distance
+// has not already decided the LOD is 0.
+float edge_lod_at_distance(double d, const std::array<float, 3>& a, const std::array<float, 3>& b,
+                           const TessellationCamera& camera, const LodSettings& s) {
+  if (!std::isfinite(d) || !(s.target_edge_pixels > 0)) return 0;
   // Past the ramp, or at most one target length on screen, the LOD is 0 (log2(1) and the
   // ramp's factor 0 give exactly that): most edges of a view are, and the libm log2 was
   // most of the pass's time.
   if (d > s.ramp_start_m && !(double(s.ramp_end_m) - d > 0)) return 0;
+  const double ex = double(a[0]) - b[0], ey = double(a[1]) - b[1], ez = double(a[2]) - b[2];
+  const double length = std::sqrt(ex * ex + ey * ey + ez * ez);
+  if (!std::isfinite(length)) return 0;
   const double pixels = length * camera.pixels_per_radian / std::max(d, 0.01);
   const double ratio = pixels / double(s.target_edge_pixels);
   if (!(ratio > 1.0)) return 0;
@@ -30,11 +36,30 @@ float edge_lod(const std::array<float, 3>& a, const std::array<float, 3>& b, con
   return std::isfinite(lod) ? float(lod) : 0.0f;
 }
 
+// std::ceil for an edge LOD (finite, 0 .. kMaxTessellationLod), inline: without SSE4.1
+// std::ceil is a libm call.
+std::uint32_t ceil_of_lod(float lod) {
+  const std::uint32_t whole = std::uint32_t(lod);
+  return float(whole) < lod ? whole + 1 : whole;
+}
+
+}  // namespace
+
+float edge_lod(const std::array<float, 3>& a, const std::array<float, 3>& b, const TessellationCamera& camera,
+               const LodSettings& s) {
+  return edge_lod_at_distance(std::min(camera_distance(a, camera), camera_distance(b, camera)), a, b, camera, s);
+}
+
 TallyTotals cull_and_tally(const TessellationMesh& mesh, const TessellationCamera& camera, const LodSettings& s,
                            std::vector<TriangleTally>& out) {
   TallyTotals totals;
   out.assign(mesh.triangle_count, TriangleTally{});
   const double grow = std::max(0.0f, s.max_displacement_m);
+  // The planes in use (unused ones are all zero), in the camera's order.
+  std::array<std::array<double, 4>, 6> planes;
+  std::size_t plane_count = 0;
+  for (const auto& p : camera.frustum)
+    if (!(p[0] == 0 && p[1] == 0 && p[2] == 0)) planes[plane_count++] = p;
   for (std::size_t t = 0; t < mesh.triangle_count; ++t) {
     TriangleTally& tally = out[t];
     std::array<std::array<float, 3>, 3> v;
@@ -58,8 +83,8 @@ TallyTotals cull_and_tally(const TessellationMesh& mesh, const TessellationCamer
       hi[std::size_t(a)] = std::max({v[0][std::size_t(a)], v[1][std::size_t(a)], v[2][std::size_t(a)]}) + grow;
     }
     bool outside = false;
-    for (const auto& p : camera.frustum) {
-      if (p[0] == 0 && p[1] == 0 && p[2] == 0) continue;
+    for (std::size_t i = 0; i < plane_count; ++i) {
+      const auto& p = planes[i];
       // The box corner farthest along the plane normal.
       const double far = p[0] * (p[0] > 0 ? hi[0] : lo[0]) + p[1] * (p[1] > 0 ? hi[1] : lo[1]) +
                          p[2] * (p[2] > 0 ? hi[2] : lo[2]) + p[3];
@@ -76,18 +101,20 @@ TallyTotals cull_and_tally(const TessellationMesh& mesh, const TessellationCamer
     const double e1[3] = {double(v[1][0]) - v[0][0], double(v[1][1]) - v[0][1], double(v[1][2]) - v[0][2]};
     const double e2[3] = {double(v[2][0]) - v[0][0], double(v[2][1]) - v[0][1], double(v[2][2]) - v[0][2]};
     const double n[3] = {e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]};
-    const double nl = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
-    if (nl > 0 && std::isfinite(nl)) {
-      const double side = (n[0] * (camera.position[0] - v[0][0]) + n[1] * (camera.position[1] - v[0][1]) +
-                           n[2] * (camera.position[2] - v[0][2])) / nl;
-      if (side < -grow) {
+    const double facing = n[0] * (camera.position[0] - v[0][0]) + n[1] * (camera.position[1] - v[0][1]) +
+                          n[2] * (camera.position[2] - v[0][2]);
+    if (facing < 0) {  // else the distance below is at least 0, never under -grow: no root needed
+      const double nl = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+      if (nl > 0 && std::isfinite(nl) && facing / nl < -grow) {
         ++totals.culled_backface;
         continue;
       }
     }
+    const double d[3] = {camera_distance(v[0], camera), camera_distance(v[1], camera), camera_distance(v[2], camera)};
     float top = 0, uncapped = 0;
     for (int k = 0; k < 3; ++k) {
-      float e = edge_lod(v[std::size_t(k)], v[std::size_t((k + 1) % 3)], camera, s);
+      const int k1 = (k + 1) % 3;
+      float e = edge_lod_at_distance(std::min(d[k], d[k1]), v[std::size_t(k)], v[std::size_t(k1)], camera, s);
       uncapped = std::max(uncapped, e);
       if (mesh.capped_edges && mesh.capped_edges[3 * std::size_t(t) + std::size_t(k)])
         e = std::min(e, float(std::min(s.sliver_max_lod, kMaxTessellationLod)));
@@ -95,8 +122,8 @@ TallyTotals cull_and_tally(const TessellationMesh& mesh, const TessellationCamer
       top = std::max(top, e);
     }
     tally.visible = true;
-    tally.lod = std::min(std::uint32_t(std::ceil(top)), kMaxTessellationLod);
-    if (std::min(std::uint32_t(std::ceil(uncapped)), kMaxTessellationLod) != tally.lod) ++totals.sliver_capped;
+    tally.lod = std::min(ceil_of_lod(top), kMaxTessellationLod);
+    if (std::min(ceil_of_lod(uncapped), kMaxTessellationLod) != tally.lod) ++totals.sliver_capped;
     const TriangleGrid g = make_triangle_grid(tally.lod);
     tally.vertices = g.num_verts;
     tally.indices = g.index_count;

@@ -103,6 +103,10 @@ TEST(Tessellator, CullingIsConservativeByTheDisplacementBound) {
   cam.frustum[0] = {1, 0, 0, -10};
   totals = cull_and_tally(m.view(), cam, {}, t);
   EXPECT_EQ(totals.culled_frustum, t.size());
+  // A plane counts in whichever slot it sits, after unused (all-zero) ones too.
+  TessellationCamera last_slot = camera_at(1, 2, 1);
+  last_slot.frustum[5] = {1, 0, 0, -10};
+  EXPECT_EQ(cull_and_tally(m.view(), last_slot, {}, t).culled_frustum, t.size());
   // ...x >= 1.5 culls none: even the quads at x in [0, 1] could reach it displaced by 1 m.
   cam.frustum[0] = {1, 0, 0, -1.5};
   totals = cull_and_tally(m.view(), cam, {}, t);
