@@ -69,19 +69,25 @@ std::vector<TessellationWork> setup_work(const std::vector<TriangleTally>& talli
                                          std::uint32_t workers_per_item) {
   std::vector<TessellationWork> work;
   const std::uint32_t per = std::max(1u, workers_per_item);
-  work.reserve(2 * std::size_t(allocation.allocated));  // one vertex and one row item each, mostly
+  work.reserve(std::size_t(allocation.allocated));  // one whole-triangle item each, mostly
   for (std::uint32_t t = 0; t < tallies.size(); ++t) {
     if (allocation.first_vertex[t] == kNotAllocated) continue;
     const TriangleGrid g = make_triangle_grid(tallies[t].lod);
+    // One item where one worker group would run both parts anyway: half the items for the
+    // small triangles most of a view is made of.
+    if (g.num_verts <= per && g.index_count / 3 <= per) {
+      work.push_back({t, WorkPart::whole, 0, g.num_verts});
+      continue;
+    }
     for (std::uint32_t first = 0; first < g.num_verts; first += per)
-      work.push_back({t, false, first, std::min(per, g.num_verts - first)});
+      work.push_back({t, WorkPart::vertices, first, std::min(per, g.num_verts - first)});
     // Rows hold 2 (N - y) - 1 triangles: group rows until about `per` triangles.
     std::uint32_t y = 0;
     while (y < g.num_edges) {
       std::uint32_t rows = 0, tris = 0;
       while (y + rows < g.num_edges && (rows == 0 || tris + triangles_in_row(g, y + rows) <= per))
         tris += triangles_in_row(g, y + rows++);
-      work.push_back({t, true, y, rows});
+      work.push_back({t, WorkPart::rows, y, rows});
       y += rows;
     }
   }
@@ -101,7 +107,7 @@ void tessellate(const TessellationMesh& mesh, const std::vector<TriangleTally>& 
     const TessellationWork w = items[k];
     const LodTemplate& t = lod_template(tallies[w.triangle].lod);
     const std::uint32_t vbase = allocation.first_vertex[w.triangle], ibase = allocation.first_index[w.triangle];
-    if (!w.rows) {
+    if (w.part != WorkPart::rows) {
       formats::SubdVertex* out = vertices + vbase;
       const std::uint32_t tri = w.triangle & formats::kSubdMaxBaseTriangle;
       if (displace) {
@@ -119,8 +125,11 @@ void tessellate(const TessellationMesh& mesh, const std::vector<TriangleTally>& 
         for (std::uint32_t i = w.first; i < w.first + w.count; ++i)
           copy_template_vertex(t.vertex_of_worker[i], tri, out[t.slot_of_worker[i]]);
       }
-    } else {
-      const std::uint32_t begin = t.row_first_index[w.first], end = t.row_first_index[w.first + w.count];
+    }
+    if (w.part != WorkPart::vertices) {
+      const bool whole = w.part == WorkPart::whole;
+      const std::uint32_t begin = whole ? 0 : t.row_first_index[w.first];
+      const std::uint32_t end = whole ? std::uint32_t(t.local_indices.size()) : t.row_first_index[w.first + w.count];
       std::uint32_t* out = indices + ibase;
       const std::uint32_t* local = t.local_indices.data();
       for (std::uint32_t j = begin; j < end; ++j) out[j] = vbase + local[j];

@@ -1,6 +1,7 @@
 // Tessellator passes 3 and 4, "Setup work" and "Tessellate": split each allocated triangle
 // into work items (runs of at most `workers_per_item` vertex workers, and runs of triangle
-// rows, so a large triangle spreads over many workers), then run them: vertex worker i of a
+// rows, so a large triangle spreads over many workers; a triangle with no more vertices and
+// triangles than that is one item), then run them: vertex worker i of a
 // triangle at LOD L writes the SubD vertex of grid vertex worker_grid_coord(i) at
 // first_vertex + vertex_index(...); a row item writes the three indices of each triangle of
 // its rows at first_index + 3 * triangle_index(...) (tessellation_grid.h). Indices are
@@ -30,9 +31,16 @@
 
 namespace probeforge::runtime {
 
+// What a work item covers of its triangle.
+enum class WorkPart : std::uint8_t {
+  vertices,  // vertex workers [first, first + count)
+  rows,      // triangle rows [first, first + count)
+  whole,     // every vertex and every row: a triangle small enough for one item
+};
+
 struct TessellationWork {
   std::uint32_t triangle = 0;
-  bool rows = false;                // false: vertex workers [first, first + count); true: triangle rows
+  WorkPart part = WorkPart::vertices;
   std::uint32_t first = 0, count = 0;
 };
 
