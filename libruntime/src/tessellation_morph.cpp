@@ -1,5 +1,7 @@
 #include "probeforge/runtime/tessellation_morph.h"
 
+#include "tessellation_morph_avx2.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -56,8 +58,16 @@ inline void edge_weights(int e, bool forward, double s, float w[3]) {
 // y = 1; both even stays and is skipped (its weights are its grid point's, exactly). The
 // arithmetic is the rule's own, operation for operation (test:
 // MorphWritesWhatTheRuleGivesForEveryVertex compares with a vertex-at-a-time rule).
-void morph(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies, const PoolAllocation& allocation,
-           const Displacement& displace, std::vector<formats::SubdVertex>& vertex_pool) {
+//
+// Undisplaced, where the processor has AVX2, the interior rows whose targets are all grid
+// points (rows 2 .. N - 2 but for even rows' x = 1) go four vertices at a time
+// (tessellation_morph_avx2.h) and are written whether or not they move: a vertex left on its
+// grid point is written as tessellated, the same bits.
+namespace {
+
+void morph_triangles(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies,
+                     const PoolAllocation& allocation, const Displacement& displace,
+                     std::vector<formats::SubdVertex>& vertex_pool, bool vector_rows) {
   formats::SubdVertex* const pool = vertex_pool.data();
   double fraction[3][(1u << kMaxTessellationLod) + 1];  // edge e, step j from corner e
   for (std::uint32_t t = 0; t < tallies.size(); ++t) {
@@ -114,8 +124,27 @@ void morph(const TessellationMesh& mesh, const std::vector<TriangleTally>& talli
     // boundary is where that LOD's edge rule puts it (the edge's own LOD may be lower than
     // the triangle's), so at full morph the grid is exactly the coarser triangle as drawn,
     // edges included: no pop when the LOD drops.
-    for (std::uint32_t y = 1; y + 1 < n; ++y)
-      for (std::uint32_t x = 1; x + y < n; ++x) {
+    for (std::uint32_t y = 1; y + 1 < n; ++y) {
+      std::uint32_t scalar_end = n - y;
+#if PROBEFORGE_MORPH_AVX2
+      if (vector_rows && y >= 2) {
+        const std::uint32_t ty = (y & 1u) ? y - 1 : y;
+        const float w2 = float((1 - m) * double(y) * inv_n + m * double(float(double(ty) * inv_n)));
+        // Odd rows: even x slides to (x, y - 1), odd x to (x + 1, y - 1); even rows: odd x
+        // to (x - 1, y), on edge 2 for x = 1, which stays scalar.
+        static constexpr std::int32_t kOddRow[2] = {0, 1}, kEvenRow[2] = {0, -1};
+        formats::SubdVertex* const row = out + vertex_index(g, 0, y);
+        if (y & 1u) {
+          morph_row_avx2(row, t, 1, 1, n - y, kOddRow, m, inv_n, w2);
+          continue;
+        }
+        morph_row_avx2(row, t, 3, 2, n - y, kEvenRow, m, inv_n, w2);
+        scalar_end = std::min(2u, n - y);
+      }
+#else
+      (void)vector_rows;
+#endif
+      for (std::uint32_t x = 1; x < scalar_end; ++x) {
         const bool ox = x & 1u, oy = y & 1u;
         if (!ox && !oy) continue;
         const std::uint32_t tx = ox && oy ? x + 1 : ox ? x - 1 : x, ty = oy ? y - 1 : y;
@@ -133,7 +162,26 @@ void morph(const TessellationMesh& mesh, const std::vector<TriangleTally>& talli
         w[0] = 1.0f - w[1] - w[2];
         put(x, y, w);
       }
+    }
   }
+}
+
+}  // namespace
+
+void morph(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies, const PoolAllocation& allocation,
+           const Displacement& displace, std::vector<formats::SubdVertex>& vertex_pool) {
+#if PROBEFORGE_MORPH_AVX2
+  static const bool avx2 = morph_avx2_available();
+#else
+  constexpr bool avx2 = false;
+#endif
+  morph_triangles(mesh, tallies, allocation, displace, vertex_pool, avx2 && !displace);
+}
+
+void morph_portable(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies,
+                    const PoolAllocation& allocation, const Displacement& displace,
+                    std::vector<formats::SubdVertex>& vertex_pool) {
+  morph_triangles(mesh, tallies, allocation, displace, vertex_pool, false);
 }
 
 }  // namespace probeforge::runtime

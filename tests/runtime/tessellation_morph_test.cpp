@@ -255,6 +255,12 @@ TEST(TessellationMorph, MorphWritesWhatTheRuleGivesForEveryVertex) {
           : kind == 4 && t % 7 == 0 ? std::nanf("")
                       : float(x.lod) - frac(rng) * float(std::min(x.lod, 2u));
     }
+    if (t % 50 == 25) {
+      // m = 1/32 at LOD 7: odd interior vertices land on 16 x +/- 1/2 of the 1/2048 steps,
+      // exact ties for the rounding of the stored weight.
+      x.lod = 7;
+      x.edge_lods = {6.96875f, 6.96875f, 6.96875f};
+    }
     x.vertices = make_triangle_grid(x.lod).num_verts;
     x.indices = make_triangle_grid(x.lod).index_count;
   }
@@ -267,17 +273,21 @@ TEST(TessellationMorph, MorphWritesWhatTheRuleGivesForEveryVertex) {
     std::vector<formats::SubdVertex> tessellated(a.vertices_used);
     std::vector<std::uint32_t> idx(a.indices_used);
     tessellate(mesh, tallies, a, setup_work(tallies, a), d, tessellated, idx);
-    std::vector<formats::SubdVertex> got = tessellated, expect = tessellated;
-    morph(mesh, tallies, a, d, got);
+    std::vector<formats::SubdVertex> expect = tessellated;
     morph_vertex_at_a_time(mesh, tallies, a, d, expect);
-    for (std::uint32_t t = 0; t < triangles; ++t)
-      for (std::uint32_t i = 0; i < tallies[t].vertices; ++i) {
-        const std::size_t k = a.first_vertex[t] + i;
-        ASSERT_EQ(std::memcmp(got[k].bytes, expect[k].bytes, sizeof(formats::SubdVertex)), 0)
-            << "triangle " << t << " lod " << tallies[t].lod << " slot " << i << " edge lods " << tallies[t].edge_lods[0]
-            << " " << tallies[t].edge_lods[1] << " " << tallies[t].edge_lods[2] << (d ? " displaced" : "");
-        moved += std::memcmp(got[k].bytes, tessellated[k].bytes, sizeof(formats::SubdVertex)) != 0;
-      }
+    for (const bool portable : {false, true}) {  // morph() takes its vector path here where the processor has one
+      std::vector<formats::SubdVertex> got = tessellated;
+      (portable ? morph_portable : morph)(mesh, tallies, a, d, got);
+      for (std::uint32_t t = 0; t < triangles; ++t)
+        for (std::uint32_t i = 0; i < tallies[t].vertices; ++i) {
+          const std::size_t k = a.first_vertex[t] + i;
+          ASSERT_EQ(std::memcmp(got[k].bytes, expect[k].bytes, sizeof(formats::SubdVertex)), 0)
+              << (portable ? "portable: " : "") << "triangle " << t << " lod " << tallies[t].lod << " slot " << i
+              << " edge lods " << tallies[t].edge_lods[0] << " " << tallies[t].edge_lods[1] << " "
+              << tallies[t].edge_lods[2] << (d ? " displaced" : "");
+          moved += std::memcmp(got[k].bytes, tessellated[k].bytes, sizeof(formats::SubdVertex)) != 0;
+        }
+    }
   }
   EXPECT_GT(moved, 10000u);  // the comparison covers vertices that move, not only the grid
   // A non-finite edge LOD counts as 0 (it used to make m NaN, and every vertex the interior

@@ -61,4 +61,10 @@ EdgeMorph edge_morph(std::uint32_t lod, float edge_lod);
 void morph(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies, const PoolAllocation& allocation,
            const Displacement& displace, std::vector<formats::SubdVertex>& vertex_pool);
 
+// morph() without its vector path (what processors without AVX2 run): the same pools bit for
+// bit, for tests and for measuring what the vector path buys.
+void morph_portable(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies,
+                    const PoolAllocation& allocation, const Displacement& displace,
+                    std::vector<formats::SubdVertex>& vertex_pool);
+
 }  // namespace probeforge::runtime
