@@ -28,16 +28,6 @@ double floor_inline(double x) {
   return t > x ? t - 1.0 : t;
 }
 
-// sin(2 pi t) in float: the whole turns taken off in double (exact), so points kilometres
-// from the origin keep their phase, then sinf on [0, 2 pi). Within 2.5e-7 of the double
-// sine for |t| < 5000 (measured on 2e7 random t); the SubD vertex keeps displacement to
-// 1.5e-5 m anyway (tessellation_chunks_test holds displaced points to 1e-6 m of the
-// formula). The double sines were a ninth of the displaced tessellation's instructions.
-float sine_of_turns(double t) {
-  const double turns = t - floor_inline(t);
-  return std::sin(float(kTwoPi * turns));
-}
-
 float sample_height_map(const TessellationBaseMesh& mesh, const formats::TessMaterial& m, float u, float v) {
   // Texel centres at (i + 0.5) / width; repeat wrapping. Work in double, wrap in 64 bits.
   const double x = double(u) * m.map_width - 0.5, y = double(v) * m.map_height - 0.5;
@@ -67,6 +57,29 @@ std::array<double, 3> cross(const std::array<double, 3>& a, const std::array<dou
 }
 
 }  // namespace
+
+// sin(2 pi t) as a float: the whole turns taken off in double (exact), so points kilometres
+// from the origin keep their phase; the rest folded onto [-1/4, 1/4] turn (sin(pi - x) =
+// sin x) and evaluated as the odd Taylor polynomial to x^15 in double: under 1e-11 from the
+// sine before the rounding to float (the first term left out, (pi/2)^17 / 17!, is 6e-12),
+// so within half a float ulp of the true sine plus that. Inline arithmetic, the same bits
+// on every machine, where the libm sinf it replaces was a call of 65 instructions, twice a
+// displaced vertex (test: SineOfTurnsIsTheSineToHalfAFloatUlp).
+float sine_of_turns(double t) {
+  double r = t - floor_inline(t);  // [0, 1)
+  if (r > 0.75) r -= 1.0;          // (-1/4, 3/4]: exact, r is a multiple of t's ulp
+  if (r > 0.25) r = 0.5 - r;       // fold onto [-1/4, 1/4]
+  const double x = kTwoPi * r, x2 = x * x;
+  // 1 / (2k + 1)! for k = 1 .. 7, alternating signs.
+  double p = -1.0 / 1307674368000.0;
+  p = p * x2 + 1.0 / 6227020800.0;
+  p = p * x2 - 1.0 / 39916800.0;
+  p = p * x2 + 1.0 / 362880.0;
+  p = p * x2 - 1.0 / 5040.0;
+  p = p * x2 + 1.0 / 120.0;
+  p = p * x2 - 1.0 / 6.0;
+  return float(x + x * x2 * p);
+}
 
 TessellationBaseMesh gather_tessellation_base_mesh(std::span<const formats::ChunkView* const> chunks,
                                                    const std::array<std::int32_t, 3>& frame_chunk) {

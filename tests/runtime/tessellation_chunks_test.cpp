@@ -7,7 +7,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <map>
+#include <random>
 #include <set>
 
 #include "../support/temp_dir.h"
@@ -434,4 +436,34 @@ TEST(TessellationChunks, ForcedMinDisplacementPositionsForShadowPasses) {
   EXPECT_FLOAT_EQ(forced[1][1], 1 - 0.025f);
   EXPECT_EQ(forced[2][1], 1.0f);  // locked
   EXPECT_EQ(forced[0][0], 0.0f);
+}
+
+// The sine material's sine is a polynomial of its own (no libm sinf): it must be the sine
+// rounded to float, give or take the polynomial's 1e-11, at every phase and far from the
+// origin (t = x / wavelength for x kilometres out), and odd and periodic as the sine is.
+TEST(TessellationChunks, SineOfTurnsIsTheSineToHalfAFloatUlp) {
+  std::mt19937_64 rng(9);
+  std::uniform_real_distribution<double> near(-3, 3), far(-5000, 5000);
+  double worst_ulps = 0;
+  auto check = [&](double t) {
+    const double frac = t - std::floor(t);
+    const double exact = std::sin(6.283185307179586 * frac);
+    const float got = sine_of_turns(t);
+    const double ulp = std::max(double(std::nextafter(float(std::fabs(exact)), 2.0f) - float(std::fabs(exact))), 1e-45);
+    const double off = std::fabs(double(got) - exact);
+    worst_ulps = std::max(worst_ulps, (off - 1e-11) / ulp);
+    ASSERT_LE(off, 0.5 * ulp + 1e-11) << "t " << t << " got " << got << " sine " << exact;
+  };
+  for (int i = 0; i < 2000000; ++i) check(i % 2 ? near(rng) : far(rng));
+  for (int q = -8; q <= 8; ++q)  // quarter turns and their neighbours
+    for (double d : {0.0, 1e-12, -1e-12, 1e-7, -1e-7}) check(q * 0.25 + d);
+  EXPECT_EQ(sine_of_turns(0.25), 1.0f);
+  EXPECT_EQ(sine_of_turns(0.75), -1.0f);
+  EXPECT_EQ(sine_of_turns(0.0), 0.0f);
+  EXPECT_EQ(sine_of_turns(0.5), 0.0f);
+  for (double t : {0.1, 0.37, 0.62, 0.9}) {
+    EXPECT_EQ(sine_of_turns(-t), -sine_of_turns(t)) << t;
+    EXPECT_EQ(sine_of_turns(t + 1024), sine_of_turns(t)) << t;
+  }
+  std::printf("sine_of_turns: worst %.3f float ulps past the polynomial's 1e-11\n", worst_ulps);
 }

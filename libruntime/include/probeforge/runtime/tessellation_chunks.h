@@ -56,6 +56,11 @@ TessellationBaseMesh gather_tessellation_base_mesh(std::span<const formats::Chun
 std::array<float, 3> material_displacement(const TessellationBaseMesh& mesh, std::uint32_t triangle, float u,
                                            float v, const std::array<float, 3>& base_point);
 
+// The sine material's sin(2 pi t), as a float: within half a float ulp (plus 1e-11) of the
+// true sine for any t whose fraction double holds, with the same bits on every machine (no
+// libm: a GPU port can evaluate the same polynomial).
+float sine_of_turns(double t);
+
 // The base vertices for shadow and GI passes that draw the untessellated mesh: each moved
 // along its normal by its material's least displacement times its weight (the talk's
 // "forced min displacement on base verts"; the bake captures probes against the same). A
