@@ -92,3 +92,26 @@ TEST(SubdVertex, InlineRoundingIsLroundAtEveryTieOfBothScales) {
     for (int i = 0; i < 200000; ++i) check(scale, r(rng));
   }
 }
+
+// The bytes FORMAT.md documents, whatever the host's byte order or how the encoder stores
+// them: base triangle in bits 0 .. 23, u and v in 12 bits each, then the int16 displacements.
+TEST(SubdVertex, BytesAreTheDocumentedLittleEndianLayout) {
+  SubdVertexValue v;
+  v.base_triangle = 0x123456;
+  v.u = 3.0f / 2048;
+  v.v = 5.0f / 2048;
+  v.displacement_m = {1.0f, -1.0f, 0.5f};  // 32767, -32767, 16384 (16383.5 rounded away from zero)
+  const SubdVertex s = encode_subd_vertex(v);
+  const std::uint64_t bits = 0x123456u | (std::uint64_t(3) << 24) | (std::uint64_t(5) << 36);
+  const std::uint8_t expect[12] = {std::uint8_t(bits), std::uint8_t(bits >> 8), std::uint8_t(bits >> 16),
+                                   std::uint8_t(bits >> 24), std::uint8_t(bits >> 32), std::uint8_t(bits >> 40),
+                                   0xFF, 0x7F, 0x01, 0x80, 0x00, 0x40};
+  for (int i = 0; i < 12; ++i) EXPECT_EQ(s.bytes[i], expect[i]) << "byte " << i;
+  const SubdVertexValue back = decode_subd_vertex(s);
+  EXPECT_EQ(back.base_triangle, v.base_triangle);
+  EXPECT_EQ(back.u, v.u);
+  EXPECT_EQ(back.v, v.v);
+  EXPECT_EQ(back.displacement_m[0], 1.0f);
+  EXPECT_EQ(back.displacement_m[1], -1.0f);
+  EXPECT_EQ(back.displacement_m[2], 16384.0f / 32767.0f);
+}

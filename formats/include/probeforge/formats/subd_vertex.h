@@ -15,9 +15,12 @@
 // +/- 1 m. Encoding keeps u + v <= 1 and never produces NaN (NaN input encodes as 0).
 #pragma once
 
+#include <algorithm>
 #include <array>
+#include <bit>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 
 namespace probeforge::formats {
 
@@ -59,33 +62,47 @@ inline std::uint64_t subd_barycentric_bits(std::uint32_t base_triangle, std::uin
   return std::uint64_t(base_triangle & kSubdMaxBaseTriangle) | (std::uint64_t(u) << 24) | (std::uint64_t(w) << 36);
 }
 
+// The displacement's int16: metres clamped to +/- 1 (NaN to 0), times 32767, rounded.
+inline std::uint16_t subd_quantize_displacement(float d) {
+  if (!(d == d)) d = 0;
+  d = std::min(std::max(d, -1.0f), 1.0f);
+  return std::uint16_t(std::int16_t(subd_round(double(d) * 32767.0)));
+}
+
 inline SubdVertex encode_subd_vertex(const SubdVertexValue& v) {
-  const std::uint64_t bits =
-      subd_barycentric_bits(v.base_triangle, subd_quantize_barycentric(v.u), subd_quantize_barycentric(v.v));
-  SubdVertex out{};
-  for (int i = 0; i < 6; ++i) out.bytes[i] = std::uint8_t(bits >> (8 * i));
-  for (int a = 0; a < 3; ++a) {
-    float d = v.displacement_m[std::size_t(a)];
-    d = d > 1 ? 1 : (d < -1 ? -1 : (d == d ? d : 0));
-    const std::int16_t q = std::int16_t(subd_round(double(d) * 32767.0));
-    const std::uint16_t uq = std::uint16_t(q);
-    out.bytes[6 + 2 * a] = std::uint8_t(uq & 0xFF);
-    out.bytes[7 + 2 * a] = std::uint8_t(uq >> 8);
+  const std::uint64_t low =
+      subd_barycentric_bits(v.base_triangle, subd_quantize_barycentric(v.u), subd_quantize_barycentric(v.v)) |
+      (std::uint64_t(subd_quantize_displacement(v.displacement_m[0])) << 48);
+  const std::uint32_t high = std::uint32_t(subd_quantize_displacement(v.displacement_m[1])) |
+                             (std::uint32_t(subd_quantize_displacement(v.displacement_m[2])) << 16);
+  // Little-endian bytes: two stores where the byte loop took twelve.
+  SubdVertex out;
+  if constexpr (std::endian::native == std::endian::little) {
+    std::memcpy(out.bytes, &low, 8);
+    std::memcpy(out.bytes + 8, &high, 4);
+  } else {
+    for (int i = 0; i < 8; ++i) out.bytes[i] = std::uint8_t(low >> (8 * i));
+    for (int i = 0; i < 4; ++i) out.bytes[8 + i] = std::uint8_t(high >> (8 * i));
   }
   return out;
 }
 
 inline SubdVertexValue decode_subd_vertex(const SubdVertex& s) {
-  std::uint64_t bits = 0;
-  for (int i = 0; i < 6; ++i) bits |= std::uint64_t(s.bytes[i]) << (8 * i);
-  SubdVertexValue v;
-  v.base_triangle = std::uint32_t(bits & kSubdMaxBaseTriangle);
-  v.u = float((bits >> 24) & 0xFFF) / float(kSubdBarycentricScale);
-  v.v = float((bits >> 36) & 0xFFF) / float(kSubdBarycentricScale);
-  for (int a = 0; a < 3; ++a) {
-    const std::int16_t q = std::int16_t(std::uint16_t(s.bytes[6 + 2 * a] | (std::uint16_t(s.bytes[7 + 2 * a]) << 8)));
-    v.displacement_m[std::size_t(a)] = float(q) / 32767.0f;
+  std::uint64_t low = 0;
+  std::uint32_t high = 0;
+  if constexpr (std::endian::native == std::endian::little) {
+    std::memcpy(&low, s.bytes, 8);
+    std::memcpy(&high, s.bytes + 8, 4);
+  } else {
+    for (int i = 0; i < 8; ++i) low |= std::uint64_t(s.bytes[i]) << (8 * i);
+    for (int i = 0; i < 4; ++i) high |= std::uint32_t(s.bytes[8 + i]) << (8 * i);
   }
+  SubdVertexValue v;
+  v.base_triangle = std::uint32_t(low & kSubdMaxBaseTriangle);
+  v.u = float((low >> 24) & 0xFFF) / float(kSubdBarycentricScale);
+  v.v = float((low >> 36) & 0xFFF) / float(kSubdBarycentricScale);
+  const std::uint16_t q[3] = {std::uint16_t(low >> 48), std::uint16_t(high), std::uint16_t(high >> 16)};
+  for (int a = 0; a < 3; ++a) v.displacement_m[std::size_t(a)] = float(std::int16_t(q[a])) / 32767.0f;
   return v;
 }
 
