@@ -53,7 +53,7 @@ float edge_lod(const std::array<float, 3>& a, const std::array<float, 3>& b, con
 TallyTotals cull_and_tally(const TessellationMesh& mesh, const TessellationCamera& camera, const LodSettings& s,
                            std::vector<TriangleTally>& out) {
   TallyTotals totals;
-  out.assign(mesh.triangle_count, TriangleTally{});
+  out.resize(mesh.triangle_count);  // each tally is written in full below: no second pass to clear them
   const double grow = std::max(0.0f, s.max_displacement_m);
   // The planes in use (unused ones are all zero), in the camera's order.
   std::array<std::array<double, 4>, 6> planes;
@@ -62,6 +62,7 @@ TallyTotals cull_and_tally(const TessellationMesh& mesh, const TessellationCamer
     if (!(p[0] == 0 && p[1] == 0 && p[2] == 0)) planes[plane_count++] = p;
   for (std::size_t t = 0; t < mesh.triangle_count; ++t) {
     TriangleTally& tally = out[t];
+    tally = TriangleTally{};  // culled, unless it passes the tests below
     std::array<std::array<float, 3>, 3> v;
     bool ok = true;
     for (int k = 0; k < 3; ++k) {
@@ -78,9 +79,9 @@ TallyTotals cull_and_tally(const TessellationMesh& mesh, const TessellationCamer
     }
     // Frustum: the box of the corners, grown by the displacement bound.
     std::array<double, 3> lo, hi;
-    for (int a = 0; a < 3; ++a) {
-      lo[std::size_t(a)] = std::min({v[0][std::size_t(a)], v[1][std::size_t(a)], v[2][std::size_t(a)]}) - grow;
-      hi[std::size_t(a)] = std::max({v[0][std::size_t(a)], v[1][std::size_t(a)], v[2][std::size_t(a)]}) + grow;
+    for (std::size_t a = 0; a < 3; ++a) {
+      lo[a] = std::min(std::min(v[0][a], v[1][a]), v[2][a]) - grow;
+      hi[a] = std::max(std::max(v[0][a], v[1][a]), v[2][a]) + grow;
     }
     bool outside = false;
     for (std::size_t i = 0; i < plane_count; ++i) {
@@ -112,13 +113,14 @@ TallyTotals cull_and_tally(const TessellationMesh& mesh, const TessellationCamer
     }
     const double d[3] = {camera_distance(v[0], camera), camera_distance(v[1], camera), camera_distance(v[2], camera)};
     float top = 0, uncapped = 0;
-    for (int k = 0; k < 3; ++k) {
-      const int k1 = (k + 1) % 3;
-      float e = edge_lod_at_distance(std::min(d[k], d[k1]), v[std::size_t(k)], v[std::size_t(k1)], camera, s);
+    constexpr std::size_t kNext[3] = {1, 2, 0};
+    for (std::size_t k = 0; k < 3; ++k) {
+      const std::size_t k1 = kNext[k];
+      float e = edge_lod_at_distance(std::min(d[k], d[k1]), v[k], v[k1], camera, s);
       uncapped = std::max(uncapped, e);
-      if (mesh.capped_edges && mesh.capped_edges[3 * std::size_t(t) + std::size_t(k)])
+      if (mesh.capped_edges && mesh.capped_edges[3 * t + k])
         e = std::min(e, float(std::min(s.sliver_max_lod, kMaxTessellationLod)));
-      tally.edge_lods[std::size_t(k)] = e;
+      tally.edge_lods[k] = e;
       top = std::max(top, e);
     }
     tally.visible = true;
