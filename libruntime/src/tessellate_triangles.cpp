@@ -48,9 +48,9 @@ std::array<LodTemplate, kMaxTessellationLod + 1> build_templates() {
   return all;
 }
 
-const LodTemplate& lod_template(std::uint32_t lod) {
+const std::array<LodTemplate, kMaxTessellationLod + 1>& lod_templates() {
   static const std::array<LodTemplate, kMaxTessellationLod + 1> templates = build_templates();
-  return templates[std::min(lod, kMaxTessellationLod)];
+  return templates;
 }
 
 // A template vertex for `triangle`: its first 8 bytes with the triangle in bits 0 .. 23
@@ -62,6 +62,26 @@ inline void copy_template_vertex(const formats::SubdVertex& from, std::uint32_t 
   std::memcpy(to.bytes, &low, 8);
   std::memcpy(to.bytes + 8, from.bytes + 8, 4);
 }
+
+// An undisplaced triangle of LOD L in one item: the template's vertices and indices with
+// their counts known when compiling, so both copies unroll and the index offsets vectorize
+// (most of a view is triangles at LOD 1 to 4, a few dozen bytes each).
+template <std::uint32_t L>
+void write_whole_triangle(const LodTemplate& t, std::uint32_t triangle, std::uint32_t vbase,
+                          formats::SubdVertex* vertices, std::uint32_t* indices) {
+  constexpr std::uint32_t n = 1u << L, edge_verts = n + 1;
+  constexpr std::uint32_t vertex_count = (edge_verts * edge_verts + edge_verts) >> 1, index_count = 3u << (2 * L);
+  const formats::SubdVertex* src = t.vertex_of_slot.data();
+  for (std::uint32_t j = 0; j < vertex_count; ++j) copy_template_vertex(src[j], triangle, vertices[j]);
+  const std::uint32_t* local = t.local_indices.data();
+  for (std::uint32_t j = 0; j < index_count; ++j) indices[j] = vbase + local[j];
+}
+
+using WholeTriangleWriter = void (*)(const LodTemplate&, std::uint32_t, std::uint32_t, formats::SubdVertex*,
+                                     std::uint32_t*);
+constexpr WholeTriangleWriter kWholeTriangleWriters[] = {&write_whole_triangle<0>, &write_whole_triangle<1>,
+                                                         &write_whole_triangle<2>, &write_whole_triangle<3>,
+                                                         &write_whole_triangle<4>};
 
 }  // namespace
 
@@ -103,10 +123,17 @@ void tessellate(const TessellationMesh& mesh, const std::vector<TriangleTally>& 
   std::uint32_t* const indices = index_pool.data();
   const TessellationWork* const items = work.data();
   const std::size_t item_count = work.size();
+  const LodTemplate* const templates = lod_templates().data();
+  const bool undisplaced = !displace;
   for (std::size_t k = 0; k < item_count; ++k) {
     const TessellationWork w = items[k];
-    const LodTemplate& t = lod_template(tallies[w.triangle].lod);
+    const std::uint32_t lod = std::min(tallies[w.triangle].lod, kMaxTessellationLod);
+    const LodTemplate& t = templates[lod];
     const std::uint32_t vbase = allocation.first_vertex[w.triangle], ibase = allocation.first_index[w.triangle];
+    if (undisplaced && w.part == WorkPart::whole && lod < std::size(kWholeTriangleWriters)) {
+      kWholeTriangleWriters[lod](t, w.triangle & formats::kSubdMaxBaseTriangle, vbase, vertices + vbase, indices + ibase);
+      continue;
+    }
     if (w.part != WorkPart::rows) {
       formats::SubdVertex* out = vertices + vbase;
       const std::uint32_t tri = w.triangle & formats::kSubdMaxBaseTriangle;
