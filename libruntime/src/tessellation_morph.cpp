@@ -47,8 +47,6 @@ inline void edge_weights(int e, bool forward, double s, float w[3]) {
   w[3 - ca - cb] = 0.0f;
 }
 
-}  // namespace
-
 // The rules in the header, walked edge by edge and then over the interior by the parity of
 // each vertex, so no vertex asks which part of the triangle it is in: edge e's fractions are
 // worked out once per step j (from the edge's first corner) and serve both its own vertices
@@ -63,8 +61,6 @@ inline void edge_weights(int e, bool forward, double s, float w[3]) {
 // points (rows 2 .. N - 2 but for even rows' x = 1) go four vertices at a time
 // (tessellation_morph_avx2.h) and are written whether or not they move: a vertex left on its
 // grid point is written as tessellated, the same bits.
-namespace {
-
 void morph_triangles(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies,
                      const PoolAllocation& allocation, const Displacement& displace,
                      std::vector<formats::SubdVertex>& vertex_pool, bool vector_rows) {
