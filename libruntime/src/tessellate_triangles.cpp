@@ -88,6 +88,13 @@ constexpr WholeTriangleWriter kWholeTriangleWriters[] = {&write_whole_triangle<0
 std::vector<TessellationWork> setup_work(const std::vector<TriangleTally>& tallies, const PoolAllocation& allocation,
                                          std::uint32_t workers_per_item) {
   std::vector<TessellationWork> work;
+  setup_work(tallies, allocation, workers_per_item, work);
+  return work;
+}
+
+void setup_work(const std::vector<TriangleTally>& tallies, const PoolAllocation& allocation,
+                std::uint32_t workers_per_item, std::vector<TessellationWork>& work) {
+  work.clear();
   const std::uint32_t per = std::max(1u, workers_per_item);
   work.reserve(std::size_t(allocation.allocated));  // one whole-triangle item each, mostly
   for (std::uint32_t t = 0; t < tallies.size(); ++t) {
@@ -111,7 +118,6 @@ std::vector<TessellationWork> setup_work(const std::vector<TriangleTally>& talli
       y += rows;
     }
   }
-  return work;
 }
 
 void tessellate(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies, const PoolAllocation& allocation,

@@ -4,6 +4,15 @@ namespace probeforge::runtime {
 
 PoolAllocation allocate_pools(const std::vector<TriangleTally>& tallies, const PoolSizes& pools) {
   PoolAllocation out;
+  allocate_pools(tallies, pools, out);
+  return out;
+}
+
+void allocate_pools(const std::vector<TriangleTally>& tallies, const PoolSizes& pools, PoolAllocation& out) {
+  std::vector<std::uint32_t> first_vertex = std::move(out.first_vertex), first_index = std::move(out.first_index);
+  out = PoolAllocation{};
+  out.first_vertex = std::move(first_vertex);
+  out.first_index = std::move(first_index);
   out.first_vertex.assign(tallies.size(), kNotAllocated);
   out.first_index.assign(tallies.size(), kNotAllocated);
   std::uint64_t v = 0, i = 0;  // 64-bit: the sums cannot wrap before the check
@@ -25,7 +34,6 @@ PoolAllocation allocate_pools(const std::vector<TriangleTally>& tallies, const P
   out.vertices_used = std::uint32_t(v);
   out.indices_used = std::uint32_t(i);
   out.draw.index_count = out.indices_used;
-  return out;
 }
 
 }  // namespace probeforge::runtime

@@ -68,11 +68,13 @@ void morph_triangles(const TessellationMesh& mesh, const std::vector<TriangleTal
   double fraction[3][(1u << kMaxTessellationLod) + 1];  // edge e, step j from corner e
   for (std::uint32_t t = 0; t < tallies.size(); ++t) {
     const TriangleTally& tally = tallies[t];
-    if (tally.lod == 0 || allocation.first_vertex[t] == kNotAllocated) continue;  // LOD 0: corners only
+    if (tally.lod == 0) continue;  // corners only
     // At a whole LOD on every edge nothing moves: the grid as tessellated is what the rules
-    // give, bit for bit (test: MorphAtAWholeLodLeavesTheGridAsTessellated).
+    // give, bit for bit (test: MorphAtAWholeLodLeavesTheGridAsTessellated). Asked before the
+    // allocation, so a frame without morphing reads the tallies alone.
     const float whole = float(tally.lod);
     if (tally.edge_lods[0] == whole && tally.edge_lods[1] == whole && tally.edge_lods[2] == whole) continue;
+    if (allocation.first_vertex[t] == kNotAllocated) continue;
     const TriangleGrid g = make_triangle_grid(tally.lod);
     const std::uint32_t n = g.num_edges;
     const double inv_n = 1.0 / double(n);  // n is a power of two: multiplying by this is dividing, exactly

@@ -133,6 +133,44 @@ TEST(Tessellator, CullingIsConservativeByTheDisplacementBound) {
   EXPECT_EQ(totals.visible, 1u);
 }
 
+// The forms that reuse a frame's allocation and work list give what fresh calls give, with
+// nothing of the previous frame's left over, whether it had more triangles or fewer.
+TEST(Tessellator, ReusedAllocationsAndWorkListsMatchFreshOnes) {
+  const GridMesh big = grid_mesh(6, 6), small = grid_mesh(2, 3);
+  std::vector<TriangleTally> a, b;
+  LodSettings s;
+  s.target_edge_pixels = 30;
+  cull_and_tally(big.view(), camera_at(3, 0.8, 3), s, a);
+  cull_and_tally(small.view(), camera_at(5, 4, 5), s, b);
+  PoolAllocation reused;
+  std::vector<TessellationWork> work;
+  for (const std::vector<TriangleTally>* t : {&a, &b, &a}) {
+    for (const PoolSizes pools : {PoolSizes{1u << 20, 3u << 20}, PoolSizes{40, 60}}) {
+      allocate_pools(*t, pools, reused);
+      const PoolAllocation fresh = allocate_pools(*t, pools);
+      EXPECT_EQ(reused.first_vertex, fresh.first_vertex);
+      EXPECT_EQ(reused.first_index, fresh.first_index);
+      EXPECT_EQ(reused.vertices_used, fresh.vertices_used);
+      EXPECT_EQ(reused.indices_used, fresh.indices_used);
+      EXPECT_EQ(reused.allocated, fresh.allocated);
+      EXPECT_EQ(reused.dropped, fresh.dropped);
+      EXPECT_EQ(reused.dropped_vertices, fresh.dropped_vertices);
+      EXPECT_EQ(reused.draw.index_count, fresh.draw.index_count);
+      for (std::uint32_t per : {kDefaultWorkersPerItem, 7u}) {
+        setup_work(*t, reused, per, work);
+        const std::vector<TessellationWork> expect = setup_work(*t, fresh, per);
+        ASSERT_EQ(work.size(), expect.size());
+        for (std::size_t i = 0; i < work.size(); ++i) {
+          EXPECT_EQ(work[i].triangle, expect[i].triangle);
+          EXPECT_EQ(work[i].part, expect[i].part);
+          EXPECT_EQ(work[i].first, expect[i].first);
+          EXPECT_EQ(work[i].count, expect[i].count);
+        }
+      }
+    }
+  }
+}
+
 TEST(Tessellator, PoolsNeverOverflowAndDropWholeTriangles) {
   const GridMesh m = grid_mesh(8, 8);
   std::vector<TriangleTally> t;

@@ -82,14 +82,18 @@ PassTimes run_passes(const rt::TessellationMesh& mesh, const std::vector<rt::Tri
                      const rt::Displacement& displace, int repetitions) {
   PassTimes best;
   best.allocate = best.setup = best.tessellate = best.morph = 1e300;
+  // What a frame loop keeps from frame to frame: the pools, the allocation and the work list
+  // (the repetitions are frames: each reuses the previous one's memory).
   std::vector<formats::SubdVertex> vertices;
   std::vector<std::uint32_t> indices;
+  rt::PoolAllocation a;
+  std::vector<rt::TessellationWork> work;
   for (int r = 0; r < std::max(1, repetitions); ++r) {
     auto t = Clock::now();
-    const rt::PoolAllocation a = rt::allocate_pools(tallies, {0xFFFFFFFFu, 0xFFFFFFFFu});
+    rt::allocate_pools(tallies, {0xFFFFFFFFu, 0xFFFFFFFFu}, a);
     best.allocate = std::min(best.allocate, std::chrono::duration<double>(Clock::now() - t).count());
     t = Clock::now();
-    const std::vector<rt::TessellationWork> work = rt::setup_work(tallies, a);
+    rt::setup_work(tallies, a, rt::kDefaultWorkersPerItem, work);
     best.setup = std::min(best.setup, std::chrono::duration<double>(Clock::now() - t).count());
     vertices.assign(a.vertices_used, formats::SubdVertex{});  // pools exist before the frame
     indices.assign(a.indices_used, 0);

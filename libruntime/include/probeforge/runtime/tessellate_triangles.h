@@ -44,8 +44,14 @@ struct TessellationWork {
   std::uint32_t first = 0, count = 0;
 };
 
+inline constexpr std::uint32_t kDefaultWorkersPerItem = 256;
+
 std::vector<TessellationWork> setup_work(const std::vector<TriangleTally>& tallies, const PoolAllocation& allocation,
-                                         std::uint32_t workers_per_item = 256);
+                                         std::uint32_t workers_per_item = kDefaultWorkersPerItem);
+
+// The same into `work`, reusing its memory (as allocate_pools' second form does).
+void setup_work(const std::vector<TriangleTally>& tallies, const PoolAllocation& allocation,
+                std::uint32_t workers_per_item, std::vector<TessellationWork>& work);
 
 // The displacement of the point at weights (u, v, 1 - u - v) of base triangle `triangle`,
 // whose undisplaced point is `base_point`. Whatever it reads per vertex it should blend with

@@ -36,4 +36,10 @@ struct PoolAllocation {
 
 PoolAllocation allocate_pools(const std::vector<TriangleTally>& tallies, const PoolSizes& pools);
 
+// The same into `out`, reusing its vectors' memory, as cull_and_tally() reuses its tallies:
+// a frame loop keeps one PoolAllocation and allocates nothing per frame. (Measured on the
+// bench's 100K-triangle terrain: no faster than the fresh form there, glibc reusing the
+// freed blocks; it is for allocators and frame budgets that do not.)
+void allocate_pools(const std::vector<TriangleTally>& tallies, const PoolSizes& pools, PoolAllocation& out);
+
 }  // namespace probeforge::runtime
