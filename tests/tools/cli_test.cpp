@@ -434,6 +434,17 @@ TEST(Cli, TessellateABakedFolderDisplacesTheExampleFloor) {
   EXPECT_LE(hi, 0.25 + 1e-4);
   EXPECT_LT(lo, 0.17);
   EXPECT_GT(hi, 0.23);
+  // The spelling, X,Y,Z, is the same camera.
+  CliRun commas = probeforge_cli("--json tessellate " + out + " --camera 63,1.7,5 --look 1,-0.3,0.1 --fov 70", false);
+  ASSERT_EQ(commas.exit_code, 0) << commas.out;
+  const nlohmann::json jc = nlohmann::json::parse(commas.out);
+  EXPECT_EQ(jc["output_triangles"], j["output_triangles"]);
+  EXPECT_EQ(jc["visible"], j["visible"]);
+  EXPECT_EQ(jc["culled_frustum"], j["culled_frustum"]);
+  // A path that is not there is named as such (not as a scene of unknown format).
+  r = probeforge_cli("tessellate " + (dir / "no_such_bake").string() + " --camera 2 1.5 2");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.out.find("no_such_bake: no such file or folder"), std::string::npos) << r.out;
   // A bake without displaced materials has nothing to tessellate: said, exit 1.
   probeforge::bake::write_glb(probeforge::testing::box_scene(), dir / "box.glb");
   ASSERT_EQ(probeforge_cli("bake -q --quality draft " + (dir / "box.glb").string() + " -o " + (dir / "box").string()).exit_code, 0);

@@ -87,8 +87,10 @@ Runner add_tessellate_command(CLI::App& app, const GlobalOptions& global) {
       "--look and --fov give a perspective frustum (16:9, --viewport pixels high); without --look\n"
       "nothing is frustum-culled. --obj writes the tessellated, morphed, displaced surface.");
   cmd->add_option("INPUT", args->input, "A baked folder, or a mesh or scene file")->required();
-  cmd->add_option("--camera", args->camera, "Camera position x y z, world metres")->expected(3);
-  cmd->add_option("--look", args->look, "View direction x y z (enables frustum culling)")->expected(3);
+  cmd->add_option("--camera", args->camera, "Camera position X Y Z or X,Y,Z, world metres")->delimiter(',')->expected(3);
+  cmd->add_option("--look", args->look, "View direction X Y Z or X,Y,Z (enables frustum culling)")
+      ->delimiter(',')
+      ->expected(3);
   cmd->add_option("--fov", args->fov_deg, "Vertical field of view, degrees")->check(CLI::Range(1.0, 179.0));
   cmd->add_option("--viewport", args->viewport_height, "Viewport height in pixels")->check(CLI::Range(1.0, 1e5));
   cmd->add_option("--target-pixels", args->target_pixels, "Tessellated edges about this long on screen")
@@ -100,6 +102,8 @@ Runner add_tessellate_command(CLI::App& app, const GlobalOptions& global) {
   return [args, &global]() {
     for (double c : args->camera)
       if (!std::isfinite(c)) throw bake::Error("--camera must be finite");
+    std::error_code ec;
+    if (!std::filesystem::exists(args->input, ec)) throw bake::Error(args->input + ": no such file or folder");
     const bool folder = std::filesystem::is_directory(args->input);
     // The frame: the camera's chunk, so positions near it keep full float precision.
     std::array<std::int32_t, 3> frame{0, 0, 0};
