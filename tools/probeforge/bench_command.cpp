@@ -66,17 +66,23 @@ Runner add_bench_command(CLI::App& app, const GlobalOptions& global) {
       "Results: one JSON object per measured variant with --json; a table otherwise.");
   cmd->add_option("--suite", args->suite, "Which benchmark")->check(CLI::IsMember({"capture", "bake", "sampler", "slivers", "tessellate"}));
   cmd->add_option("--out", args->out, "bake suite: prefix of the JSON, CSV and SVG files");
-  cmd->add_option("--reference-paths", args->reference_paths, "bake suite: paths per reference point")
-      ->check(CLI::Range(16, 1 << 20));
+  cmd->add_option("--reference-paths", args->reference_paths, "bake and sampler suites: paths per reference point")
+      ->check(CLI::Range(16, 1 << 20))
+      ->capture_default_str();
   cmd->add_flag("!--no-generated", args->generated, "Skip the generated scene");
   cmd->add_flag("--default-only", args->default_only, "bake suite: only the default preset (one bake a scene)");
   cmd->add_option("--scene", args->scenes, "Scene files to measure (repeatable)");
   cmd->add_option("--triangles", args->generated_triangles, "Triangles of the generated terrain (0: none)")
       ->each([args](const std::string&) { args->triangles_given = true; });
   cmd->add_option("--quality", args->quality, "Capture quality preset")
-      ->check(CLI::IsMember({"draft", "default", "high", "reference"}));
-  cmd->add_option("--min-spacing", args->min_spacing_m, "Finest cell edge limit, metres")->check(CLI::Range(0.25, 64.0));
-  cmd->add_option("--repetitions", args->repetitions, "Runs per variant; the best is reported")->check(CLI::Range(1, 100));
+      ->check(CLI::IsMember({"draft", "default", "high", "reference"}))
+      ->capture_default_str();
+  cmd->add_option("--min-spacing", args->min_spacing_m, "Finest cell edge limit, metres")
+      ->check(CLI::Range(0.25, 64.0))
+      ->capture_default_str();
+  cmd->add_option("--repetitions", args->repetitions, "Runs per variant; the best is reported")
+      ->check(CLI::Range(1, 100))
+      ->capture_default_str();
   return [args, &global]() {
     if (args->suite == "sampler") {
       SamplerBenchOptions o;

@@ -87,16 +87,25 @@ Runner add_tessellate_command(CLI::App& app, const GlobalOptions& global) {
       "--look and --fov give a perspective frustum (16:9, --viewport pixels high); without --look\n"
       "nothing is frustum-culled. --obj writes the tessellated, morphed, displaced surface.");
   cmd->add_option("INPUT", args->input, "A baked folder, or a mesh or scene file")->required();
-  cmd->add_option("--camera", args->camera, "Camera position X Y Z or X,Y,Z, world metres")->delimiter(',')->expected(3);
+  cmd->add_option("--camera", args->camera, "Camera position X Y Z or X,Y,Z, world metres")
+      ->delimiter(',')
+      ->expected(3)
+      ->capture_default_str();
   cmd->add_option("--look", args->look, "View direction X Y Z or X,Y,Z (enables frustum culling)")
       ->delimiter(',')
       ->expected(3);
-  cmd->add_option("--fov", args->fov_deg, "Vertical field of view, degrees")->check(CLI::Range(1.0, 179.0));
-  cmd->add_option("--viewport", args->viewport_height, "Viewport height in pixels")->check(CLI::Range(1.0, 1e5));
+  cmd->add_option("--fov", args->fov_deg, "Vertical field of view, degrees")
+      ->check(CLI::Range(1.0, 179.0))
+      ->capture_default_str();
+  cmd->add_option("--viewport", args->viewport_height, "Viewport height in pixels")
+      ->check(CLI::Range(1.0, 1e5))
+      ->capture_default_str();
   cmd->add_option("--target-pixels", args->target_pixels, "Tessellated edges about this long on screen")
-      ->check(CLI::Range(0.5f, 1000.0f));
-  cmd->add_option("--pool-vertices,--pool-verts", args->pool_vertices, "Vertex pool size (SubD vertices)");
-  cmd->add_option("--pool-indices", args->pool_indices, "Index pool size");
+      ->check(CLI::Range(0.5f, 1000.0f))
+      ->capture_default_str();
+  cmd->add_option("--pool-vertices,--pool-verts", args->pool_vertices, "Vertex pool size (SubD vertices)")
+      ->capture_default_str();
+  cmd->add_option("--pool-indices", args->pool_indices, "Index pool size")->capture_default_str();
   cmd->add_option("--obj", args->obj, "Write the tessellated surface here (OBJ)");
   cmd->add_flag("--pn", args->pn, "Smooth the base surface with PN triangles (from its vertex normals) first");
   return [args, &global]() {
