@@ -117,3 +117,98 @@ TEST(ReferenceIrradiance, BoxLightLightsOnlyInsideItsBoxAndIsShadowed) {
   EXPECT_LT(reference_irradiance(rays, lights, {0, 0.05, 0}, {0, -1, 0}, o)[0], 0.02);
   EXPECT_LT(reference_irradiance(rays, lights, {200, 0.5, 200}, {0, -1, 0}, o)[0], 1e-6);  // outside both
 }
+
+namespace {
+
+struct Spread {
+  double mean = 0, standard_error = 0;
+};
+
+// The mean of `seeds` independent estimates and its standard error.
+Spread over_seeds(const RayScene& rays, const runtime::LightSet& lights, const Vec3d& x, const Vec3f& n,
+                  ReferenceOptions o, int seeds) {
+  std::vector<double> v;
+  for (int s = 0; s < seeds; ++s) {
+    o.seed = std::uint64_t(100 + s);
+    v.push_back(reference_irradiance(rays, lights, x, n, o)[0]);
+  }
+  Spread out;
+  for (double e : v) out.mean += e / seeds;
+  double var = 0;
+  for (double e : v) var += (e - out.mean) * (e - out.mean) / (seeds - 1);
+  out.standard_error = std::sqrt(var / seeds);
+  return out;
+}
+
+}  // namespace
+
+// A lamp 2 cm above a ground plane makes a hot spot that eye paths alone find rarely and
+// then count thousands of times over. Its one-bounce light at a point 1 m up, facing down,
+// is a closed integral: with rho = h tan(theta) about the lamp's foot the lamp's irradiance
+// I h / (h^2 + rho^2)^1.5 times the area element is I sin(theta) dtheta dphi, and the
+// point sees ground at y with the kernel a / pi * cos cos / d^2 = a / (pi d^4) (height 1).
+TEST(ReferenceIrradiance, LightPathsAgreeWithEyePathsAndCutTheirNoise) {
+  const Scene s = ground(0.5f);
+  const RayScene rays(s);
+  runtime::LightSet lights;
+  runtime::LocalLight l;
+  const double h = 0.02;
+  l.position = {0, h, 0};
+  l.intensity = {1, 1, 1};
+  lights.locals.push_back(l);
+  const Vec3d x{0.7, 1.0, 0};
+  const Vec3f down{0, -1, 0};
+  const double pi = 3.14159265358979323846;
+  double exact = 0;
+  const int nt = 20000, np = 256;
+  for (int i = 0; i < nt; ++i) {
+    const double theta = (i + 0.5) * (pi / 2) / nt, rho = h * std::tan(theta);
+    for (int j = 0; j < np; ++j) {
+      const double phi = (j + 0.5) * 2 * pi / np;
+      const double dx = rho * std::cos(phi) - x[0], dz = rho * std::sin(phi) - x[2];
+      const double d2 = dx * dx + 1.0 + dz * dz;
+      exact += std::sin(theta) * 0.5 / (pi * d2 * d2) * ((pi / 2) / nt) * (2 * pi / np);
+    }
+  }
+  ReferenceOptions o;
+  o.paths = 4000;
+  o.bounces = 1;
+  const Spread mis = over_seeds(rays, lights, x, down, o, 8);
+  o.light_paths_per_path = 0;
+  const Spread eye = over_seeds(rays, lights, x, down, o, 8);
+  // Both are unbiased; the eye paths alone are so noisy here that only their error bar
+  // holds them to the answer.
+  EXPECT_NEAR(mis.mean, exact, 0.01 * exact);
+  EXPECT_NEAR(eye.mean, exact, 4 * eye.standard_error);
+  EXPECT_LT(mis.standard_error, eye.standard_error / 10) << "eye " << eye.standard_error << " mis " << mis.standard_error;
+}
+
+// Paths of two reflections (lamp -> floor -> wall -> point and the like) weighted both ways
+// still sum to one: the combined estimate agrees with the eye paths' own where neither
+// has a hot spot to miss.
+TEST(ReferenceIrradiance, LightPathsAgreeWithEyePathsOverTwoBounces) {
+  Scene s = ground(0.8f);
+  probeforge::testing::add_triangle(s, {0, 0, -1000}, {0, 1000, 1000}, {0, 0, 1000});  // a wall x = 0, facing +x
+  probeforge::testing::add_triangle(s, {0, 0, -1000}, {0, 1000, -1000}, {0, 1000, 1000});
+  const RayScene rays(s);
+  ASSERT_GT(rays.normal(3)[0], 0.5f);
+  runtime::LightSet lights;
+  runtime::LocalLight l;
+  l.position = {0.6, 0.5, 0};
+  l.intensity = {2, 2, 2};
+  lights.locals.push_back(l);
+  const Vec3d x{1.5, 1.2, 0.3};
+  const Vec3f toward_wall{-1, 0, 0};
+  ReferenceOptions o;
+  o.paths = 20000;
+  o.bounces = 2;
+  const Spread mis = over_seeds(rays, lights, x, toward_wall, o, 8);
+  o.light_paths_per_path = 0;
+  const Spread eye = over_seeds(rays, lights, x, toward_wall, o, 8);
+  o.bounces = 1;
+  const Spread once = over_seeds(rays, lights, x, toward_wall, o, 8);
+  ASSERT_GT(eye.mean - once.mean, 0.15 * eye.mean);  // the second reflection is a sixth or more of it
+  const double bar = 4 * std::sqrt(mis.standard_error * mis.standard_error + eye.standard_error * eye.standard_error);
+  EXPECT_NEAR(mis.mean, eye.mean, bar) << "second reflection " << eye.mean - once.mean;
+  EXPECT_LT(bar, 0.02 * eye.mean) << mis.mean << " " << eye.mean;  // and the comparison is tight enough to mean something
+}
