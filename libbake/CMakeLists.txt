@@ -15,6 +15,7 @@ add_library(probeforge_bake STATIC
   src/kill_volumes.cpp
   src/mesh_import.cpp
   src/octree.cpp
+  src/lamp_photons.cpp
   src/probe_capture.cpp
   src/probe_lattice.cpp
   src/probe_lighting.cpp

@@ -18,6 +18,7 @@
 #include "probeforge/bake/probe_lighting.h"
 #include "probeforge/bake/probe_placement.h"
 #include "probeforge/bake/error.h"
+#include "probeforge/bake/lamp_photons.h"
 #include "probeforge/bake/mesh_import.h"
 #include "probeforge/bake/sliver_fix.h"
 #include "probeforge/bake/sliver_metrics.h"
@@ -241,6 +242,8 @@ Captured capture_chunks(Prepared& prep, const BakeSettings& settings, const Bake
   const auto bvh_start = Clock::now();
   const RayScene rays(scene);
   const double bvh_seconds = seconds_since(bvh_start);
+  const LampPhotons photons = trace_lamp_photons(rays, scene, capture_options.local_lights, capture_options.quality.lamp_photons);
+  if (!photons.photons.empty()) capture_options.lamp_photons = &photons;
   std::vector<CapturedProbe> captured(to_capture.size());
   CaptureStats ray_stats;
   std::mutex progress_mutex;
@@ -278,6 +281,8 @@ Captured capture_chunks(Prepared& prep, const BakeSettings& settings, const Bake
                     {"relocation_rays", ray_stats.relocation_rays.load()},
                     {"light_shadow_rays", ray_stats.light_shadow_rays.load()},
                     {"light_shadow_rays_per_texel", capture_options.local_lights.empty() ? 0 : capture_options.quality.light_shadow_rays_per_texel},
+                    {"lamp_photons", photons.per_lamp.empty() ? 0 : capture_options.quality.lamp_photons},
+                    {"lamp_photons_landed", photons.photons.size()},
                     {"rays_per_s", double(ray_stats.total()) / capture_ray_seconds},
                     {"gbuffer_rays_per_texel", capture_options.quality.gbuffer_rays_per_texel},
                     {"depth_rays_per_texel", capture_options.quality.depth_rays_per_texel}});

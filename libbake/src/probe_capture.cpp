@@ -7,6 +7,8 @@
 #include <limits>
 
 #include "probeforge/bake/error.h"
+#include "probeforge/bake/lamp_photons.h"
+#include "probeforge/runtime/octahedral_projection.h"
 #include "probeforge/formats/half.h"
 #include "probeforge/formats/octahedral.h"
 #include "parallel_for.h"
@@ -257,7 +259,69 @@ struct Scratch {
   std::vector<double> light_sum;
   std::vector<std::uint32_t> texel_hits;
   std::vector<std::size_t> front;
+  std::vector<Vec3f> front_points, front_normals;  // a texel's front hits, just off the surface
+  std::vector<float> front_factor;                 // and one lamp's factor at each
+  std::vector<std::uint8_t> lamps_connected;       // per lamp: a photon of it got a shadow ray
 };
+
+// The light the probe at org sees from each lamp photon it can see, into the light sums of
+// the texel holding the photon's direction, weighted against the G-buffer rays by the
+// balance heuristic (lamp_photons.h); the shadow rays join the lamps' batch. A texel stores
+// its light as (1 - sky) x albedo / pi x factor x intensity and enters the SH by its solid
+// angle, so a photon seen at distance d with cos_y at its surface adds
+//   weight x flux x (photon albedo / texel albedo) x cos_y / d^2 / ((1 - sky) x solid angle)
+// to the texel's factor. Texels the G-buffer found empty, or black, cannot hold it; photons
+// beyond everything a texel's rays hit are behind it and cast no ray.
+void connect_lamp_photons(const RayScene::Impl& rs, const Vec3f& org, const LampPhotons& photons,
+                          const fmt::ProbeGBuffer& gbuffer, double rays_per_uv, Scratch& s) {
+  const int n = fmt::kGBufferSide, per = int(s.hits.size()) / (n * n);
+  const std::size_t lights = photons.per_lamp.size();
+  const runtime::OctahedralProjection& table = runtime::octahedral_projection(n);
+  float farthest[fmt::kGBufferSide * fmt::kGBufferSide], holds[fmt::kGBufferSide * fmt::kGBufferSide];
+  for (int t = 0; t < n * n; ++t) {
+    farthest[t] = 0;
+    for (int k = 0; k < per; ++k) {
+      const RayHit& h = s.hits[std::size_t(t * per + k)];
+      if (h.hit) farthest[t] = std::max(farthest[t], h.t);
+    }
+    // What one unit of photon light is in this texel's factor: 1 / ((1 - sky) albedo solid angle).
+    const fmt::GBufferTexel& g = gbuffer.texel[t];
+    const float covered = 1.0f - float(g.sky_visibility) / 255.0f;
+    const float albedo = 0.2126f * float((g.albedo_rgb565 >> 11) & 31) / 31.0f + 0.7152f * float((g.albedo_rgb565 >> 5) & 63) / 63.0f +
+                         0.0722f * float(g.albedo_rgb565 & 31) / 31.0f;
+    const double denom = double(covered) * double(albedo) * table.solid_angle[std::size_t(t)];
+    holds[t] = s.texel_hits[std::size_t(t)] > 0 && denom > 0 ? float(1.0 / denom) : 0.0f;
+  }
+  const Vec3d o{rs.origin[0] + double(org[0]), rs.origin[1] + double(org[1]), rs.origin[2] + double(org[2])};
+  s.lamps_connected.assign(lights, 0);
+  std::uint8_t* connected = s.lamps_connected.data();
+  for (const LampPhoton& p : photons.photons) {
+    const double d[3] = {p.position[0] - o[0], p.position[1] - o[1], p.position[2] - o[2]};
+    const double d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+    if (!(d2 > 1e-6)) continue;
+    const double dist = std::sqrt(d2);
+    const double cos_y = -(p.normal[0] * d[0] + p.normal[1] * d[1] + p.normal[2] * d[2]) / dist;
+    if (!(cos_y > 0)) continue;  // the photon's surface faces away from the probe
+    const Vec3f w{float(d[0] / dist), float(d[1] / dist), float(d[2] / dist)};
+    const std::array<int, 2> ij = fmt::octahedral_texel(w, n);
+    const int t = ij[1] * n + ij[0];
+    if (!(holds[t] > 0) || dist > 1.25 * double(farthest[t]) + 0.5) continue;
+    const double l1 = double(std::fabs(w[0]) + std::fabs(w[1]) + std::fabs(w[2]));
+    const double eye = rays_per_uv / (l1 * l1 * l1) * cos_y / d2, light = double(p.density);
+    const double add = light / (eye + light) * double(p.flux) * double(p.albedo_luminance) * cos_y / d2 * double(holds[t]);
+    if (!(add > 0) || !std::isfinite(add)) continue;
+    s.shadow_orgs.push_back(org);
+    s.shadow_dirs.push_back(w);
+    s.shadow_tfar.push_back(float(dist * (1 - 1e-5)) - 2e-3f);
+    s.shadow_slot.push_back(std::uint32_t(std::size_t(t) * lights + p.lamp));
+    s.shadow_factor.push_back(float(add));
+    if (!connected[p.lamp] && tls_reach.on) {
+      connected[p.lamp] = 1;
+      for (const Vec3d* corner : {&photons.reach_min[p.lamp], &photons.reach_max[p.lamp]})
+        tls_reach.add({float((*corner)[0] - rs.origin[0]), float((*corner)[1] - rs.origin[1]), float((*corner)[2] - rs.origin[2])});
+    }
+  }
+}
 
 // The capture's light_factors for one probe at org (see CapturedProbe::light_factors).
 void trace_light_factors(const RayScene::Impl& rs, const Vec3f& org, const CaptureOptions& opt, Rng& rng, Scratch& s,
@@ -267,6 +331,11 @@ void trace_light_factors(const RayScene::Impl& rs, const Vec3f& org, const Captu
   if (lights == 0) return;
   const int n = fmt::kGBufferSide, per = opt.quality.gbuffer_rays_per_texel;
   const std::size_t want = std::size_t(std::max(1, opt.quality.light_shadow_rays_per_texel));
+  const LampPhotons* photons = opt.lamp_photons && opt.lamp_photons->per_lamp.size() == lights ? opt.lamp_photons : nullptr;
+  // G-buffer rays per unit of octahedral square area (the square is [-1, 1]^2, 4 in all):
+  // the rays' density per steradian is this times |p|^3 = 1 / |w|_1^3, p the direction's
+  // point on the octahedron (the map is linear onto each face; dp/du x dp/dv . p = 1).
+  const double rays_per_uv = double(per) * double(n * n) / 4.0;
   s.shadow_orgs.clear();
   s.shadow_dirs.clear();
   s.shadow_tfar.clear();
@@ -274,59 +343,94 @@ void trace_light_factors(const RayScene::Impl& rs, const Vec3f& org, const Captu
   s.shadow_factor.clear();
   s.light_sum.assign(std::size_t(n * n) * lights, 0.0);
   s.texel_hits.assign(std::size_t(n * n), 0);
-  // The texel's rays run stratum by stratum over a side x side grid (texel_directions). The
-  // shadow-rayed hits are stratified over it in two dimensions: the grid is cut into
-  // cells x cells blocks (cells^2 = light_shadow_rays_per_texel, rounded down to a square),
-  // and each block gives one of its front hits, picked at random. Unbiased, and spread in u
-  // and v: a fixed pick (the middle of each run of hits) took one stratum column of every
-  // texel and read oa_bases3's lamp light 16% dark in the median (README).
-  const int side = int(std::lround(std::sqrt(double(per))));
-  const int cells = std::max(1, std::min(side, int(std::sqrt(double(want)))));
+  // Each texel's light from a lamp is the mean over its front hits of the lamp's factor
+  // times visibility. The factor is cheap and every hit gets it; only the shadow rays are
+  // few: light_shadow_rays_per_texel of them go to hits picked in proportion to their
+  // factors (systematic sampling along the running sum, one random offset per texel and
+  // lamp), each counting (sum of factors) / rays if it gets through. Unbiased, and the
+  // inverse-square hot spot of a lamp close to a wall, one hit in sixteen holding most of
+  // the texel's light, no longer rests on whether a random pick found it (uniform picks read
+  // oa_bases3's probes 7.0% off in the median, these 4.3% or less; README). A texel whose
+  // lit hits are no more than the rays tests each of them once: the exact mean.
   for (int texel = 0; texel < n * n; ++texel) {
     s.front.clear();
-    for (int block = 0; block < cells * cells; ++block) {
-      const int bx = block % cells, by = block / cells;
-      std::size_t candidates[1024];
-      std::size_t count = 0;
-      for (int sy = by * side / cells; sy < (by + 1) * side / cells; ++sy)
-        for (int sx = bx * side / cells; sx < (bx + 1) * side / cells; ++sx) {
-          const std::size_t r = std::size_t(texel) * std::size_t(per) + std::size_t(sy * side + sx);
-          const RayHit& h = s.hits[r];
-          if (h.hit && (double_sided(*rs.scene, h.triangle) || dot3(s.dirs[r], rs.normal[h.triangle]) <= 0))
-            candidates[count++] = r;
-        }
-      const float u = rng.uniform();  // drawn for every block, so the stream does not depend on the hits
-      if (count > 0) s.front.push_back(candidates[std::min(count - 1, std::size_t(u * float(count)))]);
+    for (int r = texel * per; r < (texel + 1) * per; ++r) {
+      const RayHit& h = s.hits[std::size_t(r)];
+      if (h.hit && (double_sided(*rs.scene, h.triangle) || dot3(s.dirs[std::size_t(r)], rs.normal[h.triangle]) <= 0))
+        s.front.push_back(std::size_t(r));
     }
     const std::size_t k_rays = s.front.size();
     s.texel_hits[std::size_t(texel)] = std::uint32_t(k_rays);
+    s.front_points.resize(k_rays);
+    s.front_normals.resize(k_rays);
     for (std::size_t j = 0; j < k_rays; ++j) {
       const std::size_t r = s.front[j];
       const RayHit& h = s.hits[r];
       Vec3f nrm = rs.normal[h.triangle];
       if (dot3(s.dirs[r], nrm) > 0) nrm = {-nrm[0], -nrm[1], -nrm[2]};
-      const Vec3f x{org[0] + s.dirs[r][0] * h.t + nrm[0] * 1e-3f, org[1] + s.dirs[r][1] * h.t + nrm[1] * 1e-3f,
-                    org[2] + s.dirs[r][2] * h.t + nrm[2] * 1e-3f};
-      const runtime::Vec3 world{rs.origin[0] + double(x[0]), rs.origin[1] + double(x[1]), rs.origin[2] + double(x[2])};
-      for (std::size_t l = 0; l < lights; ++l) {
-        const float f = runtime::local_light_factor(opt.local_lights[l], world, nrm);
-        if (!(f > 0)) continue;  // out of range, out of the cone, or facing away
-        const std::uint32_t slot = std::uint32_t(std::size_t(texel) * lights + l);
-        const runtime::Vec3& p = opt.local_lights[l].position;
-        const Vec3f d{float(p[0] - world[0]), float(p[1] - world[1]), float(p[2] - world[2])};
+      s.front_normals[j] = nrm;
+      s.front_points[j] = {org[0] + s.dirs[r][0] * h.t + nrm[0] * 1e-3f, org[1] + s.dirs[r][1] * h.t + nrm[1] * 1e-3f,
+                           org[2] + s.dirs[r][2] * h.t + nrm[2] * 1e-3f};
+    }
+    for (std::size_t l = 0; l < lights; ++l) {
+      const float u = rng.uniform();  // drawn for every texel and lamp, so the stream does not depend on the hits
+      if (k_rays == 0) continue;
+      const runtime::LocalLight& light = opt.local_lights[l];
+      s.front_factor.resize(k_rays);
+      double total = 0;
+      std::size_t lit = 0;
+      for (std::size_t j = 0; j < k_rays; ++j) {
+        const Vec3f& x = s.front_points[j];
+        const runtime::Vec3 world{rs.origin[0] + double(x[0]), rs.origin[1] + double(x[1]), rs.origin[2] + double(x[2])};
+        float f = runtime::local_light_factor(light, world, s.front_normals[j]);  // 0: out of range or cone, or facing away
+        if (f > 0 && photons) {  // the balance heuristic against the lamp's photons
+          const std::size_t r = s.front[j];
+          const Vec3f& w = s.dirs[r];
+          const double l1 = double(std::fabs(w[0]) + std::fabs(w[1]) + std::fabs(w[2])), t = double(s.hits[r].t);
+          const double cos_y = std::fabs(double(dot3(w, s.front_normals[j])));
+          const double eye = rays_per_uv / (l1 * l1 * l1) * cos_y / (t * t);
+          const double light_density = lamp_photon_density(light, world, s.front_normals[j], photons->per_lamp[l]);
+          if (eye + light_density > 0) f = float(double(f) * eye / (eye + light_density));
+        }
+        s.front_factor[j] = f > 0 ? f : 0.0f;
+        total += s.front_factor[j];
+        lit += f > 0;
+      }
+      if (!(total > 0)) continue;
+      const std::uint32_t slot = std::uint32_t(std::size_t(texel) * lights + l);
+      const double per_hit = 1.0 / double(k_rays);
+      auto shadow_ray = [&](std::size_t j, double weight) {
+        const Vec3f& x = s.front_points[j];
+        const Vec3f d{float(light.position[0] - (rs.origin[0] + double(x[0]))), float(light.position[1] - (rs.origin[1] + double(x[1]))),
+                      float(light.position[2] - (rs.origin[2] + double(x[2])))};
         const float dist = std::sqrt(dot3(d, d));
         if (dist <= 2e-3f) {  // the light on the surface: nothing can be in between
-          s.light_sum[slot] += f;
-          continue;
+          s.light_sum[slot] += weight;
+          return;
         }
         s.shadow_orgs.push_back(x);
         s.shadow_dirs.push_back({d[0] / dist, d[1] / dist, d[2] / dist});
         s.shadow_tfar.push_back(dist - 2e-3f);
         s.shadow_slot.push_back(slot);
-        s.shadow_factor.push_back(f);
+        s.shadow_factor.push_back(float(weight));
+      };
+      if (lit <= want) {
+        for (std::size_t j = 0; j < k_rays; ++j)
+          if (s.front_factor[j] > 0) shadow_ray(j, double(s.front_factor[j]) * per_hit);
+        continue;
+      }
+      const double step = total / double(want), weight = step * per_hit;
+      double next = (double(u) < 1.0 ? double(u) : 0.0) * step, running = 0;
+      std::size_t j = 0;
+      for (std::size_t m = 0; m < want; ++m, next += step) {
+        while (j + 1 < k_rays && running + double(s.front_factor[j]) <= next) running += double(s.front_factor[j++]);
+        std::size_t pick = j;  // unlit only at the end, past the sum by rounding: the last lit hit then
+        while (s.front_factor[pick] == 0.0f && pick > 0) --pick;
+        shadow_ray(pick, weight);
       }
     }
   }
+  if (photons) connect_lamp_photons(rs, org, *photons, out.gbuffer, rays_per_uv, s);
   s.shadow_visible.resize(s.shadow_orgs.size());
   occluded(rs.opaque, s.shadow_orgs.data(), s.shadow_dirs.data(), 1, s.shadow_tfar.data(), s.shadow_orgs.size(),
            s.shadow_visible.data());
@@ -338,7 +442,7 @@ void trace_light_factors(const RayScene::Impl& rs, const Vec3f& org, const Captu
     double largest = 0;
     for (int texel = 0; texel < n * n; ++texel) {
       const std::uint32_t k = s.texel_hits[std::size_t(texel)];
-      if (k > 0) largest = std::max(largest, s.light_sum[std::size_t(texel) * lights + l] / double(k));
+      if (k > 0) largest = std::max(largest, s.light_sum[std::size_t(texel) * lights + l]);
     }
     const float scale = float(largest);
     if (!(scale > 0) || !std::isfinite(scale)) continue;
@@ -349,7 +453,7 @@ void trace_light_factors(const RayScene::Impl& rs, const Vec3f& org, const Captu
     for (int texel = 0; texel < n * n; ++texel) {
       const std::uint32_t k = s.texel_hits[std::size_t(texel)];
       if (k == 0) continue;
-      const double v = s.light_sum[std::size_t(texel) * lights + l] / double(k) / double(scale);
+      const double v = s.light_sum[std::size_t(texel) * lights + l] / double(scale);
       f.code[texel] = std::uint8_t(std::lround(std::sqrt(std::clamp(v, 0.0, 1.0)) * 255.0));
       any |= f.code[texel] != 0;
     }
@@ -465,10 +569,10 @@ void capture_depth(const RayScene::Impl& rs, const Vec3f& org, const CaptureOpti
 
 CaptureQuality capture_quality(Quality q) {
   switch (q) {
-    case Quality::draft: return {4, 1, 64, 1};
-    case Quality::standard: return {16, 4, 256, 4};
-    case Quality::high: return {64, 16, 256, 16};
-    case Quality::reference: return {256, 64, 1024, 64};
+    case Quality::draft: return {4, 1, 64, 1, 64};
+    case Quality::standard: return {16, 4, 256, 4, 256};
+    case Quality::high: return {64, 16, 256, 16, 1024};
+    case Quality::reference: return {256, 64, 1024, 64, 4096};
   }
   return {};
 }
@@ -584,6 +688,7 @@ CaptureQuality capture_quality(const BakeSettings& settings) {
   if (settings.gbuffer_rays_per_texel > 0) q.gbuffer_rays_per_texel = settings.gbuffer_rays_per_texel;
   if (settings.depth_rays_per_texel > 0) q.depth_rays_per_texel = settings.depth_rays_per_texel;
   if (settings.light_shadow_rays_per_texel > 0) q.light_shadow_rays_per_texel = settings.light_shadow_rays_per_texel;
+  if (settings.lamp_photons >= 0) q.lamp_photons = settings.lamp_photons;
   return q;
 }
 

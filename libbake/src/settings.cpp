@@ -205,6 +205,7 @@ BakeSettings parse_settings(const nlohmann::json& j, const std::string& source, 
       if (root * root != *target) c.fail(key, "must be a square number (1, 4, 9, 16, ...), got " + std::to_string(*target));
     }
     s.light_shadow_rays_per_texel = c.integer("light_shadow_rays_per_texel", 0, 0, 1024);
+    s.lamp_photons = c.integer("lamp_photons", -1, -1, 65536);
   }
   s.bounces = r.integer("bounces", s.bounces, 0, 16);
   s.sound = r.boolean("sound", s.sound);
@@ -312,7 +313,8 @@ nlohmann::json settings_to_json(const BakeSettings& s) {
   j["quality"] = quality_name(s.quality);
   j["capture"] = {{"gbuffer_rays_per_texel", s.gbuffer_rays_per_texel},
                   {"depth_rays_per_texel", s.depth_rays_per_texel},
-                  {"light_shadow_rays_per_texel", s.light_shadow_rays_per_texel}};
+                  {"light_shadow_rays_per_texel", s.light_shadow_rays_per_texel},
+                  {"lamp_photons", s.lamp_photons}};
   j["bounces"] = s.bounces;
   j["sound"] = s.sound;
   j["irradiance_map"] = s.irradiance_map;

@@ -608,3 +608,59 @@ TEST(ProbeLighting, AreaLightSettingsAreChecked) {
     }
   }
 }
+
+// A lamp 3 cm above a floor lights a hot spot that a probe a few metres away meets with a
+// ray or two of its G-buffer, if at all: without photons most probes read the lamp's light
+// too dark and a few far too bright (median error 57% here). With photons (lamp_photons.h)
+// the baked irradiance at free-space points 3 to 6 m from the lamp reads 0.76 to 0.93 of the
+// path-traced reference (median error 21%), at every point and both at the default and the
+// reference quality: what remains is steady, not noise (README, "Accuracy against time").
+TEST(ProbeLighting, LampPhotonsFindTheHotSpotOfALampByAFloor) {
+  GltfDocument doc = make_gltf_document();
+  std::vector<Vec3f> p;
+  std::vector<std::uint32_t> idx;
+  append_box(p, idx, {-12, -0.2f, -12}, {12, 0, 12});
+  append_box(p, idx, {11.8f, 0, 11.8f}, {12, 4, 12});  // a post in a corner: the scene (and its probes) 4 m tall
+  add_node(doc, "floor", add_triangle_mesh(doc, "floor", p, idx, add_material(doc, "m", {0.7f, 0.7f, 0.7f, 1})));
+  add_light(doc, "lamp", "point", {1, 1, 1}, 5.0f, {0, 0.03f, 0});
+  TempDir scene_dir;
+  write_glb(doc, scene_dir / "scene.glb");
+  std::vector<std::string> warnings;
+  const BakeSettings settings = parse_settings({{"scene", (scene_dir / "scene.glb").string()}, {"bounces", 1}}, "test",
+                                               scene_dir.path(), warnings);
+  const Scene scene = import_scene_file(settings.scene);
+  const RayScene rays(scene);
+  const runtime::LightSet lights = collect_lights(scene, settings);
+  ReferenceOptions ro;
+  ro.paths = 4096;
+  ro.bounces = 1;
+  std::vector<std::pair<Vec3d, Vec3f>> points;
+  for (double angle = 0.3; angle < 6.2; angle += 0.75)
+    for (double r : {3.3, 4.7, 6.1})
+      points.push_back({{r * std::cos(angle), 1.6, r * std::sin(angle)}, Vec3f{0, -1, 0}});
+  std::vector<double> reference;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    ro.seed = i + 1;
+    reference.push_back(reference_irradiance(rays, lights, points[i].first, points[i].second, ro)[0]);
+  }
+  auto median_error = [&](int photons) {
+    TempDir dir;
+    bake_in(doc, dir, {{"bounces", 1}, {"quality", "default"}, {"capture", {{"lamp_photons", photons}}}});
+    runtime::ProbeWorld world;
+    EXPECT_TRUE(world.open(dir / "out"));
+    world.stream_around({0, 1, 0}, 100);
+    const auto snap = world.snapshot();
+    std::vector<double> errors;
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      const auto& [x, n] = points[i];
+      const double e = runtime::sample_irradiance(*snap, x, {n[0], n[1], n[2]}).rgb[0];
+      errors.push_back(std::fabs(e - reference[i]) / reference[i]);
+    }
+    std::nth_element(errors.begin(), errors.begin() + std::ptrdiff_t(errors.size() / 2), errors.end());
+    return errors[errors.size() / 2];
+  };
+  const double without = median_error(0), with = median_error(256);
+  std::printf("median relative error: G-buffer rays only %.3f, with lamp photons %.3f\n", without, with);
+  EXPECT_LT(with, 0.5 * without);
+  EXPECT_LT(with, 0.3);
+}

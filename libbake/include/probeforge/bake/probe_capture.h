@@ -33,15 +33,18 @@
 
 namespace probeforge::bake {
 
+struct LampPhotons;  // lamp_photons.h
+
 struct CaptureQuality {
   int gbuffer_rays_per_texel = 16;  // a square number: stratified sqrt x sqrt per texel
   int depth_rays_per_texel = 4;     // a square number
   int relocation_test_rays = 256;   // rays per candidate position when relocating
   int light_shadow_rays_per_texel = 4;  // front-face hits per texel that cast a ray to each local light
+  int lamp_photons = 256;               // photons per point or spot light (lamp_photons.h); 0: none
 };
 
 // draft 4/1, default 16/4, high 64/16, reference 256/64 (G-buffer/depth rays per texel);
-// local light shadow rays per texel 1, 4, 16, 64.
+// local light shadow rays per texel 1, 4, 16, 64; lamp photons 64, 256, 1024, 4096.
 CaptureQuality capture_quality(Quality q);
 
 // The preset of settings.quality with settings.capture's explicit counts applied.
@@ -82,6 +85,8 @@ struct CaptureOptions {
   std::optional<Vec3d> sun_direction;  // toward the sun; none: no sun rays at all
   // Point and spot lights whose per-texel factors are traced (light_factors); empty: none.
   std::vector<runtime::LocalLight> local_lights;
+  // Their photons (lamp_photons.h), which every probe connects to; null: G-buffer rays only.
+  const LampPhotons* lamp_photons = nullptr;
   double backface_threshold = 0.25;
   bool record_reach = false;  // fill CapturedProbe::reach_min/max (chunk jobs need it; a bake does not)
 };
@@ -96,9 +101,10 @@ struct CapturedProbe {
   formats::ProbeGBuffer gbuffer{};
   formats::ProbeDepth depth{};
   // Per light of CaptureOptions::local_lights that reaches some texel (ascending), each
-  // texel's factor (formats' "Local light factors"): the mean over up to
-  // light_shadow_rays_per_texel of its front-face hits, evenly spread over its rays, of
-  // runtime::local_light_factor() at the hit times its shadow ray's visibility.
+  // texel's factor (formats' "Local light factors"): the mean over its front-face hits of
+  // runtime::local_light_factor() at the hit times visibility, estimated from
+  // light_shadow_rays_per_texel shadow rays from hits picked in proportion to the factor,
+  // and from the lamp photons the probe sees, the two weighted by the balance heuristic.
   std::vector<formats::ProbeLightFactors> light_factors;
   Vec3d offset{0, 0, 0};  // relocation from the lattice corner
   bool relocated = false;

@@ -86,6 +86,7 @@ struct BakeSettings {
   enum class LocalShadows : std::uint8_t { none, depth, rays };
   LocalShadows local_light_shadows = LocalShadows::rays;
   int light_shadow_rays_per_texel = 0;  // 1 .. 1024; 0: the quality preset's
+  int lamp_photons = -1;                // per point or spot light, 0 .. 65536; -1: the quality preset's
   std::vector<AreaLightSettings> area_lights;
   double max_memory_gib = 0;  // a bake estimated to need more fails before capture; 0: physical memory
   bool slivers_fix = false;   // fix slivers (sliver_fix.h) before chunking

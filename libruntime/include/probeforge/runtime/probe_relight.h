@@ -22,7 +22,9 @@
 // hit points; lights with range 0 are never culled.
 #pragma once
 
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -98,7 +100,32 @@ Rgb sky_radiance(const SkyLight& sky, const std::array<float, 3>& direction);
 
 // A local light's unshadowed irradiance at x with normal n per unit intensity:
 // range_window(r) x spot_cone x max(0, n . l) / r^2 (0 when the light is within 0.1 mm).
-float local_light_factor(const LocalLight& light, const Vec3& x, const std::array<float, 3>& n);
+// Inline: the capture calls it for every front hit of every texel and light.
+inline float local_light_factor(const LocalLight& l, const Vec3& x, const std::array<float, 3>& n) {
+  const double dx = l.position[0] - x[0], dy = l.position[1] - x[1], dz = l.position[2] - x[2];
+  const double r2 = dx * dx + dy * dy + dz * dz;
+  if (!(r2 > 1e-8)) return 0;  // a light on the surface: no defined direction
+  const double r = std::sqrt(r2);
+  const std::array<float, 3> to_light{float(dx / r), float(dy / r), float(dz / r)};
+  const float c = n[0] * to_light[0] + n[1] * to_light[1] + n[2] * to_light[2];
+  if (c <= 0) return 0;
+  float window = 1;
+  if (l.range_m > 0) {
+    const double q = r / l.range_m;
+    const double w = std::clamp(1.0 - q * q * q * q, 0.0, 1.0);
+    window = float(w * w);
+    if (window <= 0) return 0;
+  }
+  float cone = 1;
+  if (l.spot) {
+    const float cd = -(to_light[0] * l.direction[0] + to_light[1] * l.direction[1] + to_light[2] * l.direction[2]);
+    const float denom = std::fmax(1e-3f, l.cos_inner - l.cos_outer);
+    const float s = std::clamp((cd - l.cos_outer) / denom, 0.0f, 1.0f);
+    cone = s * s;
+    if (cone <= 0) return 0;
+  }
+  return float(window * cone * c / r2);
+}
 
 // Irradiance at a point with normal n from the sun (times sun_visibility) and local lights.
 Rgb direct_irradiance(const LightSet& lights, const Vec3& x, const std::array<float, 3>& n, float sun_visibility,
