@@ -261,6 +261,7 @@ struct Scratch {
   std::vector<std::size_t> front;
   std::vector<Vec3f> front_points, front_normals;  // a texel's front hits, just off the surface
   std::vector<float> front_factor;                 // and one lamp's factor at each
+  std::vector<double> front_eye_density;           // G-buffer rays per square metre at each
   std::vector<std::uint8_t> lamps_connected;       // per lamp: a photon of it got a shadow ray
 };
 
@@ -363,12 +364,17 @@ void trace_light_factors(const RayScene::Impl& rs, const Vec3f& org, const Captu
     s.texel_hits[std::size_t(texel)] = std::uint32_t(k_rays);
     s.front_points.resize(k_rays);
     s.front_normals.resize(k_rays);
+    s.front_eye_density.resize(k_rays);
     for (std::size_t j = 0; j < k_rays; ++j) {
       const std::size_t r = s.front[j];
       const RayHit& h = s.hits[r];
       Vec3f nrm = rs.normal[h.triangle];
       if (dot3(s.dirs[r], nrm) > 0) nrm = {-nrm[0], -nrm[1], -nrm[2]};
       s.front_normals[j] = nrm;
+      // The G-buffer rays' density at this hit, per square metre of surface (for the balance
+      // heuristic against lamp photons): per steradian times cos / t^2.
+      const double l1 = double(std::fabs(s.dirs[r][0]) + std::fabs(s.dirs[r][1]) + std::fabs(s.dirs[r][2]));
+      s.front_eye_density[j] = rays_per_uv / (l1 * l1 * l1) * std::fabs(double(dot3(s.dirs[r], nrm))) / (double(h.t) * double(h.t));
       s.front_points[j] = {org[0] + s.dirs[r][0] * h.t + nrm[0] * 1e-3f, org[1] + s.dirs[r][1] * h.t + nrm[1] * 1e-3f,
                            org[2] + s.dirs[r][2] * h.t + nrm[2] * 1e-3f};
     }
@@ -384,12 +390,12 @@ void trace_light_factors(const RayScene::Impl& rs, const Vec3f& org, const Captu
         const runtime::Vec3 world{rs.origin[0] + double(x[0]), rs.origin[1] + double(x[1]), rs.origin[2] + double(x[2])};
         float f = runtime::local_light_factor(light, world, s.front_normals[j]);  // 0: out of range or cone, or facing away
         if (f > 0 && photons) {  // the balance heuristic against the lamp's photons
-          const std::size_t r = s.front[j];
-          const Vec3f& w = s.dirs[r];
-          const double l1 = double(std::fabs(w[0]) + std::fabs(w[1]) + std::fabs(w[2])), t = double(s.hits[r].t);
-          const double cos_y = std::fabs(double(dot3(w, s.front_normals[j])));
-          const double eye = rays_per_uv / (l1 * l1 * l1) * cos_y / (t * t);
-          const double light_density = lamp_photon_density(light, world, s.front_normals[j], photons->per_lamp[l]);
+          // Without a range window or a cone the factor is cos / r^2, and so is the photon
+          // density but for emitted / (4 pi).
+          const double light_density = light.range_m <= 0 && !light.spot
+                                           ? double(photons->per_lamp[l]) / (4 * 3.14159265358979323846) * double(f)
+                                           : lamp_photon_density(light, world, s.front_normals[j], photons->per_lamp[l]);
+          const double eye = s.front_eye_density[j];
           if (eye + light_density > 0) f = float(double(f) * eye / (eye + light_density));
         }
         s.front_factor[j] = f > 0 ? f : 0.0f;

@@ -59,13 +59,14 @@ std::vector<Point> free_space_points(const RayScene& rays, const Scene& scene, i
 }
 
 std::vector<runtime::Rgb> path_traced(const RayScene& rays, const runtime::LightSet& lights,
-                                      const std::vector<Point>& points, int bounces, int paths) {
+                                      const std::vector<Point>& points, int bounces, int paths,
+                                      std::uint64_t first_seed = 1000) {
   std::vector<runtime::Rgb> ref(points.size());
   detail::parallel_for_each_index(points.size(), [&](std::size_t i) {
     ReferenceOptions ro;
     ro.paths = paths;
     ro.bounces = bounces;
-    ro.seed = 1000 + i;
+    ro.seed = first_seed + i;
     ref[i] = reference_irradiance(rays, lights, points[i].x, points[i].n, ro);
   });
   return ref;
@@ -84,11 +85,24 @@ nlohmann::json benchmark_bake_accuracy(const BakeSettings& base, const std::stri
   if (points.empty()) throw Error(base.scene.string() + ": no free-space points to measure at");
 
   std::map<int, std::vector<runtime::Rgb>> reference;  // by bounces
+  // How far the reference is from itself: the same points with other seeds, as relative
+  // differences of luminance over the points the errors are measured at. Errors near it are
+  // the reference's noise, not the bake's.
+  std::map<int, std::pair<double, double>> reference_noise;  // by bounces: median, p95
   auto reference_for = [&](int bounces) -> const std::vector<runtime::Rgb>& {
     auto& ref = reference[bounces];
     if (ref.empty()) {
       if (options.progress) options.progress("reference, bounces " + std::to_string(bounces));
       ref = path_traced(rays, lights, points, bounces, options.reference_paths);
+      const std::vector<runtime::Rgb> again = path_traced(rays, lights, points, bounces, options.reference_paths, 500000);
+      double brightest = 0;
+      for (const runtime::Rgb& r : ref) brightest = std::max(brightest, luminance(r));
+      std::vector<double> differences;
+      for (std::size_t i = 0; i < ref.size(); ++i) {
+        const double a = luminance(ref[i]);
+        if (a >= 0.01 * brightest && a > 0) differences.push_back(std::fabs(luminance(again[i]) - a) / a);
+      }
+      reference_noise[bounces] = {percentile(differences, 0.5), percentile(differences, 0.95)};
     }
     return ref;
   };
@@ -178,6 +192,8 @@ nlohmann::json benchmark_bake_accuracy(const BakeSettings& base, const std::stri
                     {"bake_wall_seconds", seconds},
                     {"points", errors.size()},
                     {"reference_paths", options.reference_paths},
+                    {"reference_seed_difference_median", reference_noise[var.settings.bounces].first},
+                    {"reference_seed_difference_p95", reference_noise[var.settings.bounces].second},
                     {"median_relative_error", percentile(errors, 0.5)},
                     {"p95_relative_error", percentile(errors, 0.95)},
                     {"worst_relative_error", std::max(0.0, worst)},
@@ -236,11 +252,12 @@ void write_indoor_benchmark_scene(const std::filesystem::path& glb, const std::f
 std::string accuracy_csv(const nlohmann::json& rows) {
   std::ostringstream out;
   out << "scene,knob,value,bounces,bake_wall_seconds,points,median_relative_error,p95_relative_error,"
-         "worst_relative_error\n";
+         "worst_relative_error,reference_seed_difference_median,reference_seed_difference_p95\n";
   for (const auto& r : rows)
     out << '"' << r["scene"].get<std::string>() << "\"," << r["knob"].get<std::string>() << ','
         << r["value"].get<std::string>() << ',' << r["bounces"] << ',' << r["bake_wall_seconds"] << ',' << r["points"]
-        << ',' << r["median_relative_error"] << ',' << r["p95_relative_error"] << ',' << r["worst_relative_error"] << '\n';
+        << ',' << r["median_relative_error"] << ',' << r["p95_relative_error"] << ',' << r["worst_relative_error"] << ','
+        << r["reference_seed_difference_median"] << ',' << r["reference_seed_difference_p95"] << '\n';
   return out.str();
 }
 

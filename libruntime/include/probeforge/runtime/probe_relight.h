@@ -105,8 +105,8 @@ inline float local_light_factor(const LocalLight& l, const Vec3& x, const std::a
   const double dx = l.position[0] - x[0], dy = l.position[1] - x[1], dz = l.position[2] - x[2];
   const double r2 = dx * dx + dy * dy + dz * dz;
   if (!(r2 > 1e-8)) return 0;  // a light on the surface: no defined direction
-  const double r = std::sqrt(r2);
-  const std::array<float, 3> to_light{float(dx / r), float(dy / r), float(dz / r)};
+  const double r = std::sqrt(r2), inv_r = 1.0 / r;  // one division: the capture calls this per hit and lamp
+  const std::array<float, 3> to_light{float(dx * inv_r), float(dy * inv_r), float(dz * inv_r)};
   const float c = n[0] * to_light[0] + n[1] * to_light[1] + n[2] * to_light[2];
   if (c <= 0) return 0;
   float window = 1;
@@ -124,7 +124,7 @@ inline float local_light_factor(const LocalLight& l, const Vec3& x, const std::a
     cone = s * s;
     if (cone <= 0) return 0;
   }
-  return float(window * cone * c / r2);
+  return float(window * cone * c * (inv_r * inv_r));
 }
 
 // Irradiance at a point with normal n from the sun (times sun_visibility) and local lights.
