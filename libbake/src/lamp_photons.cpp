@@ -3,18 +3,12 @@
 #include <algorithm>
 #include <limits>
 
+#include "splitmix64.h"
+
 namespace probeforge::bake {
 namespace {
 
-struct Rng {
-  std::uint64_t state;
-  double uniform() {
-    std::uint64_t z = (state += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return double((z ^ (z >> 31)) >> 11) * (1.0 / 9007199254740992.0);
-  }
-};
+using Rng = detail::SplitMix64;
 
 void grow(Vec3d& lo, Vec3d& hi, const Vec3d& p) {
   for (int a = 0; a < 3; ++a) {

@@ -4,21 +4,15 @@
 #include <cmath>
 #include <limits>
 
+#include "splitmix64.h"
+
 namespace probeforge::bake {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kSurfaceOffsetM = 1e-3;  // shadow and continuation rays leave this far off a surface
 
-struct Rng {
-  std::uint64_t state;
-  double uniform() {
-    std::uint64_t z = (state += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return double((z ^ (z >> 31)) >> 11) * (1.0 / 9007199254740992.0);
-  }
-};
+using Rng = detail::SplitMix64;
 
 Vec3f cosine_direction(const Vec3f& n, Rng& rng) {
   const double r1 = rng.uniform(), r2 = rng.uniform();

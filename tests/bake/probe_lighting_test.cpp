@@ -409,6 +409,53 @@ TEST(ProbeLighting, LightDoesNotLeakThroughAFiveCentimetreWall) {
   EXPECT_GT(none, 0.05);
 }
 
+namespace {
+
+using PointsWithNormals = std::vector<std::pair<Vec3d, Vec3f>>;
+
+// The path-traced reference (red channel) at each point of the scene in doc.
+std::vector<double> reference_at(const GltfDocument& doc, const PointsWithNormals& points, int bounces, int paths) {
+  TempDir scene_dir;
+  write_glb(doc, scene_dir / "scene.glb");
+  std::vector<std::string> warnings;
+  const BakeSettings settings = parse_settings({{"scene", (scene_dir / "scene.glb").string()}, {"bounces", bounces}}, "test",
+                                               scene_dir.path(), warnings);
+  const Scene scene = import_scene_file(settings.scene);
+  const RayScene rays(scene);
+  const runtime::LightSet lights = collect_lights(scene, settings);
+  ReferenceOptions ro;
+  ro.paths = paths;
+  ro.bounces = bounces;
+  std::vector<double> reference;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    ro.seed = i + 1;
+    reference.push_back(reference_irradiance(rays, lights, points[i].first, points[i].second, ro)[0]);
+  }
+  return reference;
+}
+
+// The median relative error against `reference` of a bake of doc with `settings`, sampled
+// at the points through libruntime.
+double median_sampled_error(const GltfDocument& doc, const nlohmann::json& settings, const PointsWithNormals& points,
+                            const std::vector<double>& reference, const runtime::Vec3& stream_at) {
+  TempDir dir;
+  bake_in(doc, dir, settings);
+  runtime::ProbeWorld world;
+  EXPECT_TRUE(world.open(dir / "out"));
+  world.stream_around(stream_at, 100);
+  const auto snap = world.snapshot();
+  std::vector<double> errors;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const auto& [x, n] = points[i];
+    const double e = runtime::sample_irradiance(*snap, x, {n[0], n[1], n[2]}).rgb[0];
+    errors.push_back(std::fabs(e - reference[i]) / reference[i]);
+  }
+  std::nth_element(errors.begin(), errors.begin() + std::ptrdiff_t(errors.size() / 2), errors.end());
+  return errors[errors.size() / 2];
+}
+
+}  // namespace
+
 TEST(ProbeLighting, ALampAroundACornerLightsTheWallsTheProbesSee) {
   // A closed 8 x 3 x 8 m room, half split by a wall at x = 4 from z = 0 to 5; the lamp is
   // in the -X half by the opening. Probes in the +X half see walls the lamp lights through
@@ -427,42 +474,14 @@ TEST(ProbeLighting, ALampAroundACornerLightsTheWallsTheProbesSee) {
   append_box(p, idx, {4, 0, 0}, {4.1f, 3, 5});
   add_node(doc, "rooms", add_triangle_mesh(doc, "rooms", p, idx, add_material(doc, "m", {0.7f, 0.7f, 0.7f, 1})));
   add_light(doc, "lamp", "point", {1, 1, 1}, 40.0f, {2, 2.5, 6.5});
-  TempDir scene_dir;
-  write_glb(doc, scene_dir / "scene.glb");
-  std::vector<std::string> warnings;
-  const BakeSettings settings = parse_settings({{"scene", (scene_dir / "scene.glb").string()}, {"bounces", 1}}, "test",
-                                               scene_dir.path(), warnings);
-  const Scene scene = import_scene_file(settings.scene);
-  const RayScene rays(scene);
-  const runtime::LightSet lights = collect_lights(scene, settings);
-  ReferenceOptions ro;
-  ro.paths = 16384;
-  ro.bounces = 1;
-  std::vector<std::pair<Vec3d, Vec3f>> points;
+  PointsWithNormals points;
   for (double x : {5.0, 6.5})
     for (double z : {1.0, 2.5, 4.0})
       for (const Vec3f& n : {Vec3f{0, 1, 0}, Vec3f{1, 0, 0}, Vec3f{-1, 0, 0}, Vec3f{0, 0, 1}}) points.push_back({{x, 1.5, z}, n});
-  std::vector<double> reference;
-  for (std::size_t i = 0; i < points.size(); ++i) {
-    ro.seed = i + 1;
-    const runtime::Rgb e = reference_irradiance(rays, lights, points[i].first, points[i].second, ro);
-    reference.push_back(e[0]);
-  }
+  const std::vector<double> reference = reference_at(doc, points, 1, 16384);
   auto median_error = [&](const std::string& shadows) {
-    TempDir dir;
-    bake_in(doc, dir, {{"bounces", 1}, {"local_light_shadows", shadows}, {"quality", "default"}});
-    runtime::ProbeWorld world;
-    EXPECT_TRUE(world.open(dir / "out"));
-    world.stream_around({4, 1.5, 4}, 100);
-    const auto snap = world.snapshot();
-    std::vector<double> errors;
-    for (std::size_t i = 0; i < points.size(); ++i) {
-      const auto& [x, n] = points[i];
-      const double e = runtime::sample_irradiance(*snap, x, {n[0], n[1], n[2]}).rgb[0];
-      errors.push_back(std::fabs(e - reference[i]) / reference[i]);
-    }
-    std::nth_element(errors.begin(), errors.begin() + std::ptrdiff_t(errors.size() / 2), errors.end());
-    return errors[errors.size() / 2];
+    return median_sampled_error(doc, {{"bounces", 1}, {"local_light_shadows", shadows}, {"quality", "default"}}, points,
+                                reference, {4, 1.5, 4});
   };
   const double by_rays = median_error("rays"), by_depth = median_error("depth");
   std::printf("median relative error: rays %.3f, depth %.3f\n", by_rays, by_depth);
@@ -623,41 +642,14 @@ TEST(ProbeLighting, LampPhotonsFindTheHotSpotOfALampByAFloor) {
   append_box(p, idx, {11.8f, 0, 11.8f}, {12, 4, 12});  // a post in a corner: the scene (and its probes) 4 m tall
   add_node(doc, "floor", add_triangle_mesh(doc, "floor", p, idx, add_material(doc, "m", {0.7f, 0.7f, 0.7f, 1})));
   add_light(doc, "lamp", "point", {1, 1, 1}, 5.0f, {0, 0.03f, 0});
-  TempDir scene_dir;
-  write_glb(doc, scene_dir / "scene.glb");
-  std::vector<std::string> warnings;
-  const BakeSettings settings = parse_settings({{"scene", (scene_dir / "scene.glb").string()}, {"bounces", 1}}, "test",
-                                               scene_dir.path(), warnings);
-  const Scene scene = import_scene_file(settings.scene);
-  const RayScene rays(scene);
-  const runtime::LightSet lights = collect_lights(scene, settings);
-  ReferenceOptions ro;
-  ro.paths = 4096;
-  ro.bounces = 1;
-  std::vector<std::pair<Vec3d, Vec3f>> points;
+  PointsWithNormals points;
   for (double angle = 0.3; angle < 6.2; angle += 0.75)
     for (double r : {3.3, 4.7, 6.1})
       points.push_back({{r * std::cos(angle), 1.6, r * std::sin(angle)}, Vec3f{0, -1, 0}});
-  std::vector<double> reference;
-  for (std::size_t i = 0; i < points.size(); ++i) {
-    ro.seed = i + 1;
-    reference.push_back(reference_irradiance(rays, lights, points[i].first, points[i].second, ro)[0]);
-  }
+  const std::vector<double> reference = reference_at(doc, points, 1, 4096);
   auto median_error = [&](int photons) {
-    TempDir dir;
-    bake_in(doc, dir, {{"bounces", 1}, {"quality", "default"}, {"capture", {{"lamp_photons", photons}}}});
-    runtime::ProbeWorld world;
-    EXPECT_TRUE(world.open(dir / "out"));
-    world.stream_around({0, 1, 0}, 100);
-    const auto snap = world.snapshot();
-    std::vector<double> errors;
-    for (std::size_t i = 0; i < points.size(); ++i) {
-      const auto& [x, n] = points[i];
-      const double e = runtime::sample_irradiance(*snap, x, {n[0], n[1], n[2]}).rgb[0];
-      errors.push_back(std::fabs(e - reference[i]) / reference[i]);
-    }
-    std::nth_element(errors.begin(), errors.begin() + std::ptrdiff_t(errors.size() / 2), errors.end());
-    return errors[errors.size() / 2];
+    return median_sampled_error(doc, {{"bounces", 1}, {"quality", "default"}, {"capture", {{"lamp_photons", photons}}}}, points,
+                                reference, {0, 1, 0});
   };
   const double without = median_error(0), with = median_error(256);
   std::printf("median relative error: G-buffer rays only %.3f, with lamp photons %.3f\n", without, with);
