@@ -265,6 +265,15 @@ struct Scratch {
   std::vector<std::uint8_t> lamps_connected;       // per lamp: a photon of it got a shadow ray
 };
 
+// The G-buffer rays' density per square metre of a surface seen in direction w at squared
+// distance d2 with cos_y at the surface, for the balance heuristic against lamp photons: the
+// rays per unit of octahedral square area over |w|_1^3 (per steradian) times cos_y / d2.
+// Both sides of the heuristic (the hits' weights and the photons') must use this one.
+double gbuffer_ray_density(double rays_per_uv, const Vec3f& w, double cos_y, double d2) {
+  const double l1 = double(std::fabs(w[0]) + std::fabs(w[1]) + std::fabs(w[2]));
+  return rays_per_uv / (l1 * l1 * l1) * cos_y / d2;
+}
+
 // The light the probe at org sees from each lamp photon it can see, into the light sums of
 // the texel holding the photon's direction, weighted against the G-buffer rays by the
 // balance heuristic (lamp_photons.h); the shadow rays join the lamps' batch. A texel stores
@@ -307,8 +316,7 @@ void connect_lamp_photons(const RayScene::Impl& rs, const Vec3f& org, const Lamp
     const std::array<int, 2> ij = fmt::octahedral_texel(w, n);
     const int t = ij[1] * n + ij[0];
     if (!(holds[t] > 0) || dist > 1.25 * double(farthest[t]) + 0.5) continue;
-    const double l1 = double(std::fabs(w[0]) + std::fabs(w[1]) + std::fabs(w[2]));
-    const double eye = rays_per_uv / (l1 * l1 * l1) * cos_y / d2, light = double(p.density);
+    const double eye = gbuffer_ray_density(rays_per_uv, w, cos_y, d2), light = double(p.density);
     const double add = light / (eye + light) * double(p.flux) * double(p.albedo_luminance) * cos_y / d2 * double(holds[t]);
     if (!(add > 0) || !std::isfinite(add)) continue;
     s.shadow_orgs.push_back(org);
@@ -373,8 +381,8 @@ void trace_light_factors(const RayScene::Impl& rs, const Vec3f& org, const Captu
       s.front_normals[j] = nrm;
       // The G-buffer rays' density at this hit, per square metre of surface (for the balance
       // heuristic against lamp photons): per steradian times cos / t^2.
-      const double l1 = double(std::fabs(s.dirs[r][0]) + std::fabs(s.dirs[r][1]) + std::fabs(s.dirs[r][2]));
-      s.front_eye_density[j] = rays_per_uv / (l1 * l1 * l1) * std::fabs(double(dot3(s.dirs[r], nrm))) / (double(h.t) * double(h.t));
+      s.front_eye_density[j] =
+          gbuffer_ray_density(rays_per_uv, s.dirs[r], std::fabs(double(dot3(s.dirs[r], nrm))), double(h.t) * double(h.t));
       s.front_points[j] = {org[0] + s.dirs[r][0] * h.t + nrm[0] * 1e-3f, org[1] + s.dirs[r][1] * h.t + nrm[1] * 1e-3f,
                            org[2] + s.dirs[r][2] * h.t + nrm[2] * 1e-3f};
     }

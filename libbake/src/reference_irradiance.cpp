@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 
+#include "probeforge/bake/lamp_photons.h"
 #include "splitmix64.h"
 
 namespace probeforge::bake {
@@ -98,14 +99,9 @@ double first_vertex_density(const Vec3d& x, const Vec3f& nx, const Vec3d& y, con
   return cx * cy / (kPi * d2 * d2);
 }
 
-// ... and the light path's first vertex, from a lamp emitting uniformly over the sphere.
-double emission_density(const runtime::LocalLight& l, const Vec3d& y, const Vec3f& ny) {
-  const double d[3] = {l.position[0] - y[0], l.position[1] - y[1], l.position[2] - y[2]};
-  const double d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-  if (!(d2 > 0)) return 0;
-  const double c = (ny[0] * d[0] + ny[1] * d[1] + ny[2] * d[2]) / std::sqrt(d2);
-  return c > 0 ? c / (4 * kPi * d2) : 0;
-}
+// ... and the light path's first vertex, from a lamp emitting uniformly over the sphere:
+// lamp_photon_density() for one photon.
+double emission_density(const runtime::LocalLight& l, const Vec3d& y, const Vec3f& ny) { return lamp_photon_density(l, y, ny, 1); }
 
 // Light paths per eye path, for each lamp: n_light / n_eye of the balance heuristic; 0 for a
 // lamp with no light paths (its eye-path terms then count whole).
