@@ -5,6 +5,7 @@ add_library(probeforge_bake STATIC
   src/bake_memory.cpp
   src/bake_pictures.cpp
   src/bake_plan.cpp
+  src/bounce_gather.cpp
   src/chunk_assembly.cpp
   src/chunk_grid.cpp
   src/chunk_jobs.cpp

@@ -51,6 +51,7 @@ target_link_libraries(runtime_tests PRIVATE probeforge::runtime probeforge::bake
 
 probeforge_test(bake_tests
   bake/bake_test.cpp
+  bake/bounce_gather_test.cpp
   bake/chunk_grid_test.cpp
   bake/chunk_jobs_test.cpp
   bake/gltf_import_test.cpp

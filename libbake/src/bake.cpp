@@ -394,7 +394,12 @@ BakeResult light_and_write(Prepared& prep, const BakeSettings& settings, const B
   LightingStats lighting;
   if (has_any_light(lights)) {
     report_progress(options, "lighting", 0, 1);
-    light_chunks(chunk_data, lights, settings.bounces, settings.irradiance_map, settings.dominant_light, lighting);
+    // Bounce gathering traces the scene again (bounce_gather.h), only when asked for and
+    // when there is a bounce to gather.
+    std::unique_ptr<RayScene> gather_rays;
+    if (settings.bounce_gather_rays_per_texel > 0 && settings.bounces > 0) gather_rays = std::make_unique<RayScene>(scene);
+    light_chunks(chunk_data, lights, settings.bounces, settings.irradiance_map, settings.dominant_light, lighting,
+                 {gather_rays.get(), settings.bounce_gather_rays_per_texel});
   }
   passes.push_back({{"name", "lighting"},
                     {"wall_seconds", seconds_since(t)},
@@ -406,6 +411,7 @@ BakeResult light_and_write(Prepared& prep, const BakeSettings& settings, const B
                     {"texels_shadowed_from_local_lights", lighting.texels_shadowed},
                     {"local_lights_lit_by_factors", lighting.lights_by_factors},
                     {"gi_samples", lighting.gi_samples},
+                    {"bounce_gather_rays", lighting.gather_rays},
                     {"hanging_probes", lighting.hanging_probes}});
 
   // Nothing below may fail on the input: every check happened above, so a bad scene or bad

@@ -5,6 +5,7 @@
 #include <map>
 #include <unordered_map>
 
+#include "probeforge/bake/bounce_gather.h"
 #include "probeforge/bake/environment_import.h"
 #include "probeforge/bake/error.h"
 #include "probeforge/formats/half.h"
@@ -130,7 +131,7 @@ bool has_any_light(const runtime::LightSet& lights) {
 }
 
 void light_chunks(std::vector<formats::ChunkData>& chunks, const runtime::LightSet& lights, int bounces,
-                  bool irradiance_map, bool dominant_light, LightingStats& stats) {
+                  bool irradiance_map, bool dominant_light, LightingStats& stats, const BounceGather& gather) {
   // The runtime's view of these chunks, for sampling bounce light with the runtime weights.
   runtime::WorldSnapshot world;
   std::vector<const runtime::LoadedChunk*> loaded;
@@ -148,7 +149,8 @@ void light_chunks(std::vector<formats::ChunkData>& chunks, const runtime::LightS
   stats.hanging_probes = slots.hanging.size();
   const runtime::LightSet first_pass = runtime::seen_directly(lights);
   std::vector<runtime::Sh9Rgb> previous(slots.slots.size()), current(slots.slots.size());
-  std::atomic<std::uint64_t> lit{0}, culled{0}, shadowed{0}, by_factors{0}, gi_samples{0};
+  std::atomic<std::uint64_t> lit{0}, culled{0}, shadowed{0}, by_factors{0}, gi_samples{0}, gather_rays{0};
+  const int gather_k = gather.rays ? int(std::lround(std::sqrt(double(std::max(0, gather.rays_per_texel))))) : 0;
   // Irradiance maps come from the last pass's texel radiances (irradiance_map.h).
   std::vector<std::array<float, 768>> maps(irradiance_map ? slots.slots.size() : 0);
   for (int pass = 0; pass <= bounces; ++pass) {
@@ -163,7 +165,20 @@ void light_chunks(std::vector<formats::ChunkData>& chunks, const runtime::LightS
       runtime::RelightStats rs;
       const bool last = pass == bounces;
       std::vector<float> radiance;
-      current[s] = runtime::relight_probe(*slots.slots[s].gbuffer, slots.slots[s].position, pass_lights, gi, rs,
+      runtime::GiIrradiance gathered;
+      if (gi && gather_k > 0)
+        gathered = [&, probe = slots.slots[s].position](const runtime::Vec3& x, const std::array<float, 3>& n) {
+          // x is the probe plus the texel's centre direction times its mean depth.
+          const std::array<float, 3> w{float(x[0] - probe[0]), float(x[1] - probe[1]), float(x[2] - probe[2])};
+          const std::array<int, 2> t = formats::octahedral_texel(w, formats::kGBufferSide);
+          gather_rays.fetch_add(std::uint64_t(gather_k * gather_k), std::memory_order_relaxed);
+          runtime::Rgb e;
+          if (gather_bounce_irradiance(*gather.rays, probe, t[1] * formats::kGBufferSide + t[0], formats::kGBufferSide,
+                                       gather_k, gi, e))
+            return e;
+          return gi(x, n);
+        };
+      current[s] = runtime::relight_probe(*slots.slots[s].gbuffer, slots.slots[s].position, pass_lights, gathered ? gathered : gi, rs,
                                           irradiance_map && last ? &radiance : nullptr, slots.slots[s].baked_lights);
       if (irradiance_map && last) runtime::irradiance_map_from_radiance(radiance.data(), maps[s].data());
       lit.fetch_add(rs.texels_lit_by_locals, std::memory_order_relaxed);
@@ -204,6 +219,7 @@ void light_chunks(std::vector<formats::ChunkData>& chunks, const runtime::LightS
   stats.texels_shadowed = shadowed;
   stats.lights_by_factors = by_factors;
   stats.gi_samples = gi_samples;
+  stats.gather_rays = gather_rays;
 }
 
 }  // namespace probeforge::bake

@@ -208,6 +208,11 @@ BakeSettings parse_settings(const nlohmann::json& j, const std::string& source, 
     s.lamp_photons = c.integer("lamp_photons", -1, -1, 65536);
   }
   s.bounces = r.integer("bounces", s.bounces, 0, 16);
+  s.bounce_gather_rays_per_texel = r.integer("bounce_gather_rays_per_texel", 0, 0, 64);
+  if (const int root = int(std::lround(std::sqrt(double(s.bounce_gather_rays_per_texel))));
+      root * root != s.bounce_gather_rays_per_texel)
+    r.fail("bounce_gather_rays_per_texel",
+           "must be a square number (0, 1, 4, 9, 16, ...), got " + std::to_string(s.bounce_gather_rays_per_texel));
   s.sound = r.boolean("sound", s.sound);
   s.irradiance_map = r.boolean("irradiance_map", s.irradiance_map);
   s.dominant_light = r.boolean("dominant_light", s.dominant_light);
@@ -316,6 +321,7 @@ nlohmann::json settings_to_json(const BakeSettings& s) {
                   {"light_shadow_rays_per_texel", s.light_shadow_rays_per_texel},
                   {"lamp_photons", s.lamp_photons}};
   j["bounces"] = s.bounces;
+  j["bounce_gather_rays_per_texel"] = s.bounce_gather_rays_per_texel;
   j["sound"] = s.sound;
   j["irradiance_map"] = s.irradiance_map;
   j["dominant_light"] = s.dominant_light;

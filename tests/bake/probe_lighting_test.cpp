@@ -656,3 +656,35 @@ TEST(ProbeLighting, LampPhotonsFindTheHotSpotOfALampByAFloor) {
   EXPECT_LT(with, 0.5 * without);
   EXPECT_LT(with, 0.3);
 }
+
+TEST(ProbeLighting, BounceGatherReadsTheLightOfFarSurfacesAtTheirOwnHits) {
+  // A closed hall 32 m long, 4 m wide and 3 m tall with a lamp by a side wall at its far end.
+  // Seen from the near end, a G-buffer texel of the far end spans metres of wall and floor
+  // whose second bounce comes mostly from the patch by the lamp: read at the texel's mean hit
+  // it is the light of a typical point of that end, not their mean. Points at the near end
+  // facing the far one, bounces 2, against the path-traced reference.
+  GltfDocument doc = make_gltf_document();
+  std::vector<Vec3f> p;
+  std::vector<std::uint32_t> idx;
+  append_box(p, idx, {-0.2f, -0.2f, -0.2f}, {32.2f, 0, 4.2f});
+  append_box(p, idx, {-0.2f, 3, -0.2f}, {32.2f, 3.2f, 4.2f});
+  append_box(p, idx, {-0.2f, 0, -0.2f}, {0, 3, 4.2f});
+  append_box(p, idx, {32, 0, -0.2f}, {32.2f, 3, 4.2f});
+  append_box(p, idx, {0, 0, -0.2f}, {32, 3, 0});
+  append_box(p, idx, {0, 0, 4}, {32, 3, 4.2f});
+  add_node(doc, "hall", add_triangle_mesh(doc, "hall", p, idx, add_material(doc, "m", {0.8f, 0.8f, 0.8f, 1})));
+  add_light(doc, "lamp", "point", {1, 1, 1}, 20.0f, {30.5, 1.5, 0.15});
+  PointsWithNormals points;
+  for (double x : {1.5, 3.5})
+    for (double y : {1.0, 2.0})
+      for (double z : {1.0, 2.0, 3.0}) points.push_back({{x, y, z}, Vec3f{1, 0, 0}});
+  const std::vector<double> reference = reference_at(doc, points, 2, 16384);
+  auto median_error = [&](int gather) {
+    return median_sampled_error(doc, {{"bounces", 2}, {"quality", "default"}, {"bounce_gather_rays_per_texel", gather}},
+                                points, reference, {16, 1.5, 2});
+  };
+  const double mean_hit = median_error(0), gathered = median_error(9);
+  std::printf("median relative error: mean hit %.3f, gathered at 9 hits %.3f\n", mean_hit, gathered);
+  EXPECT_LT(gathered, 0.5 * mean_hit);
+  EXPECT_LT(gathered, 0.15);
+}

@@ -28,6 +28,7 @@ TEST(Settings, DefaultsAreTheDocumentedOnes) {
   EXPECT_EQ(s.probes.max_depth, -1);
   EXPECT_EQ(s.probes.filler_spacing_m, 0.0);
   EXPECT_EQ(s.bounces, 2);
+  EXPECT_EQ(s.bounce_gather_rays_per_texel, 0);
   EXPECT_EQ(s.quality, Quality::standard);
   EXPECT_FALSE(s.sun.has_value());
   EXPECT_EQ(s.sky.kind, SkySettings::Kind::none);
@@ -102,6 +103,12 @@ TEST(Settings, WrongTypesAndRangesNameTheKey) {
   EXPECT_NE(parse_error({{"scene", "a.glb"}, {"capture", {{"light_shadow_rays_per_texel", 2000}}}})
                 .find("capture.light_shadow_rays_per_texel"),
             std::string::npos);
+  EXPECT_NE(parse_error({{"scene", "a.glb"}, {"bounce_gather_rays_per_texel", 5}})
+                .find("level.json: bounce_gather_rays_per_texel: must be a square number"),
+            std::string::npos);
+  EXPECT_NE(parse_error({{"scene", "a.glb"}, {"bounce_gather_rays_per_texel", 81}}).find("bounce_gather_rays_per_texel"),
+            std::string::npos);
+  EXPECT_EQ(parse_error({{"scene", "a.glb"}, {"bounce_gather_rays_per_texel", 9}}), "");
   EXPECT_NE(parse_error(json::array()).find("must be an object"), std::string::npos);
 }
 
@@ -146,10 +153,12 @@ TEST(Settings, RoundTripThroughReportJson) {
   std::vector<std::string> warnings;
   BakeSettings s = default_settings("/x/a.glb");
   s.probes.min_spacing_m = 4;
+  s.bounce_gather_rays_per_texel = 4;
   s.kill_volumes.push_back({{1, 2, 3}, {1, 1, 1}, {0, 0, 0, 1}});
   const BakeSettings back = parse_settings(settings_to_json(s), "report", "/", warnings);
   EXPECT_TRUE(warnings.empty()) << warnings.front();
   EXPECT_EQ(back.probes.min_spacing_m, 4.0);
   EXPECT_EQ(back.kill_volumes.size(), 1u);
+  EXPECT_EQ(back.bounce_gather_rays_per_texel, 4);
   EXPECT_EQ(back.scene, s.scene);
 }

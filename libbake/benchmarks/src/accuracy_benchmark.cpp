@@ -135,6 +135,15 @@ nlohmann::json benchmark_bake_accuracy(const BakeSettings& base, const std::stri
     s.bounces = b;
     variants.push_back({"bounces", std::to_string(b), s});
   }
+  // Bounce light gathered at each texel's own hits (bounce_gather.h) instead of its mean hit.
+  for (int gather : {4, 9}) {
+    if (options.default_only) break;
+    BakeSettings s = base;
+    s.quality = Quality::standard;
+    s.gbuffer_rays_per_texel = s.depth_rays_per_texel = 0;
+    s.bounce_gather_rays_per_texel = gather;
+    variants.push_back({"bounce_gather_rays_per_texel", std::to_string(gather), s});
+  }
   // Point and spot lights: the probe-depth shadows against the bake's shadow rays, by rays
   // per texel (only in a scene that has such lights).
   for (int shadow_rays : {0, 1, 4, 16}) {

@@ -18,6 +18,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "probeforge/bake/probe_capture.h"
 #include "probeforge/bake/scene.h"
 #include "probeforge/bake/settings.h"
 #include "probeforge/formats/chunk.h"
@@ -38,13 +39,20 @@ struct LightingStats {
   std::uint64_t texels_shadowed = 0;  // texel x light pairs the depth test rejected or no factor lit
   std::uint64_t lights_by_factors = 0;  // probe x light pairs lit by the bake's shadow-ray factors
   std::uint64_t gi_samples = 0;
+  std::uint64_t gather_rays = 0;  // rays of bounce_gather.h
   std::size_t hanging_probes = 0;  // probes given their coarse neighbour's interpolation
 };
 
 // Lights every probe of `chunks` (which must hold gbuffers) and fills each chunk's `sh`.
 // Probes shared by several chunks are lit once and stored bit for bit alike.
-// With irradiance_map / dominant_light, also fills those per-probe sections.
+// With irradiance_map / dominant_light, also fills those per-probe sections. With a scene
+// and gather_rays_per_texel > 0 (a square), bounce light is gathered at that many hits per
+// texel (bounce_gather.h) instead of at the texel's mean hit.
+struct BounceGather {
+  const RayScene* rays = nullptr;
+  int rays_per_texel = 0;
+};
 void light_chunks(std::vector<formats::ChunkData>& chunks, const runtime::LightSet& lights, int bounces,
-                  bool irradiance_map, bool dominant_light, LightingStats& stats);
+                  bool irradiance_map, bool dominant_light, LightingStats& stats, const BounceGather& gather = {});
 
 }  // namespace probeforge::bake

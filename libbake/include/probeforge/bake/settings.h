@@ -75,6 +75,10 @@ struct BakeSettings {
   int gbuffer_rays_per_texel = 0;
   int depth_rays_per_texel = 0;
   int bounces = 2;
+  // Bounce light read at k x k rays' own hits in each G-buffer texel (square, 1 .. 64;
+  // bounce_gather.h) instead of at the texel's mean hit; 0: the mean hit, which the runtime
+  // relighter reproduces exactly.
+  int bounce_gather_rays_per_texel = 0;
   std::optional<SunSettings> sun;
   SkySettings sky;
   bool sound = false;  // bake the data for sound occlusion queries
