@@ -134,8 +134,8 @@ struct ProbeSh {
 };
 static_assert(sizeof(ProbeSh) == 108);
 
-// PROBE_IRRADIANCE: per probe, a 16 x 16 octahedral map of cosine-convolved irradiance
-// (the SH evaluated at each texel centre, clamped at zero), binary16 RGB per texel.
+// PROBE_IRRADIANCE: per probe, a 16 x 16 octahedral map of irradiance convolved from the
+// texel radiances directly (no SH truncation; FORMAT.md), binary16 RGB per texel.
 struct ProbeIrradiance {
   std::uint16_t rgb_half[16 * 16 * 3];
 };
