@@ -135,6 +135,15 @@ nlohmann::json benchmark_bake_accuracy(const BakeSettings& base, const std::stri
     s.bounces = b;
     variants.push_back({"bounces", std::to_string(b), s});
   }
+  // Irradiance read from the per-probe irradiance map (convolved from the texels, no L2
+  // truncation) instead of the SH: what the truncation costs.
+  if (!options.default_only && !base.irradiance_map) {
+    BakeSettings s = base;
+    s.quality = Quality::standard;
+    s.gbuffer_rays_per_texel = s.depth_rays_per_texel = 0;
+    s.irradiance_map = true;
+    variants.push_back({"irradiance_map", "on", s});
+  }
   // Bounce light gathered at each texel's own hits (bounce_gather.h) instead of its mean hit.
   for (int gather : {4, 9}) {
     if (options.default_only) break;
