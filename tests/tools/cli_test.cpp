@@ -217,6 +217,22 @@ TEST(Cli, EveryChunkCorruptionIsNamedByValidateAndRefusedBySample) {
   }
 }
 
+TEST(Cli, BenchRefusesToWriteItsResultsOverTheScene) {
+  TempDir dir;
+  probeforge::bake::write_glb(probeforge::testing::box_scene(), dir / "scene.glb");
+  const std::string settings = R"({"scene": "scene.glb"})";
+  probeforge::testing::write_text(dir / "level.json", settings);
+  const CliRun r = probeforge_cli("bench --suite bake --no-generated --default-only --scene " + (dir / "level.json").string() +
+                                  " --out " + (dir / "level").string());
+  if (r.exit_code == 2 && r.out.find("no benchmarks") != std::string::npos) GTEST_SKIP() << "a build without benchmarks";
+  EXPECT_EQ(r.exit_code, 1) << r.out;
+  EXPECT_NE(r.out.find("level.json: --out " + (dir / "level").string() + " would overwrite this file"), std::string::npos) << r.out;
+  std::ifstream in(dir / "level.json");
+  const std::string after((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(after, settings);
+  EXPECT_FALSE(std::filesystem::exists(dir / "level.csv"));
+}
+
 TEST(Cli, BadInputsExitOneWithAMessageAndWriteNothing) {
   TempDir dir;
   auto doc = probeforge::testing::box_scene();

@@ -47,7 +47,8 @@ Runner add_bench_command(CLI::App& app, const GlobalOptions& global) {
       "  capture   probe capture rays per second next to Embree's bare loop for the same rays,\n"
       "            on each --scene and on a generated terrain of --triangles triangles.\n"
       "  bake      the accuracy-vs-time table: each quality preset, G-buffer rays per texel\n"
-      "            1..256, bounces 0..3 and (with point or spot lights) local light shadows by\n"
+      "            1..256, bounces 0..3, the irradiance map instead of the SH, bounce gather\n"
+      "            rays per texel 4 and 9, and (with point or spot lights) local light shadows by\n"
       "            depth or by 1, 4, 16 shadow rays per texel; baked and sampled at free-space\n"
       "            points against a path-traced reference; on each --scene (settings JSON or\n"
       "            glTF) and a generated indoor scene; writes OUT.json, OUT.csv and OUT.svg.\n"
@@ -180,6 +181,15 @@ Runner add_bench_command(CLI::App& app, const GlobalOptions& global) {
       return kExitOk;
     }
     if (args->suite == "bake") {
+      // The results must not land on an input: `--scene level.json --out level` would
+      // replace the settings with the table.
+      for (const std::string& scene : args->scenes)
+        for (const char* ext : {".json", ".csv", ".svg"}) {
+          std::error_code a, b;
+          const auto in = std::filesystem::weakly_canonical(scene, a), out = std::filesystem::weakly_canonical(args->out + ext, b);
+          if (!a && !b && in == out)
+            throw bake::Error(scene + ": --out " + args->out + " would overwrite this file with the results; choose another --out");
+        }
       nlohmann::json rows = nlohmann::json::array();
       const std::filesystem::path work = std::filesystem::temp_directory_path() / ("probeforge_bench_" + std::to_string(::getpid()));
       std::filesystem::create_directories(work);
