@@ -17,8 +17,7 @@ namespace {
 // A 2 km square at y = 0, front face +Y.
 Scene ground(bool double_sided) {
   Scene s;
-  probeforge::testing::add_triangle(s, {-1000, 0, -1000}, {1000, 0, 1000}, {1000, 0, -1000});
-  probeforge::testing::add_triangle(s, {-1000, 0, -1000}, {-1000, 0, 1000}, {1000, 0, 1000});
+  probeforge::testing::add_ground_square(s, 1000);
   s.materials[0].double_sided = double_sided;
   return s;
 }

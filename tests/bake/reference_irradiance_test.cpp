@@ -14,8 +14,7 @@ namespace {
 // A 2 km ground square of albedo `a` at y = 0 under a constant sky of radiance L.
 Scene ground(float a) {
   Scene s;
-  probeforge::testing::add_triangle(s, {-1000, 0, -1000}, {1000, 0, 1000}, {1000, 0, -1000});
-  probeforge::testing::add_triangle(s, {-1000, 0, -1000}, {-1000, 0, 1000}, {1000, 0, 1000});
+  probeforge::testing::add_ground_square(s, 1000);
   s.materials[0].base_color = {a, a, a, 1};
   return s;
 }

@@ -24,6 +24,12 @@ inline void add_triangle(bake::Scene& s, const bake::Vec3d& a, const bake::Vec3d
   bake::update_bounds(s);
 }
 
+// A square 2 half_m on a side at y = 0, front face +Y (two triangles).
+inline void add_ground_square(bake::Scene& s, double half_m) {
+  add_triangle(s, {-half_m, 0, -half_m}, {half_m, 0, half_m}, {half_m, 0, -half_m});
+  add_triangle(s, {-half_m, 0, -half_m}, {-half_m, 0, half_m}, {half_m, 0, half_m});
+}
+
 // A closed box with outward faces.
 inline void add_box(bake::Scene& s, const bake::Vec3d& lo, const bake::Vec3d& hi) {
   auto corner = [&](int i) {

@@ -112,57 +112,52 @@ nlohmann::json benchmark_bake_accuracy(const BakeSettings& base, const std::stri
     BakeSettings settings;
   };
   std::vector<Variant> variants;
+  // Every knob but the presets is measured at the default preset, rays per texel its own.
+  const auto at_default = [&base] {
+    BakeSettings s = base;
+    s.quality = Quality::standard;
+    s.gbuffer_rays_per_texel = s.depth_rays_per_texel = 0;
+    return s;
+  };
   for (Quality q : {Quality::draft, Quality::standard, Quality::high, Quality::reference}) {
     if (options.default_only && q != Quality::standard) continue;
-    BakeSettings s = base;
+    BakeSettings s = at_default();
     s.quality = q;
-    s.gbuffer_rays_per_texel = s.depth_rays_per_texel = 0;
     variants.push_back({"quality", quality_name(q), s});
   }
-  for (int rays_per_texel : {1, 4, 16, 64, 256}) {
-    if (options.default_only) break;
-    BakeSettings s = base;
-    s.quality = Quality::standard;
-    s.gbuffer_rays_per_texel = rays_per_texel;
-    s.depth_rays_per_texel = 0;
-    variants.push_back({"gbuffer_rays_per_texel", std::to_string(rays_per_texel), s});
-  }
-  for (int b : {0, 1, 2, 3}) {
-    if (options.default_only) break;
-    BakeSettings s = base;
-    s.quality = Quality::standard;
-    s.gbuffer_rays_per_texel = s.depth_rays_per_texel = 0;
-    s.bounces = b;
-    variants.push_back({"bounces", std::to_string(b), s});
-  }
-  // Irradiance read from the per-probe irradiance map (convolved from the texels, no L2
-  // truncation) instead of the SH: what the truncation costs.
-  if (!options.default_only && !base.irradiance_map) {
-    BakeSettings s = base;
-    s.quality = Quality::standard;
-    s.gbuffer_rays_per_texel = s.depth_rays_per_texel = 0;
-    s.irradiance_map = true;
-    variants.push_back({"irradiance_map", "on", s});
-  }
-  // Bounce light gathered at each texel's own hits (bounce_gather.h) instead of its mean hit.
-  for (int gather : {4, 9}) {
-    if (options.default_only) break;
-    BakeSettings s = base;
-    s.quality = Quality::standard;
-    s.gbuffer_rays_per_texel = s.depth_rays_per_texel = 0;
-    s.bounce_gather_rays_per_texel = gather;
-    variants.push_back({"bounce_gather_rays_per_texel", std::to_string(gather), s});
-  }
-  // Point and spot lights: the probe-depth shadows against the bake's shadow rays, by rays
-  // per texel (only in a scene that has such lights).
-  for (int shadow_rays : {0, 1, 4, 16}) {
-    if (options.default_only || lights.locals.empty()) break;
-    BakeSettings s = base;
-    s.quality = Quality::standard;
-    s.gbuffer_rays_per_texel = s.depth_rays_per_texel = 0;
-    s.local_light_shadows = shadow_rays == 0 ? BakeSettings::LocalShadows::depth : BakeSettings::LocalShadows::rays;
-    s.light_shadow_rays_per_texel = shadow_rays;
-    variants.push_back({"light_shadow_rays_per_texel", shadow_rays == 0 ? "depth" : std::to_string(shadow_rays), s});
+  if (!options.default_only) {
+    for (int rays_per_texel : {1, 4, 16, 64, 256}) {
+      BakeSettings s = at_default();
+      s.gbuffer_rays_per_texel = rays_per_texel;
+      variants.push_back({"gbuffer_rays_per_texel", std::to_string(rays_per_texel), s});
+    }
+    for (int b : {0, 1, 2, 3}) {
+      BakeSettings s = at_default();
+      s.bounces = b;
+      variants.push_back({"bounces", std::to_string(b), s});
+    }
+    // Irradiance read from the per-probe irradiance map (convolved from the texels, no L2
+    // truncation) instead of the SH: what the truncation costs.
+    if (!base.irradiance_map) {
+      BakeSettings s = at_default();
+      s.irradiance_map = true;
+      variants.push_back({"irradiance_map", "on", s});
+    }
+    // Bounce light gathered at each texel's own hits (bounce_gather.h) instead of its mean hit.
+    for (int gather : {4, 9}) {
+      BakeSettings s = at_default();
+      s.bounce_gather_rays_per_texel = gather;
+      variants.push_back({"bounce_gather_rays_per_texel", std::to_string(gather), s});
+    }
+    // Point and spot lights: the probe-depth shadows against the bake's shadow rays, by rays
+    // per texel (only in a scene that has such lights).
+    for (int shadow_rays : {0, 1, 4, 16}) {
+      if (lights.locals.empty()) break;
+      BakeSettings s = at_default();
+      s.local_light_shadows = shadow_rays == 0 ? BakeSettings::LocalShadows::depth : BakeSettings::LocalShadows::rays;
+      s.light_shadow_rays_per_texel = shadow_rays;
+      variants.push_back({"light_shadow_rays_per_texel", shadow_rays == 0 ? "depth" : std::to_string(shadow_rays), s});
+    }
   }
 
   nlohmann::json rows = nlohmann::json::array();
