@@ -224,9 +224,15 @@ TEST(Cli, BenchRefusesToWriteItsResultsOverTheScene) {
   probeforge::testing::write_text(dir / "level.json", settings);
   const CliRun r = probeforge_cli("bench --suite bake --no-generated --default-only --scene " + (dir / "level.json").string() +
                                   " --out " + (dir / "level").string());
-  if (r.exit_code == 2 && r.out.find("no benchmarks") != std::string::npos) GTEST_SKIP() << "a build without benchmarks";
-  EXPECT_EQ(r.exit_code, 1) << r.out;
-  EXPECT_NE(r.out.find("level.json: --out " + (dir / "level").string() + " would overwrite this file"), std::string::npos) << r.out;
+  // A build without the benchmarks (the sanitizer builds) says so and exits 2; either way
+  // the settings file is left as it was.
+  const bool has_benchmarks = r.out.find("this build has no benchmarks") == std::string::npos;
+  if (has_benchmarks) {
+    EXPECT_EQ(r.exit_code, 1) << r.out;
+    EXPECT_NE(r.out.find("level.json: --out " + (dir / "level").string() + " would overwrite this file"), std::string::npos) << r.out;
+  } else {
+    EXPECT_EQ(r.exit_code, 2) << r.out;
+  }
   std::ifstream in(dir / "level.json");
   const std::string after((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   EXPECT_EQ(after, settings);
