@@ -43,32 +43,26 @@ TEST(BounceGather, AsksAtEveryHitOfTheTexelWithItsNormal) {
   const int side = formats::kGBufferSide, k = 3;
   int texels_with_hits = 0, texels_without = 0;
   for (int t = 0; t < side * side; ++t) {
-    // The same k x k directions, intersected with the plane in closed form.
+    // The same k x k directions, intersected with the plane in closed form. Directions near
+    // the horizon may meet the square's edge (1000 m off) instead: texels with any are left
+    // out, as the closed form knows only the infinite plane.
     int expected_hits = 0;
     double expected_x = 0;
-    for (int sy = 0; sy < k; ++sy)
-      for (int sx = 0; sx < k; ++sx) {
-        const auto d = formats::octahedral_decode(formats::octahedral_coord(
-            float(t % side) + (float(sx) + 0.5f) / k, float(t / side) + (float(sy) + 0.5f) / k, side));
-        const double dist = d[1] < 0 ? -probe[1] / d[1] : 1e9;
-        if (dist > 1000 / 1.5) continue;  // escapes past the square's edge (or upward)
-        expected_hits += 1;
-        expected_x += probe[0] + d[0] * dist;
-      }
-    Calls calls;
-    runtime::Rgb e{-1, -1, -1};
-    const bool hit = gather_bounce_irradiance(rays, probe, t, side, k, recorder(calls), e);
-    // Directions near the horizon may reach the square's edge at 1000 m or more: skip texels
-    // that have any (the closed form above leaves them out by distance, not by the square).
     bool near_edge = false;
     for (int sy = 0; sy < k; ++sy)
       for (int sx = 0; sx < k; ++sx) {
         const auto d = formats::octahedral_decode(formats::octahedral_coord(
             float(t % side) + (float(sx) + 0.5f) / k, float(t / side) + (float(sy) + 0.5f) / k, side));
+        if (!(d[1] < 0)) continue;  // upward: escapes
         const double dist = -probe[1] / d[1];
-        if (d[1] < 0 && dist > 1000 / 1.5) near_edge = true;
+        near_edge = near_edge || dist > 1000 / 1.5;
+        expected_hits += 1;
+        expected_x += probe[0] + d[0] * dist;
       }
     if (near_edge) continue;
+    Calls calls;
+    runtime::Rgb e{-1, -1, -1};
+    const bool hit = gather_bounce_irradiance(rays, probe, t, side, k, recorder(calls), e);
     EXPECT_EQ(calls.count, expected_hits) << "texel " << t;
     EXPECT_EQ(hit, expected_hits > 0) << "texel " << t;
     if (expected_hits == 0) {
