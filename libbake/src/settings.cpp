@@ -57,6 +57,13 @@ class Reader {
       fail(key, "must be an integer from " + std::to_string(lo) + " to " + std::to_string(hi) + ", got " + v.dump());
     return v.get<int>();
   }
+  // An integer that must also be a square (rays laid on a k x k grid); 0 passes.
+  int square_integer(const std::string& key, int fallback, int lo, int hi) {
+    const int v = integer(key, fallback, lo, hi);
+    const int root = int(std::lround(std::sqrt(double(v))));
+    if (root * root != v) fail(key, "must be a square number (0, 1, 4, 9, 16, ...), got " + std::to_string(v));
+    return v;
+  }
   bool boolean(const std::string& key, bool fallback) {
     if (!has(key)) return fallback;
     const json& v = raw(key);
@@ -198,21 +205,13 @@ BakeSettings parse_settings(const nlohmann::json& j, const std::string& source, 
   }
   if (r.has("capture")) {
     Reader c(r.raw("capture"), source, "capture", warnings);
-    for (auto [key, target] : {std::pair{"gbuffer_rays_per_texel", &s.gbuffer_rays_per_texel},
-                               std::pair{"depth_rays_per_texel", &s.depth_rays_per_texel}}) {
-      *target = c.integer(key, 0, 0, 1024);
-      const int root = int(std::lround(std::sqrt(double(*target))));
-      if (root * root != *target) c.fail(key, "must be a square number (1, 4, 9, 16, ...), got " + std::to_string(*target));
-    }
+    s.gbuffer_rays_per_texel = c.square_integer("gbuffer_rays_per_texel", 0, 0, 1024);
+    s.depth_rays_per_texel = c.square_integer("depth_rays_per_texel", 0, 0, 1024);
     s.light_shadow_rays_per_texel = c.integer("light_shadow_rays_per_texel", 0, 0, 1024);
     s.lamp_photons = c.integer("lamp_photons", -1, -1, 65536);
   }
   s.bounces = r.integer("bounces", s.bounces, 0, 16);
-  s.bounce_gather_rays_per_texel = r.integer("bounce_gather_rays_per_texel", 0, 0, 64);
-  if (const int root = int(std::lround(std::sqrt(double(s.bounce_gather_rays_per_texel))));
-      root * root != s.bounce_gather_rays_per_texel)
-    r.fail("bounce_gather_rays_per_texel",
-           "must be a square number (0, 1, 4, 9, 16, ...), got " + std::to_string(s.bounce_gather_rays_per_texel));
+  s.bounce_gather_rays_per_texel = r.square_integer("bounce_gather_rays_per_texel", 0, 0, 64);
   s.sound = r.boolean("sound", s.sound);
   s.irradiance_map = r.boolean("irradiance_map", s.irradiance_map);
   s.dominant_light = r.boolean("dominant_light", s.dominant_light);
