@@ -397,10 +397,12 @@ void trace_light_factors(const RayScene::Impl& rs, const Vec3f& org, const Captu
         // The factor at the hit itself, as the reference and the photons take it (the shadow
         // ray leaves 1 mm off it): for a lamp 3 cm above a floor the offset alone read the
         // floor's grazing light 3% dark.
-        const Vec3f& x = s.front_points[j];
+        const std::size_t r = s.front[j];
+        const Vec3f& w = s.dirs[r];
+        const float t = s.hits[r].t;
         const Vec3f& nn = s.front_normals[j];
-        const runtime::Vec3 world{rs.origin[0] + double(x[0] - nn[0] * 1e-3f), rs.origin[1] + double(x[1] - nn[1] * 1e-3f),
-                                  rs.origin[2] + double(x[2] - nn[2] * 1e-3f)};
+        const runtime::Vec3 world{rs.origin[0] + double(org[0] + w[0] * t), rs.origin[1] + double(org[1] + w[1] * t),
+                                  rs.origin[2] + double(org[2] + w[2] * t)};
         float f = runtime::local_light_factor(light, world, nn);  // 0: out of range or cone, or facing away
         if (f > 0 && photons) {  // the balance heuristic against the lamp's photons
           // Without a range window or a cone the factor is cos / r^2, and so is the photon
