@@ -280,20 +280,20 @@ double gbuffer_ray_density(double rays_per_uv, const Vec3f& w, double cos_y, dou
 // its light as (1 - sky) x albedo / pi x factor x intensity and enters the SH by its solid
 // angle, so a photon seen at distance d with cos_y at its surface adds
 //   weight x flux x (photon albedo / texel albedo) x cos_y / d^2 / ((1 - sky) x solid angle)
-// to the texel's factor. Texels the G-buffer found empty, or black, cannot hold it; photons
-// beyond everything a texel's rays hit are behind it and cast no ray.
+// to the texel's factor. Texels the G-buffer found empty, or black, cannot hold it.
+//
+// Every photon facing the probe casts its shadow ray, however far it lies beyond what the
+// texel's rays hit: a texel spans metres at a distance, and the sliver of it that looks
+// through a gap at a far wall is where a lamp's hot spot hides from its 16 rays. (A cutoff
+// at 1.25 x the texel's farthest hit skipped those: oa_bases3's worst free-space point read
+// 0.58 of the reference; README.)
 void connect_lamp_photons(const RayScene::Impl& rs, const Vec3f& org, const LampPhotons& photons,
                           const fmt::ProbeGBuffer& gbuffer, double rays_per_uv, Scratch& s) {
-  const int n = fmt::kGBufferSide, per = int(s.hits.size()) / (n * n);
+  const int n = fmt::kGBufferSide;
   const std::size_t lights = photons.per_lamp.size();
   const runtime::OctahedralProjection& table = runtime::octahedral_projection(n);
-  float farthest[fmt::kGBufferSide * fmt::kGBufferSide], holds[fmt::kGBufferSide * fmt::kGBufferSide];
+  float holds[fmt::kGBufferSide * fmt::kGBufferSide];
   for (int t = 0; t < n * n; ++t) {
-    farthest[t] = 0;
-    for (int k = 0; k < per; ++k) {
-      const RayHit& h = s.hits[std::size_t(t * per + k)];
-      if (h.hit) farthest[t] = std::max(farthest[t], h.t);
-    }
     // What one unit of photon light is in this texel's factor: 1 / ((1 - sky) albedo solid angle).
     const fmt::GBufferTexel& g = gbuffer.texel[t];
     const float covered = 1.0f - float(g.sky_visibility) / 255.0f;
@@ -315,7 +315,7 @@ void connect_lamp_photons(const RayScene::Impl& rs, const Vec3f& org, const Lamp
     const Vec3f w{float(d[0] / dist), float(d[1] / dist), float(d[2] / dist)};
     const std::array<int, 2> ij = fmt::octahedral_texel(w, n);
     const int t = ij[1] * n + ij[0];
-    if (!(holds[t] > 0) || dist > 1.25 * double(farthest[t]) + 0.5) continue;
+    if (!(holds[t] > 0)) continue;
     const double eye = gbuffer_ray_density(rays_per_uv, w, cos_y, d2), light = double(p.density);
     const double add = light / (eye + light) * double(p.flux) * double(p.albedo_luminance) * cos_y / d2 * double(holds[t]);
     if (!(add > 0) || !std::isfinite(add)) continue;

@@ -221,12 +221,14 @@ TEST(ChunkJobs, MovingOneObjectRebakesOnlyTheChunksItsRaysReach) {
   // Into the first room: it leaves the last one and enters the first, every chunk sees that.
   s = corridor_scene(dir, 20);
   EXPECT_EQ(bake_chunk_parts(s, all, to(dir / "parts")).chunks_written, 3u);
-  // Within the first room: only chunk 0 sees it. (The probes on the partitions, inside
-  // them, move out to +x, the first way relocation tries: so chunk 1 sees rooms 1 and 2 but
-  // not room 0, and chunk 0 sees rooms 0 and 1.)
+  // Within the first room, by its lamp: chunk 0 sees it, and the probes of chunks 1 and 2
+  // cast shadow rays to the lamp's photons, which the crate moves (the partitions stop
+  // every one of those rays, but only the rays can tell: lamp_photons.h). So all three are
+  // captured again, and the parts still merge to the local bake's bytes.
   s = corridor_scene(dir, 30);
   r = bake_chunk_parts(s, all, to(dir / "parts"));
-  EXPECT_EQ(r.report["skipped_parts"], (nlohmann::json{{1, 0, 0}, {2, 0, 0}})) << r.report["skipped_parts"];
+  EXPECT_EQ(r.report["skipped_parts"], nlohmann::json::array()) << r.report["skipped_parts"];
+  EXPECT_EQ(r.chunks_written, 3u);
   merge_chunk_parts(s, {dir / "parts"}, to(dir / "merged2"));
   run_bake(s, to(dir / "local2"));
   expect_same_files(dir / "local2", dir / "merged2");

@@ -657,6 +657,37 @@ TEST(ProbeLighting, LampPhotonsFindTheHotSpotOfALampByAFloor) {
   EXPECT_LT(with, 0.3);
 }
 
+// A screen 8 m away with a 5 cm slit, and 22 m behind it a wall with a lamp 30 cm in front:
+// points facing the screen in line with the slit (and the probes there) see the lamp's hot
+// spot through it and little else (bounces 1; the screen's near side is unlit). A G-buffer
+// texel spans about 1.8 m of the screen, so most texels' 16 rays all hit the screen and
+// none the far wall; the photons on the hot spot still reach the probes through the slit by
+// their shadow rays (median error 0.65 without photons, 0.17 with). With the photons cut at
+// 1.25 x the farthest hit of their texel, as the capture once did, this test fails.
+TEST(ProbeLighting, LampPhotonsReachAHotSpotSeenThroughAGap) {
+  GltfDocument doc = make_gltf_document();
+  std::vector<Vec3f> p;
+  std::vector<std::uint32_t> idx;
+  append_box(p, idx, {-2, -0.2f, -6}, {32, 0, 6});
+  append_box(p, idx, {8, 0, -6}, {8.2f, 4, -0.025f});
+  append_box(p, idx, {8, 0, 0.025f}, {8.2f, 4, 6});
+  append_box(p, idx, {30, 0, -6}, {30.2f, 4, 6});
+  add_node(doc, "walls", add_triangle_mesh(doc, "walls", p, idx, add_material(doc, "m", {0.8f, 0.8f, 0.8f, 1})));
+  add_light(doc, "lamp", "point", {1, 1, 1}, 20.0f, {29.7f, 1.5f, 0});
+  PointsWithNormals points;
+  for (double x : {1.5, 3.0, 4.5})  // in line with the slit: a point 0.3 m aside sees the far wall 1 m off the spot
+    for (double y : {1.0, 1.5, 2.0, 2.5}) points.push_back({{x, y, 0.0}, Vec3f{1, 0, 0}});
+  const std::vector<double> reference = reference_at(doc, points, 1, 4096);
+  auto median_error = [&](int photons) {
+    return median_sampled_error(doc, {{"bounces", 1}, {"quality", "default"}, {"capture", {{"lamp_photons", photons}}}}, points,
+                                reference, {3, 1.5, 0});
+  };
+  const double without = median_error(0), with = median_error(256);
+  std::printf("median relative error: G-buffer rays only %.3f, with lamp photons %.3f\n", without, with);
+  EXPECT_LT(with, 0.5 * without);
+  EXPECT_LT(with, 0.3);
+}
+
 TEST(ProbeLighting, BounceGatherReadsTheLightOfFarSurfacesAtTheirOwnHits) {
   // A closed hall 32 m long, 4 m wide and 3 m tall with a lamp by a side wall at its far end.
   // Seen from the near end, a G-buffer texel of the far end spans metres of wall and floor

@@ -41,8 +41,9 @@ struct LampPhotons {
   std::vector<LampPhoton> photons;
   std::vector<std::uint32_t> per_lamp;  // photons emitted per lamp, hits and misses
   // Per lamp, the box of every photon ray, lamp to hit (or to where a miss leaves the
-  // scene's bounds): a probe that connects to any of a lamp's photons depends on the
-  // geometry there (CapturedProbe::reach_min); one that sees none of them does not.
+  // scene's bounds): a probe that casts a shadow ray to any of a lamp's photons (every
+  // photon whose surface faces it and whose direction holds a texel with hits, near or far)
+  // depends on the geometry there (CapturedProbe::reach_min); one that faces none does not.
   std::vector<Vec3d> reach_min, reach_max;
 };
 
