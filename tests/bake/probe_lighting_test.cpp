@@ -454,6 +454,21 @@ double median_sampled_error(const GltfDocument& doc, const nlohmann::json& setti
   return errors[errors.size() / 2];
 }
 
+// Bounces 1, default quality, against the path-traced reference at the points: the median
+// error with the default 256 photons a lamp is small and at most half that without them.
+void expect_lamp_photons_cut_the_error(const GltfDocument& doc, const PointsWithNormals& points,
+                                       const runtime::Vec3& stream_at) {
+  const std::vector<double> reference = reference_at(doc, points, 1, 4096);
+  auto median_error = [&](int photons) {
+    return median_sampled_error(doc, {{"bounces", 1}, {"quality", "default"}, {"capture", {{"lamp_photons", photons}}}}, points,
+                                reference, stream_at);
+  };
+  const double without = median_error(0), with = median_error(256);
+  std::printf("median relative error: G-buffer rays only %.3f, with lamp photons %.3f\n", without, with);
+  EXPECT_LT(with, 0.5 * without);
+  EXPECT_LT(with, 0.3);
+}
+
 }  // namespace
 
 TEST(ProbeLighting, ALampAroundACornerLightsTheWallsTheProbesSee) {
@@ -646,15 +661,7 @@ TEST(ProbeLighting, LampPhotonsFindTheHotSpotOfALampByAFloor) {
   for (double angle = 0.3; angle < 6.2; angle += 0.75)
     for (double r : {3.3, 4.7, 6.1})
       points.push_back({{r * std::cos(angle), 1.6, r * std::sin(angle)}, Vec3f{0, -1, 0}});
-  const std::vector<double> reference = reference_at(doc, points, 1, 4096);
-  auto median_error = [&](int photons) {
-    return median_sampled_error(doc, {{"bounces", 1}, {"quality", "default"}, {"capture", {{"lamp_photons", photons}}}}, points,
-                                reference, {0, 1, 0});
-  };
-  const double without = median_error(0), with = median_error(256);
-  std::printf("median relative error: G-buffer rays only %.3f, with lamp photons %.3f\n", without, with);
-  EXPECT_LT(with, 0.5 * without);
-  EXPECT_LT(with, 0.3);
+  expect_lamp_photons_cut_the_error(doc, points, {0, 1, 0});
 }
 
 // A screen 8 m away with a 5 cm slit, and 22 m behind it a wall with a lamp 30 cm in front:
@@ -677,15 +684,7 @@ TEST(ProbeLighting, LampPhotonsReachAHotSpotSeenThroughAGap) {
   PointsWithNormals points;
   for (double x : {1.5, 3.0, 4.5})  // in line with the slit: a point 0.3 m aside sees the far wall 1 m off the spot
     for (double y : {1.0, 1.5, 2.0, 2.5}) points.push_back({{x, y, 0.0}, Vec3f{1, 0, 0}});
-  const std::vector<double> reference = reference_at(doc, points, 1, 4096);
-  auto median_error = [&](int photons) {
-    return median_sampled_error(doc, {{"bounces", 1}, {"quality", "default"}, {"capture", {{"lamp_photons", photons}}}}, points,
-                                reference, {3, 1.5, 0});
-  };
-  const double without = median_error(0), with = median_error(256);
-  std::printf("median relative error: G-buffer rays only %.3f, with lamp photons %.3f\n", without, with);
-  EXPECT_LT(with, 0.5 * without);
-  EXPECT_LT(with, 0.3);
+  expect_lamp_photons_cut_the_error(doc, points, {3, 1.5, 0});
 }
 
 TEST(ProbeLighting, BounceGatherReadsTheLightOfFarSurfacesAtTheirOwnHits) {
