@@ -515,6 +515,7 @@ void capture_gbuffer(const RayScene::Impl& rs, const Vec3f& org, const CaptureOp
     Vec3f albedo{0, 0, 0}, normal{0, 0, 0};
     double depth = 0;
     int hits = 0, misses = 0, sun_lit = 0;
+    double sun_light = 0;  // over the hits: sun visible x max(0, n . to_sun)
     for (int k = 0; k < per; ++k) {
       const std::size_t r = std::size_t(texel) * std::size_t(per) + std::size_t(k);
       const RayHit& h = s.hits[r];
@@ -534,7 +535,10 @@ void capture_gbuffer(const RayScene::Impl& rs, const Vec3f& org, const CaptureOp
         normal[c] += nrm[c];
       }
       depth += h.t;
-      if (s.sun_ray_of[r] != SIZE_MAX && s.sun_visible[s.sun_ray_of[r]]) ++sun_lit;
+      if (s.sun_ray_of[r] != SIZE_MAX && s.sun_visible[s.sun_ray_of[r]]) {
+        ++sun_lit;
+        sun_light += std::max(0.0f, dot3(nrm, sun));
+      }
     }
     fmt::GBufferTexel& t = out.gbuffer.texel[texel];
     t.sky_visibility = unorm8(float(misses) / float(per));
@@ -544,7 +548,17 @@ void capture_gbuffer(const RayScene::Impl& rs, const Vec3f& org, const CaptureOp
       const fmt::OctCoord oc = fmt::octahedral_encode(normal);
       t.normal_oct[0] = unorm8(oc[0] * 0.5f + 0.5f);
       t.normal_oct[1] = unorm8(oc[1] * 0.5f + 0.5f);
-      t.sun_visibility = unorm8(float(sun_lit) / float(hits));
+      // The relighter lights the texel by the sun at its mean normal: sun x visibility x
+      // max(0, n_mean . to_sun). Where the hits lie on surfaces facing the sun at other
+      // angles (a corner, a shaft's walls and ceiling) that cosine is not their mean, so the
+      // visibility stored is the hits' own mean sun light over the mean normal's cosine, which
+      // the relighter then reproduces for the baked sun; the fraction of lit hits only where
+      // the mean normal faces away (it lights nothing there).
+      const fmt::OctDirection decoded = fmt::octahedral_decode(
+          {float(t.normal_oct[0]) / 255.0f * 2.0f - 1.0f, float(t.normal_oct[1]) / 255.0f * 2.0f - 1.0f});
+      const float mean_cosine = dot3({decoded[0], decoded[1], decoded[2]}, sun);
+      t.sun_visibility = mean_cosine > 1e-3f ? unorm8(std::min(1.0f, float(sun_light / hits) / mean_cosine))
+                                             : unorm8(float(sun_lit) / float(hits));
       t.depth_half = fmt::float_to_half(std::min(float(depth / hits), kFarDepthM));
     } else {
       t.albedo_rgb565 = 0;

@@ -414,12 +414,16 @@ namespace {
 using PointsWithNormals = std::vector<std::pair<Vec3d, Vec3f>>;
 
 // The path-traced reference (red channel) at each point of the scene in doc.
-std::vector<double> reference_at(const GltfDocument& doc, const PointsWithNormals& points, int bounces, int paths) {
+// `light_keys`: settings for lights that are not in the scene (a sun, a sky).
+std::vector<double> reference_at(const GltfDocument& doc, const PointsWithNormals& points, int bounces, int paths,
+                                 const nlohmann::json& light_keys = nlohmann::json::object()) {
   TempDir scene_dir;
   write_glb(doc, scene_dir / "scene.glb");
   std::vector<std::string> warnings;
-  const BakeSettings settings = parse_settings({{"scene", (scene_dir / "scene.glb").string()}, {"bounces", bounces}}, "test",
-                                               scene_dir.path(), warnings);
+  nlohmann::json keys = light_keys;
+  keys["scene"] = (scene_dir / "scene.glb").string();
+  keys["bounces"] = bounces;
+  const BakeSettings settings = parse_settings(keys, "test", scene_dir.path(), warnings);
   const Scene scene = import_scene_file(settings.scene);
   const RayScene rays(scene);
   const runtime::LightSet lights = collect_lights(scene, settings);
@@ -535,17 +539,51 @@ int add_box_light(GltfDocument& doc, const Vec3d& center, const Vec3d& half, con
 TEST(ProbeLighting, ABoxLightOverTheWholeSceneBakesLikeTheSameSun) {
   // On an open floor nothing shadows anything: a box light filling the scene, shining
   // straight down with irradiance 3, gives the probes what a sun overhead of 3 gives.
+  // Probes that see the floor's sides are removed: a texel holding hits on its top and a
+  // side is lit by the sun at its hits' own cosines (the capture's sun visibility), by a box
+  // light at the texel's mean normal, and the two differ there by design.
   TempDir a, b;
   const GltfDocument sun_doc = open_floor();
   GltfDocument box_doc = open_floor();
   add_box_light(box_doc, {0, 5, 0}, {30, 30, 30}, {{"irradiance", 3.0}, {"color", {1.0, 0.5, 0.25}}});
+  const nlohmann::json off_the_sides = {{{"min", {-99, -99, -99}}, {"max", {-11.5, 99, 99}}},
+                                        {{"min", {11.5, -99, -99}}, {"max", {99, 99, 99}}},
+                                        {{"min", {-99, -99, -99}}, {"max", {99, 99, -11.5}}},
+                                        {{"min", {-99, -99, 11.5}}, {"max", {99, 99, 99}}},
+                                        {{"min", {-99, -99, -99}}, {"max", {99, -0.01, 99}}}};
   const BakeResult rs = bake_in(sun_doc, a, {{"sun", {{"direction", {0, 1, 0}}, {"illuminance", 3.0}, {"color", {1.0, 0.5, 0.25}}}},
-                                             {"bounces", 1}});
-  const BakeResult rb = bake_in(box_doc, b, {{"bounces", 1}});
+                                             {"bounces", 1}, {"kill_volumes", off_the_sides}});
+  const BakeResult rb = bake_in(box_doc, b, {{"bounces", 1}, {"kill_volumes", off_the_sides}});
   // The proxy cube was not baked: both scenes have the floor's 12 triangles only.
   EXPECT_EQ(rs.report["scene"]["triangles"], rb.report["scene"]["triangles"]);
   EXPECT_LT(max_sh_difference(a, b), 2e-4);
   EXPECT_GT(pass(rb, "lighting")["texels_lit_by_local_lights"].get<std::uint64_t>(), 0u);
+}
+
+// A 2 m block on the open floor under a low sun from +X: its top takes the sun at cos 0.36,
+// its +X face at 0.93, the floor at 0.36, the other faces none. A texel whose hits lie on two
+// of those surfaces was lit at its mean normal's cosine (between them, so wrong for both)
+// times the fraction of hits that see the sun; now by its hits' own mean (the capture's
+// sun visibility, FORMAT.md). Points around the block facing it, bounces 1, against the
+// path-traced reference: median error 0.12 before, 0.07 now.
+TEST(ProbeLighting, TheSunLightsATexelAtItsHitsOwnCosines) {
+  GltfDocument doc = open_floor();
+  std::vector<Vec3f> p;
+  std::vector<std::uint32_t> idx;
+  append_box(p, idx, {-1, 0, -1}, {1, 2, 1});
+  add_node(doc, "block", add_triangle_mesh(doc, "block", p, idx, add_material(doc, "b", {0.7f, 0.7f, 0.7f, 1})));
+  const nlohmann::json settings = {{"sun", {{"direction", {2.6, 1, 0}}, {"illuminance", 3.0}}}, {"bounces", 1}, {"quality", "default"}};
+  PointsWithNormals points;
+  for (double y : {0.6, 1.4, 2.6})
+    for (double a = 0.2; a < 6.2; a += 0.7) {
+      const Vec3d x{2.3 * std::cos(a), y, 2.3 * std::sin(a)};
+      const double len = std::hypot(x[0], x[2]);
+      points.push_back({x, Vec3f{float(-x[0] / len), 0, float(-x[2] / len)}});
+    }
+  const std::vector<double> reference = reference_at(doc, points, 1, 4096, {{"sun", settings["sun"]}});
+  const double error = median_sampled_error(doc, settings, points, reference, {0, 1, 0});
+  std::printf("median relative error %.3f\n", error);
+  EXPECT_LT(error, 0.1);
 }
 
 TEST(ProbeLighting, BadBoxLightExtrasNameTheNode) {

@@ -108,7 +108,7 @@ struct GBufferTexel {
   std::uint16_t albedo_rgb565;  // linear albedo, 5:6:5 bits
   std::uint8_t normal_oct[2];   // octahedral-encoded mean surface normal, unorm8 of [-1, 1]
   std::uint8_t sky_visibility;  // unorm8: fraction of the texel's rays that escape
-  std::uint8_t sun_visibility;  // unorm8: fraction of its surface hits that see the sun
+  std::uint8_t sun_visibility;  // unorm8: the hits' sun light over the mean normal's cosine (FORMAT.md)
   std::uint16_t depth_half;     // binary16 mean radial distance of hits (water included), m
 };
 static_assert(sizeof(GBufferTexel) == 8);

@@ -2,7 +2,7 @@
 // bounce at bake time, and again at run time when lights change. Plain inputs, plain output.
 //
 // For G-buffer texel t (direction w, mean hit distance d, albedo a, normal n, sky fraction s,
-// sun fraction v), the hit point is x = probe + w d and the texel's radiance is
+// sun visibility v: FORMAT.md), the hit point is x = probe + w d and the texel's radiance is
 //   L_t = (1 - s) a / pi (E_direct(x, n) + E_gi(x, n)) + s L_sky(w)
 // with E_direct = sun v max(0, n . l_sun) + sum over the point/spot lights that reach x of
 //   I / r^2 * range_window(r) * spot_cone * max(0, n . l)
