@@ -118,8 +118,7 @@ std::vector<std::filesystem::path> write_probe_atlas(const std::string& prefix, 
         ch[0][at] = float((t.albedo_rgb565 >> 11) & 31) / 31.0f;
         ch[1][at] = float((t.albedo_rgb565 >> 5) & 63) / 63.0f;
         ch[2][at] = float(t.albedo_rgb565 & 31) / 31.0f;
-        const fmt::OctDirection nrm = fmt::octahedral_decode(
-            {float(t.normal_oct[0]) / 255.0f * 2.0f - 1.0f, float(t.normal_oct[1]) / 255.0f * 2.0f - 1.0f});
+        const fmt::OctDirection nrm = fmt::gbuffer_texel_normal(t);
         ch[3][at] = nrm[0];
         ch[4][at] = nrm[1];
         ch[5][at] = nrm[2];

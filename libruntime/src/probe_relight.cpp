@@ -21,11 +21,6 @@ Rgb albedo_of(const fmt::GBufferTexel& t) {
           float(t.albedo_rgb565 & 31) / 31.0f};
 }
 
-std::array<float, 3> normal_of(const fmt::GBufferTexel& t) {
-  return fmt::octahedral_decode(
-      {float(t.normal_oct[0]) / 255.0f * 2.0f - 1.0f, float(t.normal_oct[1]) / 255.0f * 2.0f - 1.0f});
-}
-
 }  // namespace
 
 Rgb sky_radiance(const SkyLight& sky, const std::array<float, 3>& w) {
@@ -196,7 +191,7 @@ Sh9Rgb relight_probe(const fmt::ProbeGBuffer& g, const Vec3& probe, const LightS
     Rgb l{sky * ls[0], sky * ls[1], sky * ls[2]};
     const float d = fmt::half_to_float(tex.depth_half);
     if (sky < 1.0f && d < kNoHitDepth) {
-      const std::array<float, 3> nrm = normal_of(tex);
+      const std::array<float, 3> nrm = fmt::gbuffer_texel_normal(tex);
       const std::vector<std::uint32_t>* lit_by = &pointwise;
       if (shadows) {
         reaching.clear();

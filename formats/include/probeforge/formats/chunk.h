@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "probeforge/formats/container.h"
+#include "probeforge/formats/octahedral.h"
 
 namespace probeforge::formats {
 
@@ -112,6 +113,12 @@ struct GBufferTexel {
   std::uint16_t depth_half;     // binary16 mean radial distance of hits (water included), m
 };
 static_assert(sizeof(GBufferTexel) == 8);
+
+// The texel's mean normal as every reader decodes it (the capture derives sun_visibility
+// from this very value, so the relighter's sun matches the bake's bit for bit).
+inline OctDirection gbuffer_texel_normal(const GBufferTexel& t) {
+  return octahedral_decode({float(t.normal_oct[0]) / 255.0f * 2.0f - 1.0f, float(t.normal_oct[1]) / 255.0f * 2.0f - 1.0f});
+}
 
 // PROBE_GBUFFER: per probe, 16 x 16 texels of the octahedral map (octahedral.h).
 struct ProbeGBuffer {
