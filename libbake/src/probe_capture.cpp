@@ -554,8 +554,7 @@ void capture_gbuffer(const RayScene::Impl& rs, const Vec3f& org, const CaptureOp
       // visibility stored is the hits' own mean sun light over the mean normal's cosine, which
       // the relighter then reproduces for the baked sun; the fraction of lit hits only where
       // the mean normal faces away (it lights nothing there).
-      const fmt::OctDirection decoded = fmt::gbuffer_texel_normal(t);
-      const float mean_cosine = dot3({decoded[0], decoded[1], decoded[2]}, sun);
+      const float mean_cosine = dot3(fmt::gbuffer_texel_normal(t), sun);
       t.sun_visibility = mean_cosine > 1e-3f ? unorm8(std::min(1.0f, float(sun_light / hits) / mean_cosine))
                                              : unorm8(float(sun_lit) / float(hits));
       t.depth_half = fmt::float_to_half(std::min(float(depth / hits), kFarDepthM));
