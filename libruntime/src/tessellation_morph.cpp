@@ -1,7 +1,5 @@
 #include "probeforge/runtime/tessellation_morph.h"
 
-#include "tessellation_morph_avx2.h"
-
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -16,56 +14,71 @@ std::array<double, 2> morph_interior(std::uint32_t x, std::uint32_t y, double m)
   return {double(x), double(y)};
 }
 
-EdgeMorph edge_morph(std::uint32_t lod, float edge_lod) {
-  const float e = std::clamp(std::isfinite(edge_lod) ? edge_lod : 0.0f, 0.0f, float(lod));
-  const std::uint32_t level = std::min(lod, std::uint32_t(std::ceil(e)));
-  EdgeMorph out;
-  out.shift = lod - level;
-  out.slide = double(level) - double(e);
-  out.step = 1.0 / double(1u << level);  // a power of two: multiplying by it is dividing, exactly
-  return out;
-}
-
-double EdgeMorph::at(std::uint32_t j) const {
-  const std::uint32_t k = j >> shift;  // snapped toward the edge's start
-  const double t = (k & 1u) ? (double(k) - slide) * step : double(k) * step;
-  // Rounded to the SubD vertex's 1/2048 here, once, so both sides split the same value
-  // (subd_round is std::round's integer here, inline: t is in [0, 1]).
-  return double(formats::subd_round(t * formats::kSubdBarycentricScale)) / formats::kSubdBarycentricScale;
-}
-
 double morph_edge(std::uint32_t j, std::uint32_t lod, float edge_lod) { return edge_morph(lod, edge_lod).at(j); }
+
+std::uint32_t morph_interior_steps(std::uint32_t lod, double m) {
+  if (lod == 0) return 0;
+  return std::uint32_t(morph_toward(std::int32_t(formats::kSubdBarycentricScale >> lod), morph_fixed(m)));
+}
 
 namespace {
 
-// Weights of base corners 0, 1, 2 for a point the fraction s of the way along edge e's
-// (corner e -> corner e + 1) stored direction: the edge's low end takes 1 - s.
-inline void edge_weights(int e, bool forward, double s, float w[3]) {
+// Quantized weights of base corners 0, 1, 2 for a point `steps` / 2048 of the way along edge
+// e's (corner e -> corner e + 1) stored direction: the edge's low end takes the rest.
+inline void edge_steps(int e, bool forward, std::uint32_t steps, std::uint32_t q[3]) {
   const int ca = e, cb = (e + 1) % 3;
-  w[forward ? ca : cb] = float(1.0 - s);
-  w[forward ? cb : ca] = float(s);
-  w[3 - ca - cb] = 0.0f;
+  q[forward ? ca : cb] = formats::kSubdBarycentricScale - steps;
+  q[forward ? cb : ca] = steps;
+  q[3 - ca - cb] = 0;
+}
+
+// An undisplaced SubD vertex: its barycentric bits, then the displacement's zeros.
+inline void put_bits(formats::SubdVertex& v, std::uint64_t bits) {
+  std::memcpy(v.bytes, &bits, 8);  // bytes 6 and 7 zero, as the displacement's x
+  std::memset(v.bytes + 8, 0, 4);
+}
+
+// Row vertices x = first .. last of an undisplaced triangle whose bits are
+// base + x * per_x, plus odd_extra where x is odd (mod 2^64: the sums are the bits). Two
+// vertices are 24 bytes, three 8-byte stores.
+void put_row(formats::SubdVertex* row, std::uint32_t first, std::uint32_t last, std::uint64_t base,
+             std::uint64_t per_x, std::uint64_t odd_extra) {
+  std::uint32_t x = first;
+  if (x & 1u) {
+    put_bits(row[x], base + x * per_x + odd_extra);
+    ++x;
+  }
+  std::uint64_t even = base + x * per_x;
+  const std::uint64_t pair = 2 * per_x, to_odd = per_x + odd_extra;
+  for (; x + 1 <= last; x += 2, even += pair) {
+    // Three stores from registers (a 24-byte copy from a stack array would read back the
+    // words just stored there, which stalls store forwarding: measured 1.6x slower).
+    const std::uint64_t odd = even + to_odd, middle = odd << 32, high = odd >> 32;
+    std::uint8_t* const p = row[x].bytes;
+    std::memcpy(p, &even, 8);
+    std::memcpy(p + 8, &middle, 8);
+    std::memcpy(p + 16, &high, 8);
+  }
+  if (x == last) put_bits(row[x], even);
 }
 
 // The rules in the header, walked edge by edge and then over the interior by the parity of
-// each vertex, so no vertex asks which part of the triangle it is in: edge e's fractions are
+// each vertex, so no vertex asks which part of the triangle it is in: edge e's steps are
 // worked out once per step j (from the edge's first corner) and serve both its own vertices
 // and the interior vertices that slide toward it. Which interior vertices do (exactly those
 // whose full-morph target is a boundary point): x odd, y even slides to (x - 1, y), on edge 2
 // when x = 1; x even, y odd to (x, y - 1) and both odd to (x + 1, y - 1), on edge 0 when
-// y = 1; both even stays and is skipped (its weights are its grid point's, exactly). The
-// arithmetic is the rule's own, operation for operation (test:
-// MorphWritesWhatTheRuleGivesForEveryVertex compares with a vertex-at-a-time rule).
-//
-// Undisplaced, where the processor has AVX2, the interior rows whose targets are all grid
-// points (rows 2 .. N - 2 but for even rows' x = 1) go four vertices at a time
-// (tessellation_morph_avx2.h) and are written whether or not they move: a vertex left on its
-// grid point is written as tessellated, the same bits.
+// y = 1; both even stays. Every other interior vertex moves by the triangle's whole number
+// of steps, so undisplaced its bits are a linear function of x along a row, written two
+// vertices at a time (a vertex that stays is written as tessellated: the same bits). The
+// arithmetic is the rule's own (test: MorphWritesWhatTheRuleGivesForEveryVertex compares
+// with a vertex-at-a-time statement of the rules).
 void morph_triangles(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies,
                      const PoolAllocation& allocation, const Displacement& displace,
-                     std::vector<formats::SubdVertex>& vertex_pool, bool vector_rows) {
+                     std::vector<formats::SubdVertex>& vertex_pool) {
+  constexpr std::uint32_t kScale = formats::kSubdBarycentricScale;
   formats::SubdVertex* const pool = vertex_pool.data();
-  double fraction[3][(1u << kMaxTessellationLod) + 1];  // edge e, step j from corner e
+  std::uint32_t fraction[3][(1u << kMaxTessellationLod) + 1];  // edge e, step j from corner e, in 1/2048
   for (std::uint32_t t = 0; t < tallies.size(); ++t) {
     const TriangleTally& tally = tallies[t];
     if (tally.lod == 0) continue;  // corners only
@@ -77,8 +90,7 @@ void morph_triangles(const TessellationMesh& mesh, const std::vector<TriangleTal
     if (allocation.first_vertex[t] == kNotAllocated) continue;
     const TriangleGrid g = make_triangle_grid(tally.lod);
     const std::uint32_t n = g.num_edges;
-    const double inv_n = 1.0 / double(n);  // n is a power of two: multiplying by this is dividing, exactly
-    const std::uint32_t grid_step = formats::kSubdBarycentricScale / n;
+    const std::uint32_t grid_step = kScale / n;
     formats::SubdVertex* const out = pool + allocation.first_vertex[t];
     std::uint32_t id[3];
     for (int k = 0; k < 3; ++k) id[k] = mesh.indices[3 * std::size_t(t) + std::size_t(k)];
@@ -90,76 +102,76 @@ void morph_triangles(const TessellationMesh& mesh, const std::vector<TriangleTal
     for (int e = 0; e < 3; ++e) {
       forward[e] = edge_starts_at(mesh, id[e], id[(e + 1) % 3]);  // counted from the edge's start
       const EdgeMorph rule = edge_morph(tally.lod, tally.edge_lods[std::size_t(e)]);
-      for (std::uint32_t j = 0; j <= n; ++j) fraction[e][j] = rule.at(forward[e] ? j : n - j);
+      for (std::uint32_t j = 0; j <= n; ++j) fraction[e][j] = rule.steps_at(forward[e] ? j : n - j);
     }
-    // Writes grid vertex (x, y) with weights w unless they are its grid point's. Undisplaced,
-    // the vertex is its barycentric bits and zeros: what make_subd_vertex encodes, without
-    // quantizing the weights a second time.
-    auto put = [&](std::uint32_t x, std::uint32_t y, const float w[3]) {
-      const std::uint32_t qu = formats::subd_quantize_barycentric(w[0]), qv = formats::subd_quantize_barycentric(w[1]);
-      if (qu == (n - x - y) * grid_step && qv == x * grid_step) return;
-      formats::SubdVertex& v = out[vertex_index(g, x, y)];
-      if (displace) {
-        v = make_subd_vertex(mesh, t, w[0], w[1], displace);
-        return;
-      }
-      const std::uint64_t bits = formats::subd_barycentric_bits(t, qu, qv);  // bytes 6 and 7 zero
-      std::memcpy(v.bytes, &bits, 8);
-      std::memset(v.bytes + 8, 0, 4);
+    // Writes vertex x of grid row y (starting at `row`) with quantized weights q0, q1 unless
+    // they are its grid point's.
+    auto put = [&](formats::SubdVertex* row, std::uint32_t x, std::uint32_t y, std::uint32_t q0, std::uint32_t q1) {
+      if (q0 == (n - x - y) * grid_step && q1 == x * grid_step) return;
+      if (displace)
+        row[x] = make_subd_vertex(mesh, t, float(q0) / float(kScale), float(q1) / float(kScale), displace);  // exact
+      else
+        put_bits(row[x], formats::subd_barycentric_bits(t, q0, q1));
     };
-    float w[3];
-    // Edge 0 is row y = 0 (step x), edge 1 the diagonal x + y = n (step y), edge 2 the column
-    // x = 0 (step n - y); corners never move.
-    for (std::uint32_t j = 1; j < n; ++j) {
-      edge_weights(0, forward[0], fraction[0][j], w);
-      put(j, 0, w);
-      edge_weights(1, forward[1], fraction[1][j], w);
-      put(n - j, j, w);
-      edge_weights(2, forward[2], fraction[2][n - j], w);
-      put(0, j, w);
+    // Inside, each moving vertex goes from its grid point toward its target by the
+    // triangle's m in 1/65536ths, in whole 1/2048 steps. A target on the boundary (row y = 1;
+    // x = 1 of the even rows) is where the edge rule puts it (the edge's own LOD may be lower
+    // than the triangle's), so at full morph the grid is exactly the coarser triangle as
+    // drawn, edges included: no pop when the LOD drops. Toward an interior target, a whole
+    // grid step away, every moving vertex moves by the same `slide`.
+    const std::uint32_t fixed_m = morph_fixed(m);
+    const std::uint32_t slide = std::uint32_t(morph_toward(std::int32_t(grid_step), fixed_m));
+    auto toward_boundary = [&](formats::SubdVertex* row, std::uint32_t x, std::uint32_t y, int edge,
+                               std::uint32_t step) {
+      std::uint32_t target[3];
+      edge_steps(edge, forward[edge], fraction[edge][step], target);
+      const std::int32_t g1 = std::int32_t(x * grid_step), g2 = std::int32_t(y * grid_step);
+      const std::int32_t q1 = g1 + morph_toward(std::int32_t(target[1]) - g1, fixed_m);
+      const std::int32_t q2 = g2 + morph_toward(std::int32_t(target[2]) - g2, fixed_m);
+      const std::int32_t q0 = std::max(0, std::int32_t(kScale) - q1 - q2);
+      put(row, x, y, std::uint32_t(q0), std::uint32_t(std::min(q1, std::int32_t(kScale) - q0)));
+    };
+    // Row by row, front to back through the triangle's vertices (the pools were just written
+    // and have left the cache; one pass in order lets the processor fetch ahead). Edge 0 is
+    // row y = 0 (step x), edge 1 the diagonal x + y = n (step y), edge 2 the column x = 0
+    // (step n - y); corners never move.
+    std::uint32_t q[3];
+    for (std::uint32_t x = 1; x < n; ++x) {
+      edge_steps(0, forward[0], fraction[0][x], q);
+      put(out, x, 0, q[0], q[1]);
     }
-    // Inside: from the grid point toward where LOD - 1 draws its target. A target on the
-    // boundary is where that LOD's edge rule puts it (the edge's own LOD may be lower than
-    // the triangle's), so at full morph the grid is exactly the coarser triangle as drawn,
-    // edges included: no pop when the LOD drops.
-    for (std::uint32_t y = 1; y + 1 < n; ++y) {
-      std::uint32_t scalar_end = n - y;
-#if PROBEFORGE_MORPH_AVX2
-      if (vector_rows && y >= 2) {
-        const std::uint32_t ty = (y & 1u) ? y - 1 : y;
-        const float w2 = float((1 - m) * double(y) * inv_n + m * double(float(double(ty) * inv_n)));
-        // Odd rows: even x slides to (x, y - 1), odd x to (x + 1, y - 1); even rows: odd x
-        // to (x - 1, y), on edge 2 for x = 1, which stays scalar.
-        static constexpr std::int32_t kOddRow[2] = {0, 1}, kEvenRow[2] = {0, -1};
-        formats::SubdVertex* const row = out + vertex_index(g, 0, y);
-        if (y & 1u) {
-          morph_row_avx2(row, t, 1, 1, n - y, kOddRow, m, inv_n, w2);
-          continue;
+    for (std::uint32_t y = 1; y < n; ++y) {
+      formats::SubdVertex* const row = out + vertex_index(g, 0, y);
+      const std::uint32_t last = n - y - 1;  // the row's last interior vertex
+      edge_steps(2, forward[2], fraction[2][n - y], q);
+      put(row, 0, y, q[0], q[1]);
+      const bool odd_row = y & 1u;
+      if (y == 1) {
+        for (std::uint32_t x = 1; x <= last; ++x) toward_boundary(row, x, 1, 0, (x & 1u) ? x + 1 : x);
+      } else {
+        if (!odd_row) toward_boundary(row, 1, y, 2, n - y);
+        // Odd rows: even x to (x, y - 1), odd x to (x + 1, y - 1); even rows: odd x to (x - 1, y).
+        const std::uint32_t first = odd_row ? 1 : 2;
+        const std::uint32_t q2 = y * grid_step - (odd_row ? slide : 0);
+        const std::int64_t odd_shift = odd_row ? std::int64_t(slide) : -std::int64_t(slide);
+        if (slide != 0 && first <= last) {
+          if (displace) {
+            for (std::uint32_t x = first; x <= last; ++x)
+              if (odd_row || (x & 1u)) {
+                const std::uint32_t q1 = std::uint32_t(std::int64_t(x * grid_step) + ((x & 1u) ? odd_shift : 0));
+                put(row, x, y, kScale - q1 - q2, q1);
+              }
+          } else {
+            // bits(x) = t + q0 << 24 + q1 << 36 with q0 = 2048 - q1 - q2: linear in q1.
+            constexpr std::uint64_t kPerQ1 = (std::uint64_t(1) << 36) - (std::uint64_t(1) << 24);
+            const std::uint64_t base =
+                std::uint64_t(t & formats::kSubdMaxBaseTriangle) | (std::uint64_t(kScale - q2) << 24);
+            put_row(row, first, last, base, std::uint64_t(grid_step) * kPerQ1, std::uint64_t(odd_shift) * kPerQ1);
+          }
         }
-        morph_row_avx2(row, t, 3, 2, n - y, kEvenRow, m, inv_n, w2);
-        scalar_end = std::min(2u, n - y);
       }
-#else
-      (void)vector_rows;
-#endif
-      for (std::uint32_t x = 1; x < scalar_end; ++x) {
-        const bool ox = x & 1u, oy = y & 1u;
-        if (!ox && !oy) continue;
-        const std::uint32_t tx = ox && oy ? x + 1 : ox ? x - 1 : x, ty = oy ? y - 1 : y;
-        float target[3];
-        if (ty == 0)
-          edge_weights(0, forward[0], fraction[0][tx], target);
-        else if (tx == 0)
-          edge_weights(2, forward[2], fraction[2][n - ty], target);
-        else {
-          target[1] = float(double(tx) * inv_n);
-          target[2] = float(double(ty) * inv_n);
-        }
-        w[1] = float((1 - m) * double(x) * inv_n + m * double(target[1]));
-        w[2] = float((1 - m) * double(y) * inv_n + m * double(target[2]));
-        w[0] = 1.0f - w[1] - w[2];
-        put(x, y, w);
-      }
+      edge_steps(1, forward[1], fraction[1][y], q);
+      put(row, n - y, y, q[0], q[1]);
     }
   }
 }
@@ -168,18 +180,7 @@ void morph_triangles(const TessellationMesh& mesh, const std::vector<TriangleTal
 
 void morph(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies, const PoolAllocation& allocation,
            const Displacement& displace, std::vector<formats::SubdVertex>& vertex_pool) {
-#if PROBEFORGE_MORPH_AVX2
-  static const bool avx2 = morph_avx2_available();
-#else
-  constexpr bool avx2 = false;
-#endif
-  morph_triangles(mesh, tallies, allocation, displace, vertex_pool, avx2 && !displace);
-}
-
-void morph_portable(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies,
-                    const PoolAllocation& allocation, const Displacement& displace,
-                    std::vector<formats::SubdVertex>& vertex_pool) {
-  morph_triangles(mesh, tallies, allocation, displace, vertex_pool, false);
+  morph_triangles(mesh, tallies, allocation, displace, vertex_pool);
 }
 
 }  // namespace probeforge::runtime

@@ -98,6 +98,70 @@ TEST(TessellationMorph, EdgeRuleSnapsAndSlidesTowardTheEdgesStart) {
   for (std::uint32_t j = 0; j <= 8; ++j) EXPECT_EQ(morph_edge(j, 3, 3.0f), j / 8.0);
 }
 
+// The edge rule's steps are worked out in integers (edge_morph): they must be the rule as
+// stated, t = (k - m_e) / 2^E for odd k, k / 2^E for even, in double, rounded half up to
+// 1/2048: for every LOD and step, over a dense sweep of edge LODs, the float neighbours of
+// every exact tie, and random ones.
+TEST(TessellationMorph, EdgeMorphStepsAreTheRoundedRule) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> any(0.0f, 7.0f);
+  std::vector<float> edge_lods;
+  for (int i = 0; i <= 7 * 4096; ++i) edge_lods.push_back(float(i) / 4096.0f);
+  for (std::uint32_t level = 1; level <= kMaxTessellationLod; ++level)
+    for (std::uint32_t h = 0; h < (formats::kSubdBarycentricScale >> level); ++h) {
+      // m_e 2048 / 2^E = h + 1/2: t lands on a half step.
+      const float tie = float(double(level) - (double(h) + 0.5) / double(formats::kSubdBarycentricScale >> level));
+      edge_lods.insert(edge_lods.end(), {tie, std::nextafter(tie, 0.0f), std::nextafter(tie, 8.0f)});
+    }
+  for (int i = 0; i < 20000; ++i) edge_lods.push_back(any(rng));
+  std::size_t odd_checked = 0;
+  for (std::uint32_t lod = 1; lod <= kMaxTessellationLod; ++lod)
+    for (const float edge_lod : edge_lods) {
+      if (edge_lod > float(lod)) continue;
+      const std::uint32_t level = std::min(lod, std::uint32_t(std::ceil(edge_lod)));
+      const double slide = double(level) - double(edge_lod), step = 1.0 / double(1u << level);
+      const EdgeMorph rule = edge_morph(lod, edge_lod);
+      for (std::uint32_t j = 0; j <= (1u << lod); ++j) {
+        const std::uint32_t k = j >> (lod - level);
+        const double t = (k & 1u) ? (double(k) - slide) * step : double(k) * step;
+        const std::uint32_t want = std::uint32_t(formats::subd_round(t * formats::kSubdBarycentricScale));
+        ASSERT_EQ(rule.steps_at(j), want) << "lod " << lod << " edge lod " << edge_lod << " step " << j;
+        odd_checked += k & 1u;
+      }
+    }
+  EXPECT_GT(odd_checked, 1000000u);
+}
+
+// The interior rule's integers: m in 1/65536ths, rounded half up; a move of M / 65536 of a
+// difference in whole steps, halves away from the grid point, symmetric in its sign; a whole
+// grid step at m = 1, none at m = 0.
+TEST(TessellationMorph, InteriorMorphRoundsInWholeSteps) {
+  EXPECT_EQ(morph_fixed(0.0), 0u);
+  EXPECT_EQ(morph_fixed(1.0), 65536u);
+  EXPECT_EQ(morph_fixed(3.0), 65536u);
+  EXPECT_EQ(morph_fixed(-1.0), 0u);
+  EXPECT_EQ(morph_fixed(std::nan("")), 0u);
+  EXPECT_EQ(morph_fixed(0.5 / 65536.0), 1u);
+  EXPECT_EQ(morph_fixed(std::nextafter(0.5 / 65536.0, 0.0)), 0u);
+  for (std::int32_t d = -2048; d <= 2048; ++d)
+    for (std::uint32_t fixed : {0u, 1u, 2u, 255u, 32768u, 40000u, 65535u, 65536u}) {
+      const double want = std::floor(double(fixed) * std::fabs(double(d)) / 65536.0 + 0.5);
+      ASSERT_EQ(morph_toward(d, fixed), std::int32_t(d < 0 ? -want : want)) << d << " " << fixed;
+    }
+  for (std::uint32_t lod = 1; lod <= kMaxTessellationLod; ++lod) {
+    const std::uint32_t grid = formats::kSubdBarycentricScale >> lod;
+    EXPECT_EQ(morph_interior_steps(lod, 0.0), 0u);
+    EXPECT_EQ(morph_interior_steps(lod, 1.0), grid);
+    for (std::uint32_t h = 0; h < grid; ++h) {
+      // M grid / 65536 = h + 1/2 exactly: a tie, rounded up; one M below it rounds down.
+      const std::uint32_t tie = (2 * h + 1) * (32768u / grid);
+      EXPECT_EQ(morph_interior_steps(lod, tie / 65536.0), h + 1) << lod << " " << h;
+      EXPECT_EQ(morph_interior_steps(lod, (tie - 1) / 65536.0), h) << lod << " " << h;
+    }
+  }
+  EXPECT_EQ(morph_interior_steps(0, 0.7), 0u);
+}
+
 TEST(TessellationMorph, NeighboursAtDifferentLodsShareEveryEdgePointBitForBit) {
   // Two triangles sharing the edge b-c, listed in opposite orders, forced to LOD 4 and LOD 1;
   // the shared edge has LOD 0.6. After tessellating and morphing, the distinct points either
@@ -206,14 +270,23 @@ void morph_vertex_at_a_time(const TessellationMesh& mesh, const std::vector<Tria
         if (!boundary_weights(x, y, w)) {
           const std::array<double, 2> full = morph_interior(x, y, 1.0);
           const std::uint32_t tx = std::uint32_t(full[0]), ty = std::uint32_t(full[1]);
-          float target[3];
-          if (!boundary_weights(tx, ty, target)) {
-            target[1] = float(double(tx) / n);
-            target[2] = float(double(ty) / n);
+          const double scale = formats::kSubdBarycentricScale, step = scale / n;
+          double target[3] = {0, double(tx) * step, double(ty) * step};  // in 1/2048 steps
+          float tw[3];
+          if (boundary_weights(tx, ty, tw))
+            for (int c = 1; c < 3; ++c) target[c] = double(tw[c]) * scale;  // exact: the edge rule's steps
+          // The rule in doubles: each weight from its grid value toward the target's by M / 65536
+          // of the difference, rounded to whole steps, halves away from the grid point.
+          const double fixed = std::floor(m * 65536.0 + 0.5);
+          double q[3];
+          const double grid[3] = {0, double(x) * step, double(y) * step};
+          for (int c = 1; c < 3; ++c) {
+            const double d = target[c] - grid[c];
+            const double moved = std::floor(fixed * std::fabs(d) / 65536.0 + 0.5);
+            q[c] = grid[c] + (d < 0 ? -moved : moved);
           }
-          w[1] = float((1 - m) * double(x) / n + m * double(target[1]));
-          w[2] = float((1 - m) * double(y) / n + m * double(target[2]));
-          w[0] = 1.0f - w[1] - w[2];
+          q[0] = std::max(0.0, scale - q[1] - q[2]);
+          for (int c = 0; c < 3; ++c) w[c] = float(q[c] / scale);
         }
         pool[allocation.first_vertex[t] + vertex_index(g, x, y)] = make_subd_vertex(mesh, t, w[0], w[1], displace);
       }
@@ -275,19 +348,17 @@ TEST(TessellationMorph, MorphWritesWhatTheRuleGivesForEveryVertex) {
     tessellate(mesh, tallies, a, setup_work(tallies, a), d, tessellated, idx);
     std::vector<formats::SubdVertex> expect = tessellated;
     morph_vertex_at_a_time(mesh, tallies, a, d, expect);
-    for (const bool portable : {false, true}) {  // morph() takes its vector path here where the processor has one
-      std::vector<formats::SubdVertex> got = tessellated;
-      (portable ? morph_portable : morph)(mesh, tallies, a, d, got);
-      for (std::uint32_t t = 0; t < triangles; ++t)
-        for (std::uint32_t i = 0; i < tallies[t].vertices; ++i) {
-          const std::size_t k = a.first_vertex[t] + i;
-          ASSERT_EQ(std::memcmp(got[k].bytes, expect[k].bytes, sizeof(formats::SubdVertex)), 0)
-              << (portable ? "portable: " : "") << "triangle " << t << " lod " << tallies[t].lod << " slot " << i
-              << " edge lods " << tallies[t].edge_lods[0] << " " << tallies[t].edge_lods[1] << " "
-              << tallies[t].edge_lods[2] << (d ? " displaced" : "");
-          moved += std::memcmp(got[k].bytes, tessellated[k].bytes, sizeof(formats::SubdVertex)) != 0;
-        }
-    }
+    std::vector<formats::SubdVertex> got = tessellated;
+    morph(mesh, tallies, a, d, got);
+    for (std::uint32_t t = 0; t < triangles; ++t)
+      for (std::uint32_t i = 0; i < tallies[t].vertices; ++i) {
+        const std::size_t k = a.first_vertex[t] + i;
+        ASSERT_EQ(std::memcmp(got[k].bytes, expect[k].bytes, sizeof(formats::SubdVertex)), 0)
+            << "triangle " << t << " lod " << tallies[t].lod << " slot " << i << " edge lods "
+            << tallies[t].edge_lods[0] << " " << tallies[t].edge_lods[1] << " " << tallies[t].edge_lods[2]
+            << (d ? " displaced" : "");
+        moved += std::memcmp(got[k].bytes, tessellated[k].bytes, sizeof(formats::SubdVertex)) != 0;
+      }
   }
   EXPECT_GT(moved, 10000u);  // the comparison covers vertices that move, not only the grid
   // A non-finite edge LOD counts as 0 (it used to make m NaN, and every vertex the interior

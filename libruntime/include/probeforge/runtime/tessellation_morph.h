@@ -7,7 +7,11 @@
 // Interior vertex (x, y) of the N = 2^L grid, by the parity of its coordinates (an odd one
 // lies on an edge of the coarser grid and slides along it):
 //   x odd, y even -> (x - m, y);  x even, y odd -> (x, y - m);  both odd -> (x + m, y - m);
-//   both even: stays (it exists at L - 1). At m = 1 the fine triangles collapse onto exactly
+//   both even: stays (it exists at L - 1). In integers on the stored weights (1/2048 steps):
+//   m is taken once a triangle in 1/65536ths, M = round(65536 m), and each weight moves from
+//   its grid value toward its target's by d steps -> sign(d) round(M |d| / 65536), halves
+//   away from the grid point (morph_fixed, morph_toward); corner 0 takes the rest. So the
+//   vertices that slide a whole grid step all move by the same steps. At m = 1 the fine triangles collapse onto exactly
 //   the coarse grid's triangles (test: AtFullMorphTheGridIsTheCoarserGrid); between, none
 //   flips. A vertex whose target lies on the triangle's boundary slides toward where the edge
 //   rule below puts that point, not its grid position: an edge's own LOD can be lower than
@@ -25,10 +29,13 @@
 // Corners never move. Displacement is sampled again at the morphed point.
 #pragma once
 
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
+#include "probeforge/formats/subd_vertex.h"
 #include "probeforge/runtime/tessellate_triangles.h"
 
 namespace probeforge::runtime {
@@ -41,8 +48,23 @@ namespace probeforge::runtime {
 // TessellationWatertight.MovingTheCameraOneMillimetreMovesTheSurfaceByLessThanTheBound.)
 inline double morph_surface_step_bound_m(double longest_base_edge_m) { return longest_base_edge_m / 2048 + 1e-4; }
 
-// Interior rule above, in grid units (exposed for tests).
+// Interior rule above, in grid units, before the slide is rounded to whole steps (exposed
+// for tests).
 std::array<double, 2> morph_interior(std::uint32_t x, std::uint32_t y, double m);
+
+// The interior rule's integers: M = round(65536 m) for m clamped to [0, 1] (NaN: 0); the
+// steps a weight moves for a difference of `delta_steps` to its target; and the slide of a
+// vertex whose target is a whole grid step away at LOD `lod` (at m = 1 that grid step).
+inline std::uint32_t morph_fixed(double m) {
+  const double c = m == m ? std::clamp(m, 0.0, 1.0) : 0.0;
+  return std::uint32_t(formats::subd_round(c * 65536.0));
+}
+inline std::int32_t morph_toward(std::int32_t delta_steps, std::uint32_t fixed_m) {
+  const std::uint64_t magnitude = std::uint64_t(delta_steps < 0 ? -std::int64_t(delta_steps) : delta_steps);
+  const std::int32_t moved = std::int32_t((magnitude * fixed_m + 32768u) >> 16);
+  return delta_steps < 0 ? -moved : moved;
+}
+std::uint32_t morph_interior_steps(std::uint32_t lod, double m);
 
 // Edge rule above: the morphed fraction of the way from the edge's start, given the step j
 // from the start at grid LOD L, and the edge's LOD.
@@ -51,20 +73,34 @@ double morph_edge(std::uint32_t j, std::uint32_t lod, float edge_lod);
 // The same rule with what depends only on the edge worked out once (morph() walks every
 // vertex of an edge): edge_morph(lod, e).at(j) is morph_edge(j, lod, e), which calls it.
 struct EdgeMorph {
-  std::uint32_t shift = 0;  // L - E: grid steps per step of the edge's own resolution
-  double slide = 0;         // m_e
-  double step = 1;          // 1 / 2^E, exact
-  double at(std::uint32_t j) const;
+  std::uint32_t shift = 0;          // L - E: grid steps per step of the edge's own resolution
+  std::uint32_t grid_steps = 2048;  // 2048 / 2^E
+  std::uint32_t slide_steps = 0;    // what an odd k gives up, rounded: ceil(m_e 2048 / 2^E - 1/2)
+  // t in whole 1/2048 steps (k - m_e of the 2^E steps for odd k, rounded half up; k for even).
+  std::uint32_t steps_at(std::uint32_t j) const {
+    const std::uint32_t k = j >> shift;  // snapped toward the edge's start
+    return k * grid_steps - ((k & 1u) ? slide_steps : 0u);
+  }
+  double at(std::uint32_t j) const { return double(steps_at(j)) / formats::kSubdBarycentricScale; }
 };
-EdgeMorph edge_morph(std::uint32_t lod, float edge_lod);
+
+// Inline: morph() takes three a triangle.
+inline EdgeMorph edge_morph(std::uint32_t lod, float edge_lod) {
+  const float e = std::clamp(std::isfinite(edge_lod) ? edge_lod : 0.0f, 0.0f, float(lod));
+  const std::uint32_t level = std::min(lod, std::uint32_t(std::ceil(e)));
+  EdgeMorph out;
+  out.shift = lod - level;
+  out.grid_steps = formats::kSubdBarycentricScale >> level;
+  // t 2048 = (k - m_e) 2048 / 2^E is exact in double (k < 2^8, m_e = E - e the difference of a
+  // float from a small integer, the rest powers of two), and its half-up rounding for odd k
+  // is k 2048 / 2^E - ceil(m_e 2048 / 2^E - 1/2): one integer an edge (test:
+  // EdgeMorphStepsAreTheRoundedRule).
+  const double slide = double(level) - double(e);
+  out.slide_steps = std::uint32_t(std::ceil(slide * double(out.grid_steps) - 0.5));
+  return out;
+}
 
 void morph(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies, const PoolAllocation& allocation,
            const Displacement& displace, std::vector<formats::SubdVertex>& vertex_pool);
-
-// morph() without its vector path (what processors without AVX2 run): the same pools bit for
-// bit, for tests and for measuring what the vector path buys.
-void morph_portable(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies,
-                    const PoolAllocation& allocation, const Displacement& displace,
-                    std::vector<formats::SubdVertex>& vertex_pool);
 
 }  // namespace probeforge::runtime
