@@ -23,15 +23,6 @@ std::uint32_t morph_interior_steps(std::uint32_t lod, double m) {
 
 namespace {
 
-// Quantized weights of base corners 0, 1, 2 for a point `steps` / 2048 of the way along edge
-// e's (corner e -> corner e + 1) stored direction: the edge's low end takes the rest.
-inline void edge_steps(int e, bool forward, std::uint32_t steps, std::uint32_t q[3]) {
-  const int ca = e, cb = (e + 1) % 3;
-  q[forward ? ca : cb] = formats::kSubdBarycentricScale - steps;
-  q[forward ? cb : ca] = steps;
-  q[3 - ca - cb] = 0;
-}
-
 // An undisplaced SubD vertex: its barycentric bits, then the displacement's zeros.
 inline void put_bits(formats::SubdVertex& v, std::uint64_t bits) {
   std::memcpy(v.bytes, &bits, 8);  // bytes 6 and 7 zero, as the displacement's x
@@ -62,23 +53,22 @@ void put_row(formats::SubdVertex* row, std::uint32_t first, std::uint32_t last, 
   if (x == last) put_bits(row[x], even);
 }
 
-// The rules in the header, walked edge by edge and then over the interior by the parity of
-// each vertex, so no vertex asks which part of the triangle it is in: edge e's steps are
-// worked out once per step j (from the edge's first corner) and serve both its own vertices
-// and the interior vertices that slide toward it. Which interior vertices do (exactly those
-// whose full-morph target is a boundary point): x odd, y even slides to (x - 1, y), on edge 2
-// when x = 1; x even, y odd to (x, y - 1) and both odd to (x + 1, y - 1), on edge 0 when
-// y = 1; both even stays. Every other interior vertex moves by the triangle's whole number
-// of steps, so undisplaced its bits are a linear function of x along a row, written two
-// vertices at a time (a vertex that stays is written as tessellated: the same bits). The
-// arithmetic is the rule's own (test: MorphWritesWhatTheRuleGivesForEveryVertex compares
-// with a vertex-at-a-time statement of the rules).
+// The rules in the header, walked row by row through each triangle's vertices, each vertex
+// told by its row and parity which rule moves it, so none asks which part of the triangle it
+// is in. Edge vertices take their edge's steps (edge_morph(), one rounded integer an edge);
+// the interior vertices whose full-morph target is a boundary point slide toward that edge
+// point: x odd, y even to (x - 1, y), on edge 2 when x = 1; x even, y odd to (x, y - 1) and
+// both odd to (x + 1, y - 1), on edge 0 when y = 1; both even stays. Every other interior
+// vertex moves by the triangle's whole number of steps, so undisplaced its bits are a linear
+// function of x along a row, written two vertices at a time (a vertex that stays is written
+// as tessellated: the same bits). The arithmetic is the rule's own (test:
+// MorphWritesWhatTheRuleGivesForEveryVertex compares with a vertex-at-a-time statement of
+// the rules in doubles).
 void morph_triangles(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies,
                      const PoolAllocation& allocation, const Displacement& displace,
                      std::vector<formats::SubdVertex>& vertex_pool) {
   constexpr std::uint32_t kScale = formats::kSubdBarycentricScale;
   formats::SubdVertex* const pool = vertex_pool.data();
-  std::uint32_t fraction[3][(1u << kMaxTessellationLod) + 1];  // edge e, step j from corner e, in 1/2048
   for (std::uint32_t t = 0; t < tallies.size(); ++t) {
     const TriangleTally& tally = tallies[t];
     if (tally.lod == 0) continue;  // corners only
@@ -98,20 +88,38 @@ void morph_triangles(const TessellationMesh& mesh, const std::vector<TriangleTal
     float f = 0;
     for (const float e : tally.edge_lods) f = std::max(f, std::isfinite(e) ? e : 0.0f);
     const double m = std::clamp(double(tally.lod) - double(f), 0.0, 1.0);
+    // Edge e's point at grid step j from corner e, as the weight of one of its corners: the
+    // edge rule counts from the edge's start (edge_starts_at), whose corner takes 2048 - s.
     bool forward[3];
+    EdgeMorph rule[3];
     for (int e = 0; e < 3; ++e) {
-      forward[e] = edge_starts_at(mesh, id[e], id[(e + 1) % 3]);  // counted from the edge's start
-      const EdgeMorph rule = edge_morph(tally.lod, tally.edge_lods[std::size_t(e)]);
-      for (std::uint32_t j = 0; j <= n; ++j) fraction[e][j] = rule.steps_at(forward[e] ? j : n - j);
+      forward[e] = edge_starts_at(mesh, id[e], id[(e + 1) % 3]);
+      rule[e] = edge_morph(tally.lod, tally.edge_lods[std::size_t(e)]);
     }
-    // Writes vertex x of grid row y (starting at `row`) with quantized weights q0, q1 unless
-    // they are its grid point's.
+    auto corner1_on_edge0 = [&](std::uint32_t j) {  // (j, 0): corner 0 takes the rest
+      const std::uint32_t s = rule[0].steps_at(forward[0] ? j : n - j);
+      return forward[0] ? s : kScale - s;
+    };
+    auto corner1_on_edge1 = [&](std::uint32_t j) {  // (n - j, j): corner 2 takes the rest
+      const std::uint32_t s = rule[1].steps_at(forward[1] ? j : n - j);
+      return forward[1] ? kScale - s : s;
+    };
+    auto corner0_on_edge2 = [&](std::uint32_t j) {  // (0, n - j): corner 2 takes the rest
+      const std::uint32_t s = rule[2].steps_at(forward[2] ? j : n - j);
+      return forward[2] ? s : kScale - s;
+    };
+    // Writes vertex x of grid row y (starting at `row`) with quantized weights q0, q1 (every
+    // caller has q0 + q1 <= 2048). Undisplaced, a vertex that stays is written too, as
+    // tessellated: the same bits, and no branch to mispredict; displaced, it is left alone
+    // (its displacement is already the grid point's).
+    const std::uint64_t triangle_bits = t & formats::kSubdMaxBaseTriangle;
     auto put = [&](formats::SubdVertex* row, std::uint32_t x, std::uint32_t y, std::uint32_t q0, std::uint32_t q1) {
+      if (!displace) {
+        put_bits(row[x], triangle_bits | (std::uint64_t(q0) << 24) | (std::uint64_t(q1) << 36));
+        return;
+      }
       if (q0 == (n - x - y) * grid_step && q1 == x * grid_step) return;
-      if (displace)
-        row[x] = make_subd_vertex(mesh, t, float(q0) / float(kScale), float(q1) / float(kScale), displace);  // exact
-      else
-        put_bits(row[x], formats::subd_barycentric_bits(t, q0, q1));
+      row[x] = make_subd_vertex(mesh, t, float(q0) / float(kScale), float(q1) / float(kScale), displace);  // exact
     };
     // Inside, each moving vertex goes from its grid point toward its target by the
     // triangle's m in 1/65536ths, in whole 1/2048 steps. A target on the boundary (row y = 1;
@@ -121,13 +129,11 @@ void morph_triangles(const TessellationMesh& mesh, const std::vector<TriangleTal
     // grid step away, every moving vertex moves by the same `slide`.
     const std::uint32_t fixed_m = morph_fixed(m);
     const std::uint32_t slide = std::uint32_t(morph_toward(std::int32_t(grid_step), fixed_m));
-    auto toward_boundary = [&](formats::SubdVertex* row, std::uint32_t x, std::uint32_t y, int edge,
-                               std::uint32_t step) {
-      std::uint32_t target[3];
-      edge_steps(edge, forward[edge], fraction[edge][step], target);
+    auto toward_boundary = [&](formats::SubdVertex* row, std::uint32_t x, std::uint32_t y, std::uint32_t target1,
+                               std::uint32_t target2) {
       const std::int32_t g1 = std::int32_t(x * grid_step), g2 = std::int32_t(y * grid_step);
-      const std::int32_t q1 = g1 + morph_toward(std::int32_t(target[1]) - g1, fixed_m);
-      const std::int32_t q2 = g2 + morph_toward(std::int32_t(target[2]) - g2, fixed_m);
+      const std::int32_t q1 = g1 + morph_toward(std::int32_t(target1) - g1, fixed_m);
+      const std::int32_t q2 = g2 + morph_toward(std::int32_t(target2) - g2, fixed_m);
       const std::int32_t q0 = std::max(0, std::int32_t(kScale) - q1 - q2);
       put(row, x, y, std::uint32_t(q0), std::uint32_t(std::min(q1, std::int32_t(kScale) - q0)));
     };
@@ -135,21 +141,19 @@ void morph_triangles(const TessellationMesh& mesh, const std::vector<TriangleTal
     // and have left the cache; one pass in order lets the processor fetch ahead). Edge 0 is
     // row y = 0 (step x), edge 1 the diagonal x + y = n (step y), edge 2 the column x = 0
     // (step n - y); corners never move.
-    std::uint32_t q[3];
     for (std::uint32_t x = 1; x < n; ++x) {
-      edge_steps(0, forward[0], fraction[0][x], q);
-      put(out, x, 0, q[0], q[1]);
+      const std::uint32_t q1 = corner1_on_edge0(x);
+      put(out, x, 0, kScale - q1, q1);
     }
     for (std::uint32_t y = 1; y < n; ++y) {
       formats::SubdVertex* const row = out + vertex_index(g, 0, y);
       const std::uint32_t last = n - y - 1;  // the row's last interior vertex
-      edge_steps(2, forward[2], fraction[2][n - y], q);
-      put(row, 0, y, q[0], q[1]);
+      put(row, 0, y, corner0_on_edge2(n - y), 0);
       const bool odd_row = y & 1u;
       if (y == 1) {
-        for (std::uint32_t x = 1; x <= last; ++x) toward_boundary(row, x, 1, 0, (x & 1u) ? x + 1 : x);
+        for (std::uint32_t x = 1; x <= last; ++x) toward_boundary(row, x, 1, corner1_on_edge0((x & 1u) ? x + 1 : x), 0);
       } else {
-        if (!odd_row) toward_boundary(row, 1, y, 2, n - y);
+        if (!odd_row) toward_boundary(row, 1, y, 0, kScale - corner0_on_edge2(n - y));
         // Odd rows: even x to (x, y - 1), odd x to (x + 1, y - 1); even rows: odd x to (x - 1, y).
         const std::uint32_t first = odd_row ? 1 : 2;
         const std::uint32_t q2 = y * grid_step - (odd_row ? slide : 0);
@@ -164,14 +168,12 @@ void morph_triangles(const TessellationMesh& mesh, const std::vector<TriangleTal
           } else {
             // bits(x) = t + q0 << 24 + q1 << 36 with q0 = 2048 - q1 - q2: linear in q1.
             constexpr std::uint64_t kPerQ1 = (std::uint64_t(1) << 36) - (std::uint64_t(1) << 24);
-            const std::uint64_t base =
-                std::uint64_t(t & formats::kSubdMaxBaseTriangle) | (std::uint64_t(kScale - q2) << 24);
+            const std::uint64_t base = triangle_bits | (std::uint64_t(kScale - q2) << 24);
             put_row(row, first, last, base, std::uint64_t(grid_step) * kPerQ1, std::uint64_t(odd_shift) * kPerQ1);
           }
         }
       }
-      edge_steps(1, forward[1], fraction[1][y], q);
-      put(row, n - y, y, q[0], q[1]);
+      put(row, n - y, y, 0, corner1_on_edge1(y));
     }
   }
 }

@@ -86,8 +86,11 @@ struct EdgeMorph {
 
 // Inline: morph() takes three a triangle.
 inline EdgeMorph edge_morph(std::uint32_t lod, float edge_lod) {
+  // Ceilings by truncation (std::ceil is a libm call without SSE4.1, and was a tenth of
+  // morph's time): e is in [0, 7], the slide's value below in [-1/2, 2048).
   const float e = std::clamp(std::isfinite(edge_lod) ? edge_lod : 0.0f, 0.0f, float(lod));
-  const std::uint32_t level = std::min(lod, std::uint32_t(std::ceil(e)));
+  const std::uint32_t whole = std::uint32_t(e);
+  const std::uint32_t level = std::min(lod, float(whole) < e ? whole + 1 : whole);
   EdgeMorph out;
   out.shift = lod - level;
   out.grid_steps = formats::kSubdBarycentricScale >> level;
@@ -96,7 +99,9 @@ inline EdgeMorph edge_morph(std::uint32_t lod, float edge_lod) {
   // is k 2048 / 2^E - ceil(m_e 2048 / 2^E - 1/2): one integer an edge (test:
   // EdgeMorphStepsAreTheRoundedRule).
   const double slide = double(level) - double(e);
-  out.slide_steps = std::uint32_t(std::ceil(slide * double(out.grid_steps) - 0.5));
+  const double v = slide * double(out.grid_steps) - 0.5;
+  const std::int32_t c = std::int32_t(v);  // toward zero: v < 0 only in (-1/2, 0), whose ceiling is 0
+  out.slide_steps = std::uint32_t(double(c) < v ? c + 1 : c);
   return out;
 }
 
