@@ -64,24 +64,31 @@ void put_row(formats::SubdVertex* row, std::uint32_t first, std::uint32_t last, 
 // as tessellated: the same bits). The arithmetic is the rule's own (test:
 // MorphWritesWhatTheRuleGivesForEveryVertex compares with a vertex-at-a-time statement of
 // the rules in doubles).
-void morph_triangles(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies,
-                     const PoolAllocation& allocation, const Displacement& displace,
-                     std::vector<formats::SubdVertex>& vertex_pool) {
+std::uint64_t morph_triangles(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies,
+                              const PoolAllocation& allocation, const Displacement& displace,
+                              std::vector<formats::SubdVertex>& vertex_pool) {
+  std::uint64_t written = 0;
   constexpr std::uint32_t kScale = formats::kSubdBarycentricScale;
+  // Locals for everything the loop reads: the vertex writes are byte stores, which may alias
+  // any object, so sizes and flags read through references would be reloaded after each one.
   formats::SubdVertex* const pool = vertex_pool.data();
-  for (std::uint32_t t = 0; t < tallies.size(); ++t) {
-    const TriangleTally& tally = tallies[t];
+  const TriangleTally* const all_tallies = tallies.data();
+  const std::uint32_t* const first_vertex = allocation.first_vertex.data();
+  const std::uint32_t triangle_count = std::uint32_t(tallies.size());
+  const bool displaced = bool(displace);
+  for (std::uint32_t t = 0; t < triangle_count; ++t) {
+    const TriangleTally& tally = all_tallies[t];
     if (tally.lod == 0) continue;  // corners only
     // At a whole LOD on every edge nothing moves: the grid as tessellated is what the rules
     // give, bit for bit (test: MorphAtAWholeLodLeavesTheGridAsTessellated). Asked before the
     // allocation, so a frame without morphing reads the tallies alone.
     const float whole = float(tally.lod);
     if (tally.edge_lods[0] == whole && tally.edge_lods[1] == whole && tally.edge_lods[2] == whole) continue;
-    if (allocation.first_vertex[t] == kNotAllocated) continue;
+    if (first_vertex[t] == kNotAllocated) continue;
     const TriangleGrid g = make_triangle_grid(tally.lod);
     const std::uint32_t n = g.num_edges;
     const std::uint32_t grid_step = kScale / n;
-    formats::SubdVertex* const out = pool + allocation.first_vertex[t];
+    formats::SubdVertex* const out = pool + first_vertex[t];
     std::uint32_t id[3];
     for (int k = 0; k < 3; ++k) id[k] = mesh.indices[3 * std::size_t(t) + std::size_t(k)];
     // A non-finite edge LOD counts as 0, as edge_morph() takes it: m stays a number.
@@ -114,11 +121,13 @@ void morph_triangles(const TessellationMesh& mesh, const std::vector<TriangleTal
     // (its displacement is already the grid point's).
     const std::uint64_t triangle_bits = t & formats::kSubdMaxBaseTriangle;
     auto put = [&](formats::SubdVertex* row, std::uint32_t x, std::uint32_t y, std::uint32_t q0, std::uint32_t q1) {
-      if (!displace) {
+      if (!displaced) {
         put_bits(row[x], triangle_bits | (std::uint64_t(q0) << 24) | (std::uint64_t(q1) << 36));
+        ++written;
         return;
       }
       if (q0 == (n - x - y) * grid_step && q1 == x * grid_step) return;
+      ++written;
       row[x] = make_subd_vertex(mesh, t, float(q0) / float(kScale), float(q1) / float(kScale), displace);  // exact
     };
     // Inside, each moving vertex goes from its grid point toward its target by the
@@ -159,7 +168,7 @@ void morph_triangles(const TessellationMesh& mesh, const std::vector<TriangleTal
         const std::uint32_t q2 = y * grid_step - (odd_row ? slide : 0);
         const std::int64_t odd_shift = odd_row ? std::int64_t(slide) : -std::int64_t(slide);
         if (slide != 0 && first <= last) {
-          if (displace) {
+          if (displaced) {
             for (std::uint32_t x = first; x <= last; ++x)
               if (odd_row || (x & 1u)) {
                 const std::uint32_t q1 = std::uint32_t(std::int64_t(x * grid_step) + ((x & 1u) ? odd_shift : 0));
@@ -170,19 +179,22 @@ void morph_triangles(const TessellationMesh& mesh, const std::vector<TriangleTal
             constexpr std::uint64_t kPerQ1 = (std::uint64_t(1) << 36) - (std::uint64_t(1) << 24);
             const std::uint64_t base = triangle_bits | (std::uint64_t(kScale - q2) << 24);
             put_row(row, first, last, base, std::uint64_t(grid_step) * kPerQ1, std::uint64_t(odd_shift) * kPerQ1);
+            written += last - first + 1;
           }
         }
       }
       put(row, n - y, y, 0, corner1_on_edge1(y));
     }
   }
+  return written;
 }
 
 }  // namespace
 
-void morph(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies, const PoolAllocation& allocation,
-           const Displacement& displace, std::vector<formats::SubdVertex>& vertex_pool) {
-  morph_triangles(mesh, tallies, allocation, displace, vertex_pool);
+std::uint64_t morph(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies,
+                    const PoolAllocation& allocation, const Displacement& displace,
+                    std::vector<formats::SubdVertex>& vertex_pool) {
+  return morph_triangles(mesh, tallies, allocation, displace, vertex_pool);
 }
 
 }  // namespace probeforge::runtime

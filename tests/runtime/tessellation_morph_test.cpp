@@ -349,7 +349,22 @@ TEST(TessellationMorph, MorphWritesWhatTheRuleGivesForEveryVertex) {
     std::vector<formats::SubdVertex> expect = tessellated;
     morph_vertex_at_a_time(mesh, tallies, a, d, expect);
     std::vector<formats::SubdVertex> got = tessellated;
-    morph(mesh, tallies, a, d, got);
+    const std::uint64_t written = morph(mesh, tallies, a, d, got);
+    // What it says it wrote: displaced, exactly the vertices that changed; undisplaced (it
+    // writes every vertex it visits), the slots a pool of 0xFF bytes no longer holds there.
+    std::uint64_t changed = 0;
+    if (d) {
+      for (std::size_t k = 0; k < got.size(); ++k)
+        changed += std::memcmp(got[k].bytes, tessellated[k].bytes, sizeof(formats::SubdVertex)) != 0;
+    } else {
+      formats::SubdVertex filler;
+      std::memset(filler.bytes, 0xFF, sizeof filler.bytes);
+      std::vector<formats::SubdVertex> scratch(a.vertices_used, filler);
+      EXPECT_EQ(morph(mesh, tallies, a, d, scratch), written);
+      for (const formats::SubdVertex& v : scratch) changed += std::memcmp(v.bytes, filler.bytes, sizeof filler.bytes) != 0;
+    }
+    EXPECT_EQ(written, changed) << (d ? "displaced" : "undisplaced");
+    EXPECT_GT(written, 10000u);
     for (std::uint32_t t = 0; t < triangles; ++t)
       for (std::uint32_t i = 0; i < tallies[t].vertices; ++i) {
         const std::size_t k = a.first_vertex[t] + i;

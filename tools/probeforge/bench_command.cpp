@@ -131,6 +131,12 @@ Runner add_bench_command(CLI::App& app, const GlobalOptions& global) {
         if (r.contains("fraction_of_memset_bandwidth")) {
           std::snprintf(buf, sizeof buf, "writes %.0f%% of memset bandwidth", 100 * r["fraction_of_memset_bandwidth"].get<double>());
           notes += buf;
+          if (r.value("morph_bytes_written", 0.0) > 0) {
+            std::snprintf(buf, sizeof buf, " (%.0f%% with morph's %.1f MB of rewrites)",
+                          100 * r["fraction_of_memset_bandwidth_all_writes"].get<double>(),
+                          r["morph_bytes_written"].get<double>() / 1e6);
+            notes += buf;
+          }
         }
         if (r.contains("pool_mib")) {
           std::snprintf(buf, sizeof buf, "; pools %.1f MiB (talk: 144 MiB for 1.3M)", r["pool_mib"].get<double>());

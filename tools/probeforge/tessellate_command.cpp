@@ -159,8 +159,8 @@ Runner add_tessellate_command(CLI::App& app, const GlobalOptions& global) {
     runtime::tessellate(mesh, tallies, allocation, work, displace, vertices, pool_indices);
     passes.push_back({{"name", "tessellate"}, {"seconds", seconds_since(t)}});
     t = Clock::now();
-    runtime::morph(mesh, tallies, allocation, displace, vertices);
-    passes.push_back({{"name", "morph"}, {"seconds", seconds_since(t)}});
+    const std::uint64_t morphed = runtime::morph(mesh, tallies, allocation, displace, vertices);
+    passes.push_back({{"name", "morph"}, {"seconds", seconds_since(t)}, {"vertices_written", morphed}});
 
     std::map<std::uint32_t, std::size_t> per_lod;
     for (const auto& tl : tallies)

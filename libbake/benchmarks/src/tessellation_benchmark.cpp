@@ -75,6 +75,7 @@ rt::TessellationBaseMesh make_terrain(std::size_t triangles) {
 struct PassTimes {
   double allocate = 0, setup = 0, tessellate = 0, morph = 0;
   std::uint32_t vertices = 0, indices = 0;
+  std::uint64_t morph_vertices_written = 0;  // what morph rewrites of the vertex pool
   double total() const { return allocate + setup + tessellate + morph; }
 };
 
@@ -101,7 +102,7 @@ PassTimes run_passes(const rt::TessellationMesh& mesh, const std::vector<rt::Tri
     rt::tessellate(mesh, tallies, a, work, displace, vertices, indices);
     best.tessellate = std::min(best.tessellate, std::chrono::duration<double>(Clock::now() - t).count());
     t = Clock::now();
-    rt::morph(mesh, tallies, a, displace, vertices);
+    best.morph_vertices_written = rt::morph(mesh, tallies, a, displace, vertices);
     best.morph = std::min(best.morph, std::chrono::duration<double>(Clock::now() - t).count());
     best.vertices = a.vertices_used;
     best.indices = a.indices_used;
@@ -145,6 +146,9 @@ nlohmann::json benchmark_tessellation(const TessellationBenchmarkOptions& option
   auto pool_bytes = [](std::uint64_t vertices, std::uint64_t indices) {
     return vertices * sizeof(formats::SubdVertex) + indices * sizeof(std::uint32_t);
   };
+  // Bytes the morph pass writes over the pools tessellate filled (the share of bandwidth
+  // above counts the pools' bytes once, the output; this is the passes' own traffic).
+  auto morph_bytes = [](const PassTimes& p) { return double(p.morph_vertices_written * sizeof(formats::SubdVertex)); };
 
   // Uniform LOD 1 and 2: the same output as one and two 1-to-4 splits.
   for (std::uint32_t lod : {1u, 2u}) {
@@ -177,7 +181,10 @@ nlohmann::json benchmark_tessellation(const TessellationBenchmarkOptions& option
                       {"output_triangles_per_s", out / p.total()},
                       {"bytes_written", bytes},
                       {"write_bytes_per_s", bytes / (p.tessellate + p.morph)},
-                      {"fraction_of_memset_bandwidth", bytes / (p.tessellate + p.morph) / bandwidth}});
+                      {"fraction_of_memset_bandwidth", bytes / (p.tessellate + p.morph) / bandwidth},
+                      {"morph_bytes_written", morph_bytes(p)},
+                      {"fraction_of_memset_bandwidth_all_writes",
+                       (bytes + morph_bytes(p)) / (p.tessellate + p.morph) / bandwidth}});
     }
     // OpenMesh: `lod` Loop steps without moving the old points.
     OmMesh om;
@@ -277,7 +284,10 @@ nlohmann::json benchmark_tessellation(const TessellationBenchmarkOptions& option
                       {"pool_mib", bytes / double(1 << 20)},
                       {"talk_pool_mib_for_1.3M", kTalkPoolMiB},
                       {"write_bytes_per_s", bytes / (p.tessellate + p.morph)},
-                      {"fraction_of_memset_bandwidth", bytes / (p.tessellate + p.morph) / bandwidth}});
+                      {"fraction_of_memset_bandwidth", bytes / (p.tessellate + p.morph) / bandwidth},
+                      {"morph_bytes_written", morph_bytes(p)},
+                      {"fraction_of_memset_bandwidth_all_writes",
+                       (bytes + morph_bytes(p)) / (p.tessellate + p.morph) / bandwidth}});
     }
   }
   return rows;
