@@ -53,6 +53,8 @@ void put_row(formats::SubdVertex* row, std::uint32_t first, std::uint32_t last, 
   if (x == last) put_bits(row[x], even);
 }
 
+}  // namespace
+
 // The rules in the header, walked row by row through each triangle's vertices, each vertex
 // told by its row and parity which rule moves it, so none asks which part of the triangle it
 // is in. Edge vertices take their edge's steps (edge_morph(), one rounded integer an edge);
@@ -64,9 +66,9 @@ void put_row(formats::SubdVertex* row, std::uint32_t first, std::uint32_t last, 
 // as tessellated: the same bits). The arithmetic is the rule's own (test:
 // MorphWritesWhatTheRuleGivesForEveryVertex compares with a vertex-at-a-time statement of
 // the rules in doubles).
-std::uint64_t morph_triangles(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies,
-                              const PoolAllocation& allocation, const Displacement& displace,
-                              std::vector<formats::SubdVertex>& vertex_pool) {
+std::uint64_t morph(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies,
+                    const PoolAllocation& allocation, const Displacement& displace,
+                    std::vector<formats::SubdVertex>& vertex_pool) {
   std::uint64_t written = 0;
   constexpr std::uint32_t kScale = formats::kSubdBarycentricScale;
   // Locals for everything the loop reads: the vertex writes are byte stores, which may alias
@@ -146,8 +148,9 @@ std::uint64_t morph_triangles(const TessellationMesh& mesh, const std::vector<Tr
       const std::int32_t q0 = std::max(0, std::int32_t(kScale) - q1 - q2);
       put(row, x, y, std::uint32_t(q0), std::uint32_t(std::min(q1, std::int32_t(kScale) - q0)));
     };
-    // Row by row, front to back through the triangle's vertices (the pools were just written
-    // and have left the cache; one pass in order lets the processor fetch ahead). Edge 0 is
+    // Row by row, front to back through the triangle's vertices: one pass in memory order,
+    // which the processor fetches ahead of (measured faster than edge by edge and then the
+    // inside: 2.4 -> 2.0 ms on the bench's 1.3M view, in a driver). Edge 0 is
     // row y = 0 (step x), edge 1 the diagonal x + y = n (step y), edge 2 the column x = 0
     // (step n - y); corners never move.
     for (std::uint32_t x = 1; x < n; ++x) {
@@ -187,14 +190,6 @@ std::uint64_t morph_triangles(const TessellationMesh& mesh, const std::vector<Tr
     }
   }
   return written;
-}
-
-}  // namespace
-
-std::uint64_t morph(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies,
-                    const PoolAllocation& allocation, const Displacement& displace,
-                    std::vector<formats::SubdVertex>& vertex_pool) {
-  return morph_triangles(mesh, tallies, allocation, displace, vertex_pool);
 }
 
 }  // namespace probeforge::runtime
