@@ -140,14 +140,27 @@ std::uint64_t morph(const TessellationMesh& mesh, const std::vector<TriangleTall
     // grid step away, every moving vertex moves by the same `slide`.
     const std::uint32_t fixed_m = morph_fixed(m);
     const std::uint32_t slide = std::uint32_t(morph_toward(std::int32_t(grid_step), fixed_m));
-    auto toward_boundary = [&](formats::SubdVertex* row, std::uint32_t x, std::uint32_t y, std::uint32_t target1,
-                               std::uint32_t target2) {
-      const std::int32_t g1 = std::int32_t(x * grid_step), g2 = std::int32_t(y * grid_step);
-      const std::int32_t q1 = g1 + morph_toward(std::int32_t(target1) - g1, fixed_m);
-      const std::int32_t q2 = g2 + morph_toward(std::int32_t(target2) - g2, fixed_m);
-      const std::int32_t q0 = std::max(0, std::int32_t(kScale) - q1 - q2);
-      put(row, x, y, std::uint32_t(q0), std::uint32_t(std::min(q1, std::int32_t(kScale) - q0)));
+    // Toward the boundary, one weight moves toward the edge point's and the other, zero at
+    // the target and one grid step at the vertex, by the interior slide: row 1 toward edge 0
+    // (q2 = step - slide) and x = 1 toward edge 2 (q1 = step - slide).
+    const std::uint32_t near_edge = grid_step - slide;
+    // (The two rounded moves add to at most 2048: each is within half a step of its exact
+    // value, whose sum is below 2048 unless m = 1, where both are exact. Clamped anyway: a
+    // wrapped weight would be a vertex anywhere.)
+    auto toward_edge0 = [&](formats::SubdVertex* row, std::uint32_t x, std::uint32_t target1) {
+      const std::int32_t g1 = std::int32_t(x * grid_step);
+      const std::int32_t q1 = std::min(g1 + morph_toward(std::int32_t(target1) - g1, fixed_m), std::int32_t(kScale - near_edge));
+      put(row, x, 1, kScale - std::uint32_t(q1) - near_edge, std::uint32_t(q1));
     };
+    auto toward_edge2 = [&](formats::SubdVertex* row, std::uint32_t y, std::uint32_t target2) {
+      const std::int32_t g2 = std::int32_t(y * grid_step);
+      const std::int32_t q2 = std::min(g2 + morph_toward(std::int32_t(target2) - g2, fixed_m), std::int32_t(kScale - near_edge));
+      put(row, 1, y, kScale - near_edge - std::uint32_t(q2), near_edge);
+    };
+    // Undisplaced interior runs: bits(x) = t + q0 << 24 + q1 << 36 with q0 = 2048 - q1 - q2,
+    // linear in q1 (put_row); per grid step of x and per slide, in those bits.
+    constexpr std::uint64_t kPerQ1 = (std::uint64_t(1) << 36) - (std::uint64_t(1) << 24);
+    const std::uint64_t per_x = std::uint64_t(grid_step) * kPerQ1, slide_bits = std::uint64_t(slide) * kPerQ1;
     // Row by row, front to back through the triangle's vertices: one pass in memory order,
     // which the processor fetches ahead of (measured faster than edge by edge and then the
     // inside: 2.4 -> 2.0 ms on the bench's 1.3M view, in a driver). Edge 0 is
@@ -157,31 +170,28 @@ std::uint64_t morph(const TessellationMesh& mesh, const std::vector<TriangleTall
       const std::uint32_t q1 = corner1_on_edge0(x);
       put(out, x, 0, kScale - q1, q1);
     }
-    for (std::uint32_t y = 1; y < n; ++y) {
-      formats::SubdVertex* const row = out + vertex_index(g, 0, y);
+    formats::SubdVertex* row = out + (n + 1);  // row 1; row y holds n + 1 - y vertices
+    for (std::uint32_t y = 1; y < n; row += n + 1 - y, ++y) {
       const std::uint32_t last = n - y - 1;  // the row's last interior vertex
       put(row, 0, y, corner0_on_edge2(n - y), 0);
       const bool odd_row = y & 1u;
       if (y == 1) {
-        for (std::uint32_t x = 1; x <= last; ++x) toward_boundary(row, x, 1, corner1_on_edge0((x & 1u) ? x + 1 : x), 0);
+        for (std::uint32_t x = 1; x <= last; ++x) toward_edge0(row, x, corner1_on_edge0((x & 1u) ? x + 1 : x));
       } else {
-        if (!odd_row) toward_boundary(row, 1, y, 0, kScale - corner0_on_edge2(n - y));
+        if (!odd_row) toward_edge2(row, y, kScale - corner0_on_edge2(n - y));
         // Odd rows: even x to (x, y - 1), odd x to (x + 1, y - 1); even rows: odd x to (x - 1, y).
         const std::uint32_t first = odd_row ? 1 : 2;
         const std::uint32_t q2 = y * grid_step - (odd_row ? slide : 0);
-        const std::int64_t odd_shift = odd_row ? std::int64_t(slide) : -std::int64_t(slide);
         if (slide != 0 && first <= last) {
           if (displaced) {
             for (std::uint32_t x = first; x <= last; ++x)
               if (odd_row || (x & 1u)) {
-                const std::uint32_t q1 = std::uint32_t(std::int64_t(x * grid_step) + ((x & 1u) ? odd_shift : 0));
+                const std::uint32_t q1 = x * grid_step + ((x & 1u) ? (odd_row ? slide : 0u - slide) : 0u);
                 put(row, x, y, kScale - q1 - q2, q1);
               }
           } else {
-            // bits(x) = t + q0 << 24 + q1 << 36 with q0 = 2048 - q1 - q2: linear in q1.
-            constexpr std::uint64_t kPerQ1 = (std::uint64_t(1) << 36) - (std::uint64_t(1) << 24);
-            const std::uint64_t base = triangle_bits | (std::uint64_t(kScale - q2) << 24);
-            put_row(row, first, last, base, std::uint64_t(grid_step) * kPerQ1, std::uint64_t(odd_shift) * kPerQ1);
+            put_row(row, first, last, triangle_bits | (std::uint64_t(kScale - q2) << 24), per_x,
+                    odd_row ? slide_bits : 0 - slide_bits);
             written += last - first + 1;
           }
         }

@@ -60,9 +60,10 @@ inline std::uint32_t morph_fixed(double m) {
   return std::uint32_t(formats::subd_round(c * 65536.0));
 }
 inline std::int32_t morph_toward(std::int32_t delta_steps, std::uint32_t fixed_m) {
-  const std::uint64_t magnitude = std::uint64_t(delta_steps < 0 ? -std::int64_t(delta_steps) : delta_steps);
-  const std::int32_t moved = std::int32_t((magnitude * fixed_m + 32768u) >> 16);
-  return delta_steps < 0 ? -moved : moved;
+  // Without branches (the sign of a row's differences alternates): |d|, then the sign back.
+  const std::int64_t d = delta_steps, sign = d >> 63;  // 0 or -1
+  const std::int64_t moved = std::int64_t((std::uint64_t((d ^ sign) - sign) * fixed_m + 32768u) >> 16);
+  return std::int32_t((moved ^ sign) - sign);
 }
 std::uint32_t morph_interior_steps(std::uint32_t lod, double m);
 
