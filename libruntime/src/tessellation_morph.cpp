@@ -139,7 +139,7 @@ std::uint64_t morph(const TessellationMesh& mesh, const std::vector<TriangleTall
     // drawn, edges included: no pop when the LOD drops. Toward an interior target, a whole
     // grid step away, every moving vertex moves by the same `slide`.
     const std::uint32_t fixed_m = morph_fixed(m);
-    const std::uint32_t slide = std::uint32_t(morph_toward(std::int32_t(grid_step), fixed_m));
+    const std::uint32_t slide = morph_interior_steps(tally.lod, m);
     // Toward the boundary, one weight moves toward the edge point's and the other, zero at
     // the target and one grid step at the vertex, by the interior slide: row 1 toward edge 0
     // (q2 = step - slide) and x = 1 toward edge 2 (q1 = step - slide).
@@ -149,12 +149,14 @@ std::uint64_t morph(const TessellationMesh& mesh, const std::vector<TriangleTall
     // wrapped weight would be a vertex anywhere.)
     auto toward_edge0 = [&](formats::SubdVertex* row, std::uint32_t x, std::uint32_t target1) {
       const std::int32_t g1 = std::int32_t(x * grid_step);
-      const std::int32_t q1 = std::min(g1 + morph_toward(std::int32_t(target1) - g1, fixed_m), std::int32_t(kScale - near_edge));
+      const std::int32_t q1 =
+          std::min(g1 + morph_toward(std::int32_t(target1) - g1, fixed_m), std::int32_t(kScale - near_edge));
       put(row, x, 1, kScale - std::uint32_t(q1) - near_edge, std::uint32_t(q1));
     };
     auto toward_edge2 = [&](formats::SubdVertex* row, std::uint32_t y, std::uint32_t target2) {
       const std::int32_t g2 = std::int32_t(y * grid_step);
-      const std::int32_t q2 = std::min(g2 + morph_toward(std::int32_t(target2) - g2, fixed_m), std::int32_t(kScale - near_edge));
+      const std::int32_t q2 =
+          std::min(g2 + morph_toward(std::int32_t(target2) - g2, fixed_m), std::int32_t(kScale - near_edge));
       put(row, 1, y, kScale - near_edge - std::uint32_t(q2), near_edge);
     };
     // Undisplaced interior runs: bits(x) = t + q0 << 24 + q1 << 36 with q0 = 2048 - q1 - q2,

@@ -361,7 +361,8 @@ TEST(TessellationMorph, MorphWritesWhatTheRuleGivesForEveryVertex) {
       std::memset(filler.bytes, 0xFF, sizeof filler.bytes);
       std::vector<formats::SubdVertex> scratch(a.vertices_used, filler);
       EXPECT_EQ(morph(mesh, tallies, a, d, scratch), written);
-      for (const formats::SubdVertex& v : scratch) changed += std::memcmp(v.bytes, filler.bytes, sizeof filler.bytes) != 0;
+      for (const formats::SubdVertex& v : scratch)
+        changed += std::memcmp(v.bytes, filler.bytes, sizeof filler.bytes) != 0;
     }
     EXPECT_EQ(written, changed) << (d ? "displaced" : "undisplaced");
     EXPECT_GT(written, 10000u);

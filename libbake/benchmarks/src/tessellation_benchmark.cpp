@@ -146,9 +146,17 @@ nlohmann::json benchmark_tessellation(const TessellationBenchmarkOptions& option
   auto pool_bytes = [](std::uint64_t vertices, std::uint64_t indices) {
     return vertices * sizeof(formats::SubdVertex) + indices * sizeof(std::uint32_t);
   };
-  // Bytes the morph pass writes over the pools tessellate filled (the share of bandwidth
-  // above counts the pools' bytes once, the output; this is the passes' own traffic).
-  auto morph_bytes = [](const PassTimes& p) { return double(p.morph_vertices_written * sizeof(formats::SubdVertex)); };
+  // A row's write rates: the pools' bytes once (the output) over tessellate + morph, and with
+  // the bytes the morph pass writes again over them (the passes' own traffic).
+  auto write_rates = [&](nlohmann::json& row, const PassTimes& p, double bytes) {
+    const double seconds = p.tessellate + p.morph;
+    const double morph_bytes = double(p.morph_vertices_written * sizeof(formats::SubdVertex));
+    row["bytes_written"] = bytes;
+    row["write_bytes_per_s"] = bytes / seconds;
+    row["fraction_of_memset_bandwidth"] = bytes / seconds / bandwidth;
+    row["morph_bytes_written"] = morph_bytes;
+    row["fraction_of_memset_bandwidth_all_writes"] = (bytes + morph_bytes) / seconds / bandwidth;
+  };
 
   // Uniform LOD 1 and 2: the same output as one and two 1-to-4 splits.
   for (std::uint32_t lod : {1u, 2u}) {
@@ -178,13 +186,8 @@ nlohmann::json benchmark_tessellation(const TessellationBenchmarkOptions& option
                       {"setup_work_seconds", p.setup},
                       {"tessellate_seconds", p.tessellate},
                       {"morph_seconds", p.morph},
-                      {"output_triangles_per_s", out / p.total()},
-                      {"bytes_written", bytes},
-                      {"write_bytes_per_s", bytes / (p.tessellate + p.morph)},
-                      {"fraction_of_memset_bandwidth", bytes / (p.tessellate + p.morph) / bandwidth},
-                      {"morph_bytes_written", morph_bytes(p)},
-                      {"fraction_of_memset_bandwidth_all_writes",
-                       (bytes + morph_bytes(p)) / (p.tessellate + p.morph) / bandwidth}});
+                      {"output_triangles_per_s", out / p.total()}});
+      write_rates(rows.back(), p, bytes);
     }
     // OpenMesh: `lod` Loop steps without moving the old points.
     OmMesh om;
@@ -282,12 +285,8 @@ nlohmann::json benchmark_tessellation(const TessellationBenchmarkOptions& option
                       {"output_triangles_per_s", out / (tally_seconds + p.total())},
                       {"pool_bytes", bytes},
                       {"pool_mib", bytes / double(1 << 20)},
-                      {"talk_pool_mib_for_1.3M", kTalkPoolMiB},
-                      {"write_bytes_per_s", bytes / (p.tessellate + p.morph)},
-                      {"fraction_of_memset_bandwidth", bytes / (p.tessellate + p.morph) / bandwidth},
-                      {"morph_bytes_written", morph_bytes(p)},
-                      {"fraction_of_memset_bandwidth_all_writes",
-                       (bytes + morph_bytes(p)) / (p.tessellate + p.morph) / bandwidth}});
+                      {"talk_pool_mib_for_1.3M", kTalkPoolMiB}});
+      write_rates(rows.back(), p, bytes);
     }
   }
   return rows;

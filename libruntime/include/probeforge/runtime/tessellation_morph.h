@@ -11,9 +11,9 @@
 //   m is taken once a triangle in 1/65536ths, M = round(65536 m), and each weight moves from
 //   its grid value toward its target's by d steps -> sign(d) round(M |d| / 65536), halves
 //   away from the grid point (morph_fixed, morph_toward); corner 0 takes the rest. So the
-//   vertices that slide a whole grid step all move by the same steps. At m = 1 the fine triangles collapse onto exactly
-//   the coarse grid's triangles (test: AtFullMorphTheGridIsTheCoarserGrid); between, none
-//   flips. A vertex whose target lies on the triangle's boundary slides toward where the edge
+//   vertices that slide a whole grid step all move by the same steps. At m = 1 the fine
+//   triangles collapse onto exactly the coarse grid's triangles (test:
+//   AtFullMorphTheGridIsTheCoarserGrid); between, none flips. A vertex whose target lies on the triangle's boundary slides toward where the edge
 //   rule below puts that point, not its grid position: an edge's own LOD can be lower than
 //   the triangle's, and at full morph the grid must be the coarser triangle as it is drawn,
 //   or the surface jumps when the LOD drops (by 7 mm on the continuity test's patch).
