@@ -9,7 +9,7 @@ add_library(probeforge_runtime STATIC
   src/environment_sky.cpp
   src/irradiance_map.cpp
   src/irradiance_sampler.cpp
-  src/irradiance_sampler_avx2.cpp
+  src/irradiance_sampler_x86.cpp
   src/octahedral_projection.cpp
   src/probe_relight.cpp
   src/probe_relighter.cpp

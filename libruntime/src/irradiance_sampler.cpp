@@ -2,7 +2,7 @@
 
 #include <cmath>
 
-#include "irradiance_sampler_avx2.h"
+#include "irradiance_sampler_x86.h"
 #include "probeforge/runtime/irradiance_map.h"
 
 namespace probeforge::runtime {
@@ -57,17 +57,29 @@ void sample_portable(const WorldSnapshot& world, const std::array<double, 3>* po
   for (std::size_t i = 0; i < count; ++i) out[i] = sample_from_weights(world, positions[i], normals[i], settings);
 }
 
-// Chosen once, by what this processor runs (irradiance_sampler_avx2.cpp says what the fast
-// path does and how it agrees with this one).
-SampleFunction sample_function(const ProbeWeightSettings& settings) {
-  if (settings.irradiance_map) return &sample_portable;  // the fast path blends SH only
-#if PROBEFORGE_SAMPLER_AVX2
-  static const SampleFunction chosen = sampler_avx2_available() ? &sample_irradiance_avx2 : &sample_portable;
-  return chosen;
-#else
+SampleFunction function_of(SamplerPath path) {
+#if PROBEFORGE_SAMPLER_X86
+  if (path == SamplerPath::avx512) return &sample_irradiance_avx512;
+  if (path == SamplerPath::avx2) return &sample_irradiance_avx2;
+#endif
+  (void)path;
   return &sample_portable;
+}
+
+// What this processor has, asked once (irradiance_sampler_x86.cpp says what the fused paths
+// do and how they agree with the portable one).
+SamplerPath fastest_path() {
+#if PROBEFORGE_SAMPLER_X86
+  static const SamplerPath fastest = sampler_avx512_available() ? SamplerPath::avx512
+                                     : sampler_avx2_available() ? SamplerPath::avx2
+                                                                : SamplerPath::portable;
+  return fastest;
+#else
+  return SamplerPath::portable;
 #endif
 }
+
+SampleFunction sample_function(const ProbeWeightSettings& settings) { return function_of(sampler_path_used(settings)); }
 
 }  // namespace
 
@@ -76,6 +88,25 @@ IrradianceSample sample_irradiance(const WorldSnapshot& world, const std::array<
   IrradianceSample out;
   sample_function(settings)(world, &position, &normal, 1, &out, settings);
   return out;
+}
+
+SamplerPath sampler_path_used(const ProbeWeightSettings& settings) {
+  if (settings.irradiance_map) return SamplerPath::portable;  // the fused paths blend SH only
+  const SamplerPath fastest = fastest_path();
+  if (settings.path == SamplerPath::fastest) return fastest;
+  // The one asked for if the processor has it, else the next slower one it has (the
+  // enumerators after `portable` run in that order).
+  return std::uint8_t(settings.path) <= std::uint8_t(fastest) ? settings.path : fastest;
+}
+
+const char* sampler_path_name(SamplerPath path) {
+  switch (path) {
+    case SamplerPath::portable: return "portable";
+    case SamplerPath::avx2: return "avx2";
+    case SamplerPath::avx512: return "avx512";
+    case SamplerPath::fastest: break;
+  }
+  return "fastest";
 }
 
 IrradianceSample sample_irradiance_portable(const WorldSnapshot& world, const std::array<double, 3>& position,

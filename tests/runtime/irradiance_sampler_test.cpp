@@ -1,6 +1,6 @@
-// The sampler's fast path (AVX2 where the processor has it) against the portable path
-// through probe_weights(), and batch calls against single calls, on a real bake: two lit
-// rooms whose dividing wall sits on a chunk border, so batches cross chunks.
+// The sampler's fused paths (AVX2, AVX-512: each this processor has) against the portable
+// path through probe_weights(), and batch calls against single calls, on a real bake: two
+// lit rooms whose dividing wall sits on a chunk border, so batches cross chunks.
 #include "probeforge/runtime/irradiance_sampler.h"
 
 #include <gtest/gtest.h>
@@ -102,16 +102,28 @@ Points test_points(const WorldSnapshot& world) {
   return pts;
 }
 
-std::vector<ProbeWeightSettings> variants() {
+std::vector<ProbeWeightSettings> variants(SamplerPath path = SamplerPath::fastest) {
   std::vector<ProbeWeightSettings> v;
   for (bool pcf : {true, false})
     for (bool direction : {true, false}) {
       ProbeWeightSettings s;
       s.pcf = pcf;
       s.direction_weight = direction;
+      s.path = path;
       v.push_back(s);
     }
   return v;
+}
+
+// The fused paths this processor runs (none off x86-64, or without AVX2 and FMA).
+std::vector<SamplerPath> fused_paths() {
+  std::vector<SamplerPath> paths;
+  for (SamplerPath p : {SamplerPath::avx2, SamplerPath::avx512}) {
+    ProbeWeightSettings s;
+    s.path = p;
+    if (sampler_path_used(s) == p) paths.push_back(p);
+  }
+  return paths;
 }
 
 }  // namespace
@@ -121,7 +133,11 @@ TEST(IrradianceSampler, BatchAndSingleCallsAgreeBitForBit) {
   const auto& snap = rooms.snap;
   ASSERT_GE(snap->chunks.size(), 2u);
   const Points pts = test_points(*snap);
-  for (const ProbeWeightSettings& s : variants()) {
+  std::vector<SamplerPath> paths = fused_paths();
+  paths.push_back(SamplerPath::portable);
+  for (SamplerPath path : paths)
+  for (const ProbeWeightSettings& s : variants(path)) {
+    SCOPED_TRACE(sampler_path_name(path));
     std::vector<IrradianceSample> batch(pts.positions.size());
     sample_irradiance_batch(*snap, pts.positions.data(), pts.normals.data(), pts.positions.size(), batch.data(), s);
     int lit = 0;
@@ -146,7 +162,12 @@ TEST(IrradianceSampler, FastPathAgreesWithTheProbeWeightsPath) {
   for (std::size_t i = 0; i < pts.positions.size(); ++i)
     brightest = std::max(brightest, sample_irradiance_portable(*snap, pts.positions[i], pts.normals[i]).rgb[0]);
   ASSERT_GT(brightest, 0.0f);
-  for (const ProbeWeightSettings& s : variants()) {
+#if defined(__x86_64__)
+  EXPECT_FALSE(fused_paths().empty()) << "an x86-64 processor without AVX2 and FMA: only the portable path ran";
+#endif
+  for (SamplerPath path : fused_paths())
+  for (const ProbeWeightSettings& s : variants(path)) {
+    SCOPED_TRACE(sampler_path_name(path));
     int counts[3] = {0, 0, 0};
     for (std::size_t i = 0; i < pts.positions.size(); ++i) {
       const IrradianceSample fast = sample_irradiance(*snap, pts.positions[i], pts.normals[i], s);
@@ -165,6 +186,36 @@ TEST(IrradianceSampler, FastPathAgreesWithTheProbeWeightsPath) {
     if (s.pcf) {
       EXPECT_GT(counts[int(SampleStatus::visibility_fallback)], 0);  // points inside the wall
     }
+  }
+}
+
+// Asking for a path picks it where the processor has it, else the next slower one it has;
+// the portable path is sample_irradiance_portable() bit for bit, and irradiance maps are
+// read by it alone.
+TEST(IrradianceSampler, AskingForAPathGivesItOrTheNextSlowerOne) {
+  ProbeWeightSettings s;
+  const SamplerPath fastest = sampler_path_used(s);
+  EXPECT_NE(fastest, SamplerPath::fastest);
+  for (SamplerPath asked : {SamplerPath::portable, SamplerPath::avx2, SamplerPath::avx512}) {
+    s.path = asked;
+    EXPECT_EQ(sampler_path_used(s), std::uint8_t(asked) <= std::uint8_t(fastest) ? asked : fastest)
+        << sampler_path_name(asked);
+  }
+  s.path = SamplerPath::avx512;
+  s.irradiance_map = true;
+  EXPECT_EQ(sampler_path_used(s), SamplerPath::portable);
+
+  const BakedRooms rooms;
+  const Points pts = test_points(*rooms.snap);
+  ProbeWeightSettings portable;
+  portable.path = SamplerPath::portable;
+  std::vector<IrradianceSample> batch(pts.positions.size());
+  sample_irradiance_batch(*rooms.snap, pts.positions.data(), pts.normals.data(), pts.positions.size(), batch.data(),
+                          portable);
+  for (std::size_t i = 0; i < pts.positions.size(); ++i) {
+    const IrradianceSample slow = sample_irradiance_portable(*rooms.snap, pts.positions[i], pts.normals[i]);
+    ASSERT_EQ(slow.status, batch[i].status) << "point " << i;
+    ASSERT_EQ(std::memcmp(slow.rgb.data(), batch[i].rgb.data(), sizeof slow.rgb), 0) << "point " << i;
   }
 }
 

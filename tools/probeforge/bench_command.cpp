@@ -54,8 +54,9 @@ Runner add_bench_command(CLI::App& app, const GlobalOptions& global) {
       "            glTF) and a generated indoor scene; writes OUT.json, OUT.csv and OUT.svg.\n"
       "  sampler   samples per second per core (Google Benchmark, one thread) of single and\n"
       "            batch calls with and without PCF and the direction weight, each variant's\n"
-      "            irradiance error against the path-traced reference, and chunk load seconds\n"
-      "            per MiB; on the first --scene (default: examples/room.json).\n"
+      "            irradiance error against the path-traced reference, the batch call on each\n"
+      "            slower code path this processor also runs (avx2, portable), and chunk load\n"
+      "            seconds per MiB; on the first --scene (default: examples/room.json).\n"
       "  slivers   sliver analysis and fix-up speed in triangles per second on a generated\n"
       "            grid of --triangles triangles (default 1M) with 10% slivers.\n"
       "  tessellate the CPU reference tessellator on one thread, on a generated terrain of\n"
@@ -95,16 +96,18 @@ Runner add_bench_command(CLI::App& app, const GlobalOptions& global) {
         print_json(rows);
         return kExitOk;
       }
-      std::printf("%-8s %-5s %-10s %16s %8s %8s\n", "call", "pcf", "direction", "samples/s/core", "median", "p95");
+      std::printf("%-8s %-5s %-10s %-9s %16s %8s %8s\n", "call", "pcf", "direction", "path", "samples/s/core", "median",
+                  "p95");
       for (const auto& r : rows) {
         if (r.contains("variant")) {
           std::printf("chunk load: %.2f MiB in %.4f s, %.4f s per MiB\n", r["mib"].get<double>(), r["seconds"].get<double>(),
                       r["seconds_per_mib"].get<double>());
           continue;
         }
-        std::printf("%-8s %-5s %-10s %16.4g %7.1f%% %7.1f%%\n", r["call"].get<std::string>().c_str(),
+        std::printf("%-8s %-5s %-10s %-9s %16.4g %7.1f%% %7.1f%%\n", r["call"].get<std::string>().c_str(),
                     r["pcf"].get<bool>() ? "on" : "off", r["direction_weight"].get<bool>() ? "on" : "off",
-                    r["samples_per_s_per_core"].get<double>(), 100 * r["median_relative_error"].get<double>(),
+                    r["path"].get<std::string>().c_str(), r["samples_per_s_per_core"].get<double>(),
+                    100 * r["median_relative_error"].get<double>(),
                     100 * r["p95_relative_error"].get<double>());
       }
       return kExitOk;

@@ -105,6 +105,14 @@ nlohmann::json run_sampler_bench(const SamplerBenchOptions& options) {
   struct Variant {
     std::string name;
     bool batch, pcf, direction;
+    runtime::SamplerPath path = runtime::SamplerPath::fastest;
+    runtime::ProbeWeightSettings settings() const {
+      runtime::ProbeWeightSettings ws;
+      ws.pcf = pcf;
+      ws.direction_weight = direction;
+      ws.path = path;
+      return ws;
+    }
   };
   std::vector<Variant> variants;
   for (bool batch : {false, true})
@@ -113,11 +121,18 @@ nlohmann::json run_sampler_bench(const SamplerBenchOptions& options) {
         variants.push_back({std::string(batch ? "batch" : "single") + (pcf ? "/pcf" : "/no_pcf") +
                                 (direction ? "/direction" : "/no_direction"),
                             batch, pcf, direction});
+  // What the slower code paths this processor also runs give for the headline call.
+  const runtime::SamplerPath fastest = runtime::sampler_path_used({});
+  for (runtime::SamplerPath path : {runtime::SamplerPath::avx2, runtime::SamplerPath::portable}) {
+    runtime::ProbeWeightSettings ws;
+    ws.path = path;
+    if (path != fastest && runtime::sampler_path_used(ws) == path)
+      variants.push_back(
+          {std::string("batch/pcf/direction/") + runtime::sampler_path_name(path), true, true, true, path});
+  }
   std::vector<runtime::IrradianceSample> out(positions.size());
   for (const Variant& v : variants) {
-    runtime::ProbeWeightSettings ws;
-    ws.pcf = v.pcf;
-    ws.direction_weight = v.direction;
+    const runtime::ProbeWeightSettings ws = v.settings();
     benchmark::RegisterBenchmark(v.name.c_str(), [&, v, ws](benchmark::State& state) {
       for (auto _ : state) {
         if (v.batch) {
@@ -134,9 +149,7 @@ nlohmann::json run_sampler_bench(const SamplerBenchOptions& options) {
   benchmark::RunSpecifiedBenchmarks(&collector);
   benchmark::ClearRegisteredBenchmarks();
   for (const Variant& v : variants) {
-    runtime::ProbeWeightSettings ws;
-    ws.pcf = v.pcf;
-    ws.direction_weight = v.direction;
+    const runtime::ProbeWeightSettings ws = v.settings();
     double brightest = 0;
     for (const auto& r : refs) brightest = std::max(brightest, luminance(r.irradiance));
     std::vector<double> errors;
@@ -152,6 +165,7 @@ nlohmann::json run_sampler_bench(const SamplerBenchOptions& options) {
                     {"call", v.batch ? "batch" : "single"},
                     {"pcf", v.pcf},
                     {"direction_weight", v.direction},
+                    {"path", runtime::sampler_path_name(runtime::sampler_path_used(ws))},
                     {"samples_per_s_per_core", rates.count(v.name) ? rates[v.name] : 0.0},
                     {"points", errors.size()},
                     {"median_relative_error", bake::percentile(errors, 0.5)},

@@ -26,6 +26,12 @@
 
 namespace probeforge::runtime {
 
+// Which code the sampler (irradiance_sampler.h) runs. `fastest` is the fastest this
+// processor has; a path it lacks gives the next slower one it has (sampler_path_used()).
+// The fused paths agree with `portable` to float rounding; each agrees with itself bit for
+// bit between single and batch calls.
+enum class SamplerPath : std::uint8_t { fastest, portable, avx2, avx512 };
+
 struct ProbeWeightSettings {
   bool pcf = true;
   bool direction_weight = true;
@@ -34,6 +40,7 @@ struct ProbeWeightSettings {
   // For the sampler (irradiance_sampler.h): read each probe's irradiance map
   // (irradiance_map.h) instead of its SH, where the chunk has maps and no relit SH.
   bool irradiance_map = false;
+  SamplerPath path = SamplerPath::fastest;  // for the sampler; probe_weights() ignores it
 };
 
 enum class SampleStatus : std::uint8_t { ok, visibility_fallback, outside };

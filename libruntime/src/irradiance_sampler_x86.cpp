@@ -1,11 +1,17 @@
-// The irradiance sampler on x86-64 with AVX2 and FMA: probe_weights() and the SH blend
-// fused, the eight corners of a cell in the eight lanes of one vector.
+// The irradiance sampler on x86-64, fused: probe_weights() and the SH blend in one pass
+// over a block of points, the eight corners of a cell in the eight lanes of a vector. Two
+// paths: AVX2 + FMA (a point a vector), and AVX-512 F/VL/DQ/BW (two points a vector in the
+// weighing and depth-test passes, a corner's 27 SH floats in two vectors in the blend).
 //
 // Arithmetic: per corner the same operations as probe_weights() (the library builds with
 // -ffp-contract=off, so nothing is fused behind the code's back) up to the normalising sum;
 // that sum, the SH blend (explicit fused multiply-adds) and the evaluation run in another
 // order, so results agree with sample_irradiance_portable() to float rounding, in every
-// status (tested). Single and batch calls both come here, so they agree bit for bit.
+// status (tested). The AVX-512 path computes the weights bit for bit as the AVX2 path does
+// (the same operations lane by lane, the sum in the same order; checked when it was written
+// by comparing the two with the blend alike); only its evaluation of the blended SH adds in
+// another order. Single and batch calls take the same path, so they
+// agree bit for bit.
 //
 // Speed: a batch runs in blocks of kBlock points, each block in six short passes (locate,
 // corners, weigh, depth test, basis, blend). One point's work is a long chain of dependent
@@ -15,10 +21,15 @@
 //
 // Functions carry target attributes rather than the file being built with -mavx2: inline
 // functions from headers instantiated here must not leak AVX2 code to other callers.
-#include "irradiance_sampler_avx2.h"
+#include "irradiance_sampler_x86.h"
 
-#if PROBEFORGE_SAMPLER_AVX2
+#if PROBEFORGE_SAMPLER_X86
 
+// GCC 12's AVX-512 intrinsics hand their builtins a deliberately undefined operand, which
+// -Wmaybe-uninitialized reports wherever they are inlined (GCC bug 105593).
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
 #include <immintrin.h>
 
 #include <cmath>
@@ -27,6 +38,7 @@
 #include "probeforge/formats/octahedral.h"
 
 #define PROBEFORGE_AVX2 __attribute__((target("avx2,fma")))
+#define PROBEFORGE_AVX512 __attribute__((target("avx2,fma,avx512f,avx512vl,avx512dq,avx512bw")))
 
 namespace probeforge::runtime {
 namespace {
@@ -393,9 +405,278 @@ PROBEFORGE_AVX2 std::array<float, 3> blend(const fmt::ProbeSh* sh, const Corners
   return {rgb[0], rgb[1], rgb[2]};
 }
 
+
+// ---- AVX-512: where a pass works lane by lane, two points in one vector, point a in lanes
+// 0 .. 7 and point b in lanes 8 .. 15, with the AVX2 pass's operations on each lane. The
+// passes restate the AVX2 ones at the other width rather than share a template: a
+// function's target attribute decides which instructions it may hold, so one template body
+// cannot be both the AVX2 path (which must run where AVX-512 is absent) and this one. The
+// tests hold each to the portable path.
+
+// locate_fast() with the same double operations and less scalar glue: the LUT range checks
+// as one unsigned compare, the cell's corner widened in registers, masked loads and stores.
+PROBEFORGE_AVX512 bool locate_fast_avx512(const std::array<double, 3>& p, const std::array<float, 3>& normal,
+                                          const ProbeWeightSettings& settings, const ChunkMemo& memo, Located& l) {
+  const __m256d pos = _mm256_maskz_loadu_pd(0x7, p.data());
+  const __m256d magnitude = _mm256_andnot_pd(_mm256_set1_pd(-0.0), pos);
+  if (_mm256_cmp_pd_mask(magnitude, _mm256_set1_pd(64.0 * 2147483647.0), _CMP_LE_OQ) != 0xF)
+    return false;  // far out, or NaN: locate_cell() says no
+  const __m256d chunk_f = _mm256_floor_pd(_mm256_mul_pd(pos, _mm256_set1_pd(1.0 / 64.0)));  // exact scaling
+  const __m128i key = _mm256_cvttpd_epi32(chunk_f);
+  const int slot = _mm_movemask_ps(_mm_castsi128_ps(_mm_slli_epi32(key, 31))) & 7;  // the coordinates' parities
+  const ChunkMemo::Entry& entry = memo.entries[std::size_t(slot)];
+  if (!entry.chunk) return false;
+  const __m128i stored = _mm_loadu_si128(reinterpret_cast<const __m128i*>(entry.key.data()));
+  if ((_mm_cmpeq_epi32_mask(stored, key) & 7) != 7) return false;
+  const fmt::ChunkView& view = entry.chunk->view;
+  const __m256d local = _mm256_sub_pd(pos, _mm256_mul_pd(chunk_f, _mm256_set1_pd(64.0)));  // exact: in [0, 64)
+  const int lut_depth = int(view.info.cell_lut_depth);
+  const __m128i lut = _mm256_cvttpd_epi32(
+      _mm256_floor_pd(_mm256_mul_pd(local, _mm256_set1_pd(exact_power_of_two(lut_depth - 6)))));
+  const int side = 1 << lut_depth;
+  if ((_mm_cmplt_epu32_mask(lut, _mm_set1_epi32(side)) & 7) != 7) return false;
+  const std::size_t index =
+      (std::size_t(_mm_extract_epi32(lut, 2)) * std::size_t(side) + std::size_t(_mm_extract_epi32(lut, 1))) *
+          std::size_t(side) +
+      std::size_t(_mm_cvtsi128_si32(lut));
+  const std::uint32_t cell_index = view.cell_lut[index];
+  if (cell_index == fmt::kInvalidIndex) return false;
+  const fmt::Cell& cell = view.cells[cell_index];
+  // lattice_min[0 .. 2] widened to doubles (lane 3 holds level and flags; never stored).
+  const __m256d lattice =
+      _mm256_cvtepi32_pd(_mm_cvtepu16_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(&cell))));
+  const __m256d corner = _mm256_mul_pd(_mm256_set1_pd(exact_power_of_two(6 - int(view.info.lattice_depth))), lattice);
+  const __m256d t =
+      _mm256_mul_pd(_mm256_sub_pd(local, corner), _mm256_set1_pd(exact_power_of_two(int(cell.level) - 6)));
+  const __m128 t_f = _mm256_cvtpd_ps(_mm256_min_pd(_mm256_max_pd(t, _mm256_setzero_pd()), _mm256_set1_pd(1.0)));
+  const __m128 n = _mm_maskz_loadu_ps(0x7, normal.data());
+  const bool has_normal = _mm_cmp_ps_mask(n, _mm_setzero_ps(), _CMP_NEQ_UQ) != 0;  // as normal[a] != 0
+  const __m256d bias =
+      has_normal ? _mm256_cvtps_pd(_mm_mul_ps(n, _mm_set1_ps(settings.normal_bias_m))) : _mm256_setzero_pd();
+  const __m128 rel = _mm256_cvtpd_ps(_mm256_sub_pd(_mm256_add_pd(local, bias), corner));
+  l.chunk = entry.chunk;
+  l.cell = cell_index;
+  _mm_mask_storeu_ps(l.t, 0x7, t_f);
+  _mm_mask_storeu_ps(l.rel, 0x7, rel);
+  l.edge = float(exact_power_of_two(6 - int(cell.level)));
+  return true;
+}
+
+PROBEFORGE_AVX512 inline __m512 join(__m256 a, __m256 b) { return _mm512_insertf32x8(_mm512_castps256_ps512(a), b, 1); }
+PROBEFORGE_AVX512 inline __m512 load_pair(const float* a, const float* b) {
+  return join(_mm256_load_ps(a), _mm256_load_ps(b));
+}
+PROBEFORGE_AVX512 inline __m512i load_pair_bits(const void* a, const void* b) {
+  return _mm512_inserti64x4(_mm512_castsi256_si512(_mm256_load_si256(reinterpret_cast<const __m256i*>(a))),
+                            _mm256_load_si256(reinterpret_cast<const __m256i*>(b)), 1);
+}
+PROBEFORGE_AVX512 inline void store_pair(float* a, float* b, __m512 v) {
+  _mm256_store_ps(a, _mm512_castps512_ps256(v));
+  _mm256_store_ps(b, _mm512_extractf32x8_ps(v, 1));
+}
+PROBEFORGE_AVX512 inline void store_pair_bits(void* a, void* b, __m512i v) {
+  _mm256_store_si256(reinterpret_cast<__m256i*>(a), _mm512_castsi512_si256(v));
+  _mm256_store_si256(reinterpret_cast<__m256i*>(b), _mm512_extracti64x4_epi64(v, 1));
+}
+// Float i of each point's half of v (point a's floats in lanes 0 .. 7, b's in 8 .. 15) in
+// all of that half's lanes.
+PROBEFORGE_AVX512 inline __m512 spread(__m512 v, int i) {
+  return _mm512_permutexvar_ps(
+      _mm512_add_epi32(_mm512_set1_epi32(i), _mm512_setr_epi32(0, 0, 0, 0, 0, 0, 0, 0, 8, 8, 8, 8, 8, 8, 8, 8)), v);
+}
+// In every lane, the sum of its half's eight lanes, added in sum8()'s order.
+PROBEFORGE_AVX512 inline __m512 half_sums(__m512 v) {
+  const __m512 s4 = _mm512_add_ps(v, _mm512_shuffle_f32x4(v, v, _MM_SHUFFLE(2, 3, 0, 1)));
+  const __m512 s2 = _mm512_add_ps(s4, _mm512_permute_ps(s4, _MM_SHUFFLE(1, 0, 3, 2)));
+  return _mm512_add_ps(s2, _mm512_permute_ps(s2, _MM_SHUFFLE(2, 3, 0, 1)));
+}
+
+// weigh() and prepare_depth_test() for two points.
+PROBEFORGE_AVX512 void weigh_pair(const Located& la, const Located& lb, const std::array<float, 3>& na,
+                                  const std::array<float, 3>& nb, const ProbeWeightSettings& settings, Corners& ca,
+                                  Corners& cb) {
+  const __m512 one = _mm512_set1_ps(1.0f), zero = _mm512_setzero_ps();
+  // t[0 .. 2], rel[0 .. 2] and edge: seven consecutive floats of each Located.
+  const __m512 loc = join(_mm256_maskz_loadu_ps(0x7F, la.t), _mm256_maskz_loadu_ps(0x7F, lb.t));
+  const __m512 edge = spread(loc, 6);
+  const __m512 t0 = spread(loc, 0), t1 = spread(loc, 1), t2 = spread(loc, 2);
+  const __m512 tx = _mm512_mask_blend_ps(0xAAAA, _mm512_sub_ps(one, t0), t0);
+  const __m512 ty = _mm512_mask_blend_ps(0xCCCC, _mm512_sub_ps(one, t1), t1);
+  const __m512 tz = _mm512_mask_blend_ps(0xF0F0, _mm512_sub_ps(one, t2), t2);
+  const __m512 dx =
+      _mm512_sub_ps(spread(loc, 3), _mm512_add_ps(_mm512_maskz_mov_ps(0xAAAA, edge), load_pair(ca.ox, cb.ox)));
+  const __m512 dy =
+      _mm512_sub_ps(spread(loc, 4), _mm512_add_ps(_mm512_maskz_mov_ps(0xCCCC, edge), load_pair(ca.oy, cb.oy)));
+  const __m512 dz =
+      _mm512_sub_ps(spread(loc, 5), _mm512_add_ps(_mm512_maskz_mov_ps(0xF0F0, edge), load_pair(ca.oz, cb.oz)));
+  __m512 w = _mm512_mul_ps(_mm512_mul_ps(_mm512_mul_ps(tx, ty), tz), load_pair(ca.valid, cb.valid));
+  const __m512 dist =
+      _mm512_sqrt_ps(_mm512_add_ps(_mm512_add_ps(_mm512_mul_ps(dx, dx), _mm512_mul_ps(dy, dy)), _mm512_mul_ps(dz, dz)));
+  const bool has_a = na[0] != 0 || na[1] != 0 || na[2] != 0;
+  const bool has_b = nb[0] != 0 || nb[1] != 0 || nb[2] != 0;
+  const __mmask16 with_normal = __mmask16((has_a ? 0x00FF : 0) | (has_b ? 0xFF00 : 0));
+  if (settings.direction_weight && with_normal) {
+    const __m512 n = join(_mm256_maskz_loadu_ps(0x7, na.data()), _mm256_maskz_loadu_ps(0x7, nb.data()));
+    const __mmask16 far = _mm512_cmp_ps_mask(dist, _mm512_set1_ps(1e-6f), _CMP_GT_OQ);
+    const __m512 dot = _mm512_add_ps(_mm512_add_ps(_mm512_mul_ps(dx, spread(n, 0)), _mm512_mul_ps(dy, spread(n, 1))),
+                                     _mm512_mul_ps(dz, spread(n, 2)));
+    const __m512 cosine =
+        _mm512_div_ps(_mm512_xor_ps(dot, _mm512_set1_ps(-0.0f)), _mm512_mask_blend_ps(far, one, dist));
+    const __m512 h = _mm512_mul_ps(_mm512_add_ps(cosine, one), _mm512_set1_ps(0.5f));
+    // The AVX2 pass multiplies the other lanes by one: the same bits as leaving them.
+    w = _mm512_mask_mul_ps(w, far & with_normal, w, _mm512_add_ps(_mm512_mul_ps(h, h), _mm512_set1_ps(0.2f)));
+  }
+  store_pair(ca.w, cb.w, w);
+  if (!settings.pcf) return;
+  // prepare_depth_test(), lane for lane.
+  const __m512 sign_bit = _mm512_set1_ps(-0.0f), half = _mm512_set1_ps(0.5f), minus_one = _mm512_set1_ps(-1.0f);
+  const __m512 l1 = _mm512_add_ps(_mm512_add_ps(_mm512_andnot_ps(sign_bit, dx), _mm512_andnot_ps(sign_bit, dy)),
+                                  _mm512_andnot_ps(sign_bit, dz));
+  const __m512 r = _mm512_div_ps(one, _mm512_mask_blend_ps(_mm512_cmp_ps_mask(l1, zero, _CMP_GT_OQ), one, l1));
+  __m512 u = _mm512_mul_ps(dx, r), v = _mm512_mul_ps(dz, r);
+  const __m512 sign_u = _mm512_mask_blend_ps(_mm512_cmp_ps_mask(u, zero, _CMP_GE_OQ), minus_one, one);
+  const __m512 sign_v = _mm512_mask_blend_ps(_mm512_cmp_ps_mask(v, zero, _CMP_GE_OQ), minus_one, one);
+  const __m512 fu = _mm512_mul_ps(_mm512_sub_ps(one, _mm512_andnot_ps(sign_bit, v)), sign_u);
+  const __m512 fv = _mm512_mul_ps(_mm512_sub_ps(one, _mm512_andnot_ps(sign_bit, u)), sign_v);
+  const __mmask16 lower = _mm512_cmp_ps_mask(dy, zero, _CMP_LT_OQ);
+  u = _mm512_mask_blend_ps(lower, u, fu);
+  v = _mm512_mask_blend_ps(lower, v, fv);
+  const __m512 side = _mm512_set1_ps(float(fmt::kDepthSide));
+  const __m512 fx = _mm512_sub_ps(_mm512_mul_ps(_mm512_add_ps(_mm512_mul_ps(u, half), half), side), half);
+  const __m512 fy = _mm512_sub_ps(_mm512_mul_ps(_mm512_add_ps(_mm512_mul_ps(v, half), half), side), half);
+  const __m512 last = _mm512_set1_ps(float(fmt::kDepthSide - 1));
+  constexpr int kFloor = _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC;
+  const __m512 i0 = _mm512_min_ps(last, _mm512_max_ps(_mm512_roundscale_ps(fx, kFloor), minus_one));
+  const __m512 j0 = _mm512_min_ps(last, _mm512_max_ps(_mm512_roundscale_ps(fy, kFloor), minus_one));
+  store_pair(ca.wx, cb.wx, _mm512_min_ps(_mm512_max_ps(_mm512_sub_ps(fx, i0), zero), one));
+  store_pair(ca.wy, cb.wy, _mm512_min_ps(_mm512_max_ps(_mm512_sub_ps(fy, j0), zero), one));
+  const __m512 texel = _mm512_add_ps(
+      _mm512_mul_ps(_mm512_add_ps(j0, one), _mm512_set1_ps(float(fmt::kDepthStoredSide))), _mm512_add_ps(i0, one));
+  const __m512i map_start =
+      _mm512_mullo_epi32(load_pair_bits(ca.probe, cb.probe), _mm512_set1_epi32(int(sizeof(fmt::ProbeDepth) / 2)));
+  store_pair_bits(ca.texel, cb.texel, _mm512_add_epi32(map_start, _mm512_cvttps_epi32(texel)));
+  const __m512 d = _mm512_sub_ps(dist, _mm512_set1_ps(settings.depth_bias_m));
+  const __m512i bits = _mm512_castps_si512(d);
+  const __mmask16 normal_range = _mm512_cmpge_epi32_mask(bits, _mm512_set1_epi32(0x38800000)) &
+                                 _mm512_cmplt_epi32_mask(bits, _mm512_set1_epi32(0x477FE001));
+  const __m512i at_least = _mm512_srli_epi32(_mm512_add_epi32(bits, _mm512_set1_epi32(0x1FFF - 0x38000000)), 13);
+  store_pair_bits(ca.below, cb.below, _mm512_sub_epi32(at_least, _mm512_set1_epi32(1)));
+  const __mmask16 tested =
+      _mm512_cmp_ps_mask(dist, _mm512_set1_ps(1e-6f), _CMP_GT_OQ) & _mm512_cmp_ps_mask(d, zero, _CMP_GT_OQ);
+  store_pair_bits(ca.tested, cb.tested, _mm512_movm_epi32(tested));
+  const unsigned odd = unsigned(tested & ~normal_range);
+  ca.odd = int(odd & 0xFF);
+  cb.odd = int(odd >> 8);
+  if (odd) {
+    alignas(64) float fdx[16], fdy[16], fdz[16], fdist[16];
+    _mm512_store_ps(fdx, dx);
+    _mm512_store_ps(fdy, dy);
+    _mm512_store_ps(fdz, dz);
+    _mm512_store_ps(fdist, dist);
+    for (int k = 0; k < 16; ++k)
+      if ((odd >> k) & 1) {
+        Corners& c = k < 8 ? ca : cb;
+        const fmt::ProbeDepth& map = (k < 8 ? la : lb).chunk->view.depths[c.probe[k & 7]];
+        c.odd_vis[k & 7] = pcf_visibility(map, {fdx[k], fdy[k], fdz[k]}, fdist[k], settings.depth_bias_m);
+      }
+  }
+}
+
+// depth_test() for two points; a point that takes a fallback goes through depth_test().
+PROBEFORGE_AVX512 void depth_test_pair(const fmt::ProbeDepth* depths_a, const fmt::ProbeDepth* depths_b, bool pcf,
+                                       Corners& ca, Corners& cb, SampleStatus& status_a, SampleStatus& status_b) {
+  const __m512 one = _mm512_set1_ps(1.0f);
+  const __m512 w = load_pair(ca.w, cb.w);
+  __m512 full = w;
+  if (pcf) {
+    const std::uint16_t* halves_a = reinterpret_cast<const std::uint16_t*>(depths_a);  // arrays of halves
+    const std::uint16_t* halves_b = reinterpret_cast<const std::uint16_t*>(depths_b);
+    std::uint32_t row0[16], row1[16];
+    for (int k = 0; k < 8; ++k) {
+      std::memcpy(&row0[k], halves_a + ca.texel[k], 4);
+      std::memcpy(&row1[k], halves_a + ca.texel[k] + fmt::kDepthStoredSide, 4);
+      std::memcpy(&row0[k + 8], halves_b + cb.texel[k], 4);
+      std::memcpy(&row1[k + 8], halves_b + cb.texel[k] + fmt::kDepthStoredSide, 4);
+    }
+    // Built from registers, as in depth_test() (measured faster here than gathers).
+    const __m512i r0 = _mm512_setr_epi32(int(row0[0]), int(row0[1]), int(row0[2]), int(row0[3]), int(row0[4]),
+                                         int(row0[5]), int(row0[6]), int(row0[7]), int(row0[8]), int(row0[9]),
+                                         int(row0[10]), int(row0[11]), int(row0[12]), int(row0[13]), int(row0[14]),
+                                         int(row0[15]));
+    const __m512i r1 = _mm512_setr_epi32(int(row1[0]), int(row1[1]), int(row1[2]), int(row1[3]), int(row1[4]),
+                                         int(row1[5]), int(row1[6]), int(row1[7]), int(row1[8]), int(row1[9]),
+                                         int(row1[10]), int(row1[11]), int(row1[12]), int(row1[13]), int(row1[14]),
+                                         int(row1[15]));
+    const __m512i below = load_pair_bits(ca.below, cb.below);
+    const __m512i low = _mm512_set1_epi32(0xFFFF);
+    const __mmask16 m00 = _mm512_cmpgt_epi32_mask(_mm512_and_si512(r0, low), below);
+    const __mmask16 m10 = _mm512_cmpgt_epi32_mask(_mm512_srli_epi32(r0, 16), below);
+    const __mmask16 m01 = _mm512_cmpgt_epi32_mask(_mm512_and_si512(r1, low), below);
+    const __mmask16 m11 = _mm512_cmpgt_epi32_mask(_mm512_srli_epi32(r1, 16), below);
+    const __m512 wx = load_pair(ca.wx, cb.wx), wy = load_pair(ca.wy, cb.wy);
+    const __m512 nx = _mm512_sub_ps(one, wx), ny = _mm512_sub_ps(one, wy);
+    // Skipping an occluded tap's add leaves what the AVX2 pass's add of +0 gives (the
+    // weights are not negative).
+    __m512 vis = _mm512_maskz_mov_ps(m00, _mm512_mul_ps(nx, ny));
+    vis = _mm512_mask_add_ps(vis, m10, vis, _mm512_mul_ps(wx, ny));
+    vis = _mm512_mask_add_ps(vis, m01, vis, _mm512_mul_ps(nx, wy));
+    vis = _mm512_mask_add_ps(vis, m11, vis, _mm512_mul_ps(wx, wy));
+    vis = _mm512_mask_blend_ps(_mm512_movepi32_mask(load_pair_bits(ca.tested, cb.tested)), one, vis);
+    if (const unsigned odd = unsigned(ca.odd) | (unsigned(cb.odd) << 8))
+      vis = _mm512_mask_blend_ps(__mmask16(odd), vis, load_pair(ca.odd_vis, cb.odd_vis));
+    full = _mm512_mul_ps(w, vis);
+  }
+  const __m512 sums = half_sums(full);
+  if (_mm512_cmp_ps_mask(sums, _mm512_setzero_ps(), _CMP_GT_OQ) == 0xFFFF) {
+    store_pair(ca.weight, cb.weight, _mm512_div_ps(full, sums));
+    status_a = status_b = SampleStatus::ok;
+    return;
+  }
+  status_a = depth_test(depths_a, pcf, ca);
+  status_b = depth_test(depths_b, pcf, cb);
+}
+
+// blend() with a corner's 27 floats in two vectors (the second load masked to floats
+// 16 .. 26, so nothing past the probe is read). The products with the basis are summed per
+// channel by shifting the 27-float row along itself: S1[f] = P[f] + P[f + 3], S2[f] = S1[f]
+// + S1[f + 6], then S2[f] + S2[f + 12] + P[f + 24] for f = 0, 1, 2 (coefficients 0 .. 7
+// pairwise, then 8).
+PROBEFORGE_AVX512 std::array<float, 3> blend_avx512(const fmt::ProbeSh* sh, const Corners& c, const Basis& basis) {
+  __m512 lo = _mm512_setzero_ps(), hi = lo;
+  for (int k = 0; k < 8; ++k) {
+    const __m512 wk = _mm512_set1_ps(c.weight[k]);
+    const float* s = reinterpret_cast<const float*>(sh) + c.sh_float[k];  // the SH are arrays of floats
+    lo = _mm512_fmadd_ps(wk, _mm512_loadu_ps(s), lo);
+    hi = _mm512_fmadd_ps(wk, _mm512_maskz_loadu_ps(0x07FF, s + 16), hi);
+  }
+  // y0 .. y7, y8, then zeros; float f of the SH takes coefficient f / 3's.
+  const __m512 y = _mm512_insertf32x8(_mm512_castps256_ps512(_mm256_load_ps(basis.y)),
+                                      _mm256_zextps128_ps256(_mm_set_ss(basis.y8)), 1);
+  const __m512 p_lo =
+      _mm512_mul_ps(lo, _mm512_permutexvar_ps(_mm512_setr_epi32(0, 0, 0, 1, 1, 1, 2, 2, 2, 3, 3, 3, 4, 4, 4, 5), y));
+  const __m512 p_hi =
+      _mm512_mul_ps(hi, _mm512_permutexvar_ps(_mm512_setr_epi32(5, 5, 6, 6, 6, 7, 7, 7, 8, 8, 8, 9, 9, 9, 9, 9), y));
+  const __m512i bits_lo = _mm512_castps_si512(p_lo), bits_hi = _mm512_castps_si512(p_hi);
+  const __m512 s1_lo = _mm512_add_ps(p_lo, _mm512_castsi512_ps(_mm512_alignr_epi32(bits_hi, bits_lo, 3)));
+  // Lanes 0 .. 4 of s1_hi (floats 16 .. 20) are the ones S2 reads.
+  const __m512 s1_hi = _mm512_add_ps(p_hi, _mm512_castsi512_ps(_mm512_alignr_epi32(bits_hi, bits_hi, 3)));
+  const __m512 s2 = _mm512_add_ps(
+      s1_lo, _mm512_castsi512_ps(_mm512_alignr_epi32(_mm512_castps_si512(s1_hi), _mm512_castps_si512(s1_lo), 6)));
+  const __m128 s3 = _mm_add_ps(_mm512_castps512_ps128(s2), _mm512_extractf32x4_ps(s2, 3));
+  const __m128 e = _mm_max_ps(_mm_add_ps(s3, _mm512_extractf32x4_ps(p_hi, 2)), _mm_setzero_ps());
+  alignas(16) float rgb[4];
+  _mm_store_ps(rgb, e);
+  return {rgb[0], rgb[1], rgb[2]};
+}
+
 }  // namespace
 
 bool sampler_avx2_available() { return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma"); }
+
+bool sampler_avx512_available() {
+  return sampler_avx2_available() && __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl") &&
+         __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("avx512bw");
+}
 
 PROBEFORGE_AVX2 void sample_irradiance_avx2(const WorldSnapshot& world, const std::array<double, 3>* positions,
                                             const std::array<float, 3>* normals, std::size_t count,
@@ -438,6 +719,64 @@ PROBEFORGE_AVX2 void sample_irradiance_avx2(const WorldSnapshot& world, const st
       const std::span<const fmt::ProbeSh> sh = world.chunk_sh(located[i].chunk);
       if (sh.size() != located[i].chunk->view.probes.size()) continue;  // a chunk without PROBE_SH: unlit
       o[i].rgb = blend(sh.data(), corners[i], basis[i]);
+    }
+  }
+}
+
+// The AVX2 batch's passes, with the weighing and the depth test run on pairs of the
+// block's points that have a cell (the odd one out is paired with itself: the same writes
+// twice).
+PROBEFORGE_AVX512 void sample_irradiance_avx512(const WorldSnapshot& world, const std::array<double, 3>* positions,
+                                                const std::array<float, 3>* normals, std::size_t count,
+                                                IrradianceSample* out, const ProbeWeightSettings& settings) {
+  ChunkMemo memo;
+  Located located[kBlock];
+  Corners corners[kBlock];
+  Basis basis[kBlock];
+  std::uint32_t inside[kBlock + 1];
+  for (std::size_t begin = 0; begin < count; begin += kBlock) {
+    const std::size_t n = count - begin < kBlock ? count - begin : kBlock;
+    const std::array<double, 3>* p = positions + begin;
+    const std::array<float, 3>* nrm = normals + begin;
+    IrradianceSample* o = out + begin;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (locate_fast_avx512(p[i], nrm[i], settings, memo, located[i])) continue;
+      CellLocation loc;
+      if (locate_cell(world, p[i], loc, memo))
+        to_located(loc, nrm[i], settings, located[i]);
+      else
+        located[i].chunk = nullptr;
+    }
+    bool huge = false;
+    std::size_t m = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      o[i].rgb = {0, 0, 0};
+      o[i].status =
+          located[i].chunk && gather_corners(located[i], corners[i]) ? SampleStatus::ok : SampleStatus::outside;
+      huge = huge || (located[i].chunk && located[i].chunk->view.probes.size() > kMaxProbes);
+      inside[m] = std::uint32_t(i);
+      m += o[i].status != SampleStatus::outside;
+    }
+    if (huge) {
+      for (std::size_t i = 0; i < n; ++i) o[i] = sample_irradiance_portable(world, p[i], nrm[i], settings);
+      continue;
+    }
+    if (m & 1) inside[m] = inside[m - 1];
+    for (std::size_t j = 0; j < m; j += 2) {
+      const std::size_t a = inside[j], b = inside[j + 1];
+      weigh_pair(located[a], located[b], nrm[a], nrm[b], settings, corners[a], corners[b]);
+    }
+    for (std::size_t j = 0; j < m; j += 2) {
+      const std::size_t a = inside[j], b = inside[j + 1];
+      depth_test_pair(located[a].chunk->view.depths.data(), located[b].chunk->view.depths.data(), settings.pcf,
+                      corners[a], corners[b], o[a].status, o[b].status);
+    }
+    for (std::size_t i = 0; i < n; ++i) basis_for(nrm[i], basis[i]);
+    for (std::size_t i = 0; i < n; ++i) {
+      if (o[i].status == SampleStatus::outside) continue;
+      const std::span<const fmt::ProbeSh> sh = world.chunk_sh(located[i].chunk);
+      if (sh.size() != located[i].chunk->view.probes.size()) continue;  // a chunk without PROBE_SH: unlit
+      o[i].rgb = blend_avx512(sh.data(), corners[i], basis[i]);
     }
   }
 }
