@@ -38,6 +38,7 @@ probeforge_test(runtime_tests
   runtime/irradiance_map_test.cpp
   runtime/irradiance_sampler_test.cpp
   runtime/probe_relighter_test.cpp
+  runtime/probe_slots_test.cpp
   runtime/probe_world_test.cpp
   runtime/sound_occlusion_test.cpp
   runtime/spherical_harmonics_test.cpp

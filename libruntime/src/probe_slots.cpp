@@ -101,9 +101,22 @@ void apply_hanging_probes(const ProbeSlots& slots, std::vector<std::array<float,
   });
 }
 
+ProbeWeights gi_lookup_weights(const WorldSnapshot& world, const Vec3& x, const std::array<float, 3>& n) {
+  const ProbeWeights w = probe_weights(world, x, n, {});
+  if (w.status != SampleStatus::visibility_fallback) return w;
+  const double len = std::sqrt(double(n[0]) * n[0] + double(n[1]) * n[1] + double(n[2]) * n[2]);
+  if (!(len > 0)) return w;
+  for (double step : kGiLookupRetriesM) {
+    const double s = step / len;
+    const ProbeWeights out = probe_weights(world, {x[0] + s * n[0], x[1] + s * n[1], x[2] + s * n[2]}, n, {});
+    if (out.status == SampleStatus::ok) return out;
+  }
+  return w;
+}
+
 Rgb slot_irradiance(const WorldSnapshot& world, const ProbeSlots& slots, const std::vector<Sh9Rgb>& sh, const Vec3& x,
                     const std::array<float, 3>& n) {
-  const ProbeWeights w = probe_weights(world, x, n, {});
+  const ProbeWeights w = gi_lookup_weights(world, x, n);
   Rgb e{0, 0, 0};
   for (int t = 0; t < w.count; ++t) {
     const ProbeTap& tap = w.taps[std::size_t(t)];

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "probeforge/runtime/probe_relight.h"
+#include "probeforge/runtime/probe_weights.h"
 #include "probeforge/runtime/probe_world.h"
 #include "probeforge/runtime/spherical_harmonics.h"
 
@@ -48,7 +49,16 @@ void apply_hanging_probes(const ProbeSlots& slots, std::vector<Sh9Rgb>& sh);
 // The same for per-slot irradiance maps (irradiance_map.h: 256 texels x RGB).
 void apply_hanging_probes(const ProbeSlots& slots, std::vector<std::array<float, 768>>& maps);
 
-// Irradiance at x with normal n from the slots' SH, weighted as the sampler weights probes.
+// The probe weights of a bounce lookup at a G-buffer hit x with normal n: probe_weights(),
+// except that a lookup every corner probe sees as occluded (status visibility_fallback,
+// whose trilinear fallback blends probes behind the surface) is tried again the distances of
+// kGiLookupRetriesM out along n, taking the first whose status is ok; if none is, the
+// fallback at x.
+inline constexpr double kGiLookupRetriesM[] = {0.1, 0.3};
+ProbeWeights gi_lookup_weights(const WorldSnapshot& world, const Vec3& x, const std::array<float, 3>& n);
+
+// Irradiance at x with normal n from the slots' SH with gi_lookup_weights(): the bounce
+// lookup of the bake and of the relighter.
 Rgb slot_irradiance(const WorldSnapshot& world, const ProbeSlots& slots, const std::vector<Sh9Rgb>& sh, const Vec3& x,
                     const std::array<float, 3>& n);
 
