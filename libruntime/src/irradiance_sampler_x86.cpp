@@ -413,48 +413,64 @@ PROBEFORGE_AVX2 std::array<float, 3> blend(const fmt::ProbeSh* sh, const Corners
 // cannot be both the AVX2 path (which must run where AVX-512 is absent) and this one. The
 // tests hold each to the portable path.
 
-// locate_fast() with the same double operations and less scalar glue: the LUT range checks
-// as one unsigned compare, the cell's corner widened in registers, masked loads and stores.
-PROBEFORGE_AVX512 bool locate_fast_avx512(const std::array<double, 3>& p, const std::array<float, 3>& normal,
-                                          const ProbeWeightSettings& settings, const ChunkMemo& memo, Located& l) {
+// locate_fast() in three steps with the same double operations and less scalar glue (the
+// LUT range checks as one unsigned compare, the cell's corner widened in registers, masked
+// loads and stores): find the LUT entry, read it, finish. The batch runs each step over the
+// block, so that the LUT reads (a chunk's LUT is a megabyte at 1 m cells: mostly cache
+// misses) are a loop of independent loads rather than one link each of 32 long chains
+// (measured 5 - 6% of the batch with PCF).
+struct LutEntry {
+  const LoadedChunk* chunk = nullptr;  // null: not in the memo's chunks, or outside the LUT
+  std::size_t index = 0;               // into the chunk's cell LUT
+  __m256d local;                       // the point in chunk-local metres (x, y, z, 0)
+};
+
+PROBEFORGE_AVX512 void find_lut_entry(const std::array<double, 3>& p, const ChunkMemo& memo, LutEntry& e) {
+  e.chunk = nullptr;
   const __m256d pos = _mm256_maskz_loadu_pd(0x7, p.data());
   const __m256d magnitude = _mm256_andnot_pd(_mm256_set1_pd(-0.0), pos);
   if (_mm256_cmp_pd_mask(magnitude, _mm256_set1_pd(64.0 * 2147483647.0), _CMP_LE_OQ) != 0xF)
-    return false;  // far out, or NaN: locate_cell() says no
+    return;  // far out, or NaN: locate_cell() says no
   const __m256d chunk_f = _mm256_floor_pd(_mm256_mul_pd(pos, _mm256_set1_pd(1.0 / 64.0)));  // exact scaling
   const __m128i key = _mm256_cvttpd_epi32(chunk_f);
   const int slot = _mm_movemask_ps(_mm_castsi128_ps(_mm_slli_epi32(key, 31))) & 7;  // the coordinates' parities
   const ChunkMemo::Entry& entry = memo.entries[std::size_t(slot)];
-  if (!entry.chunk) return false;
+  if (!entry.chunk) return;
   const __m128i stored = _mm_loadu_si128(reinterpret_cast<const __m128i*>(entry.key.data()));
-  if ((_mm_cmpeq_epi32_mask(stored, key) & 7) != 7) return false;
+  if ((_mm_cmpeq_epi32_mask(stored, key) & 7) != 7) return;
   const fmt::ChunkView& view = entry.chunk->view;
   const __m256d local = _mm256_sub_pd(pos, _mm256_mul_pd(chunk_f, _mm256_set1_pd(64.0)));  // exact: in [0, 64)
   const int lut_depth = int(view.info.cell_lut_depth);
   const __m128i lut = _mm256_cvttpd_epi32(
       _mm256_floor_pd(_mm256_mul_pd(local, _mm256_set1_pd(exact_power_of_two(lut_depth - 6)))));
   const int side = 1 << lut_depth;
-  if ((_mm_cmplt_epu32_mask(lut, _mm_set1_epi32(side)) & 7) != 7) return false;
-  const std::size_t index =
-      (std::size_t(_mm_extract_epi32(lut, 2)) * std::size_t(side) + std::size_t(_mm_extract_epi32(lut, 1))) *
-          std::size_t(side) +
-      std::size_t(_mm_cvtsi128_si32(lut));
-  const std::uint32_t cell_index = view.cell_lut[index];
+  if ((_mm_cmplt_epu32_mask(lut, _mm_set1_epi32(side)) & 7) != 7) return;
+  e.index = (std::size_t(_mm_extract_epi32(lut, 2)) * std::size_t(side) + std::size_t(_mm_extract_epi32(lut, 1))) *
+                std::size_t(side) +
+            std::size_t(_mm_cvtsi128_si32(lut));
+  e.chunk = entry.chunk;
+  e.local = local;
+}
+
+// The point in the cell the LUT named; false where it names none.
+PROBEFORGE_AVX512 bool finish_located(const LutEntry& e, std::uint32_t cell_index, const std::array<float, 3>& normal,
+                                      const ProbeWeightSettings& settings, Located& l) {
   if (cell_index == fmt::kInvalidIndex) return false;
+  const fmt::ChunkView& view = e.chunk->view;
   const fmt::Cell& cell = view.cells[cell_index];
   // lattice_min[0 .. 2] widened to doubles (lane 3 holds level and flags; never stored).
   const __m256d lattice =
       _mm256_cvtepi32_pd(_mm_cvtepu16_epi32(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(&cell))));
   const __m256d corner = _mm256_mul_pd(_mm256_set1_pd(exact_power_of_two(6 - int(view.info.lattice_depth))), lattice);
   const __m256d t =
-      _mm256_mul_pd(_mm256_sub_pd(local, corner), _mm256_set1_pd(exact_power_of_two(int(cell.level) - 6)));
+      _mm256_mul_pd(_mm256_sub_pd(e.local, corner), _mm256_set1_pd(exact_power_of_two(int(cell.level) - 6)));
   const __m128 t_f = _mm256_cvtpd_ps(_mm256_min_pd(_mm256_max_pd(t, _mm256_setzero_pd()), _mm256_set1_pd(1.0)));
   const __m128 n = _mm_maskz_loadu_ps(0x7, normal.data());
   const bool has_normal = _mm_cmp_ps_mask(n, _mm_setzero_ps(), _CMP_NEQ_UQ) != 0;  // as normal[a] != 0
   const __m256d bias =
       has_normal ? _mm256_cvtps_pd(_mm_mul_ps(n, _mm_set1_ps(settings.normal_bias_m))) : _mm256_setzero_pd();
-  const __m128 rel = _mm256_cvtpd_ps(_mm256_sub_pd(_mm256_add_pd(local, bias), corner));
-  l.chunk = entry.chunk;
+  const __m128 rel = _mm256_cvtpd_ps(_mm256_sub_pd(_mm256_add_pd(e.local, bias), corner));
+  l.chunk = e.chunk;
   l.cell = cell_index;
   _mm_mask_storeu_ps(l.t, 0x7, t_f);
   _mm_mask_storeu_ps(l.rel, 0x7, rel);
@@ -739,14 +755,25 @@ PROBEFORGE_AVX512 void sample_irradiance_avx512(const WorldSnapshot& world, cons
     const std::array<double, 3>* p = positions + begin;
     const std::array<float, 3>* nrm = normals + begin;
     IrradianceSample* o = out + begin;
-    for (std::size_t i = 0; i < n; ++i) {
-      if (locate_fast_avx512(p[i], nrm[i], settings, memo, located[i])) continue;
+    // Pass 1 in its three steps; a point the fast steps cannot place goes through
+    // locate_cell() at once, so that the memo has its chunk for the points after it.
+    LutEntry entries[kBlock];
+    std::uint32_t named[kBlock];
+    const auto locate_slowly = [&](std::size_t i) {
       CellLocation loc;
       if (locate_cell(world, p[i], loc, memo))
         to_located(loc, nrm[i], settings, located[i]);
       else
         located[i].chunk = nullptr;
+    };
+    for (std::size_t i = 0; i < n; ++i) {
+      find_lut_entry(p[i], memo, entries[i]);
+      if (!entries[i].chunk) locate_slowly(i);
     }
+    for (std::size_t i = 0; i < n; ++i)
+      named[i] = entries[i].chunk ? entries[i].chunk->view.cell_lut[entries[i].index] : fmt::kInvalidIndex;
+    for (std::size_t i = 0; i < n; ++i)
+      if (entries[i].chunk && !finish_located(entries[i], named[i], nrm[i], settings, located[i])) locate_slowly(i);
     bool huge = false;
     std::size_t m = 0;
     for (std::size_t i = 0; i < n; ++i) {
