@@ -169,7 +169,9 @@ PROBEFORGE_AVX2 inline __m256 offset_rows(const fmt::Probe* pr, const std::uint3
                               _mm_loadu_ps(pr[probe[k + 4]].offset_m), 1);
 }
 
-// Pass 2: the corners' probes and their relocation offsets. False for a cell whose eight
+// Pass 2, in two steps over the block: the corners' probes, then their relocation offsets
+// (whose reads then go out as a loop of independent loads rather than one link each of the
+// block's chains; measured 3 - 5% of the batch with PCF). False for a cell whose eight
 // probes were all pruned (unreachable for baked data: such cells are pruned too).
 PROBEFORGE_AVX2 bool gather_corners(const Located& l, Corners& c) {
   const fmt::ChunkView& view = l.chunk->view;
@@ -184,6 +186,11 @@ PROBEFORGE_AVX2 bool gather_corners(const Located& l, Corners& c) {
   _mm256_store_si256(reinterpret_cast<__m256i*>(c.sh_float), _mm256_mullo_epi32(probes, _mm256_set1_epi32(27)));
   _mm256_store_ps(c.valid, _mm256_andnot_ps(_mm256_castsi256_ps(pruned), _mm256_set1_ps(1.0f)));
   c.valid_count = float(8 - __builtin_popcount(unsigned(pruned_bits)));
+  return true;
+}
+
+PROBEFORGE_AVX2 void gather_offsets(const Located& l, Corners& c) {
+  const fmt::ChunkView& view = l.chunk->view;
   // The first three of each probe's four leading floats, eight rows transposed into columns
   // (plain loads: this AMD part's gathers are microcoded and measured slower). Rows a0 .. a3
   // hold corners 0 .. 3 in their low halves and 4 .. 7 in their high halves.
@@ -197,7 +204,6 @@ PROBEFORGE_AVX2 bool gather_corners(const Located& l, Corners& c) {
   _mm256_store_ps(c.ox, _mm256_shuffle_ps(t0, t1, _MM_SHUFFLE(1, 0, 1, 0)));
   _mm256_store_ps(c.oy, _mm256_shuffle_ps(t0, t1, _MM_SHUFFLE(3, 2, 3, 2)));
   _mm256_store_ps(c.oz, _mm256_shuffle_ps(t2, t3, _MM_SHUFFLE(1, 0, 1, 0)));
-  return true;
 }
 
 // The octahedral footprint of each probe-to-point vector in its depth map
@@ -720,6 +726,8 @@ PROBEFORGE_AVX2 void sample_irradiance_avx2(const WorldSnapshot& world, const st
       o[i].status = located[i].chunk && gather_corners(located[i], corners[i]) ? SampleStatus::ok : SampleStatus::outside;
       huge = huge || (located[i].chunk && located[i].chunk->view.probes.size() > kMaxProbes);
     }
+    for (std::size_t i = 0; i < n; ++i)
+      if (o[i].status != SampleStatus::outside) gather_offsets(located[i], corners[i]);
     if (huge) {
       for (std::size_t i = 0; i < n; ++i) o[i] = sample_irradiance_portable(world, p[i], nrm[i], settings);
       continue;
@@ -788,6 +796,7 @@ PROBEFORGE_AVX512 void sample_irradiance_avx512(const WorldSnapshot& world, cons
       for (std::size_t i = 0; i < n; ++i) o[i] = sample_irradiance_portable(world, p[i], nrm[i], settings);
       continue;
     }
+    for (std::size_t j = 0; j < m; ++j) gather_offsets(located[inside[j]], corners[inside[j]]);
     if (m & 1) inside[m] = inside[m - 1];
     for (std::size_t j = 0; j < m; j += 2) {
       const std::size_t a = inside[j], b = inside[j + 1];
