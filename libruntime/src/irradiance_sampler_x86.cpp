@@ -13,11 +13,14 @@
 // another order. Single and batch calls take the same path, so they
 // agree bit for bit.
 //
-// Speed: a batch runs in blocks of kBlock points, each block in six short passes (locate,
-// corners, weigh, depth test, basis, blend). One point's work is a long chain of dependent
-// loads and divisions; a pass's iterations are short and independent, so the processor
-// overlaps several points instead of waiting on one (measured: 3.6 M samples/s for the
-// point-at-a-time portable loop, 10.7 M fused in three passes, more in six; README).
+// Speed: a batch runs in blocks of kBlock points, each block in five short passes (locate,
+// corners, weigh, depth test, blend with its basis). One point's work is a long chain of
+// dependent loads and divisions; a pass's iterations are short and independent, so the
+// processor overlaps several points instead of waiting on one (measured: 3.6 M samples/s
+// for the point-at-a-time portable loop, 10.7 M fused in three passes, more in six; README).
+// The basis, a pass of its own at first, is computed where the blend reads it: it has no
+// loads to overlap, so its stores and reloads were pure cost (AVX-512 2 - 5% less time,
+// AVX2 about 1%).
 //
 // Functions carry target attributes rather than the file being built with -mavx2: inline
 // functions from headers instantiated here must not leak AVX2 code to other callers.
@@ -348,7 +351,7 @@ PROBEFORGE_AVX2 SampleStatus depth_test(const fmt::ProbeDepth* depths, bool pcf,
   return fallback ? SampleStatus::visibility_fallback : SampleStatus::ok;
 }
 
-// Pass 5: the basis times the band kernel (sh_basis(), kShBandKernel) for the unit normal,
+// For pass 5: the basis times the band kernel (sh_basis(), kShBandKernel) for the unit normal,
 // y0 .. y7 in one vector: (1, y, z, x, x, y, z, x) * (1, 1, 1, 1, y, z, z, z), scaled, with
 // 3 z^2 - 1 in lane 6 from its scale and offset.
 PROBEFORGE_AVX2 void basis_for(const std::array<float, 3>& normal, Basis& out) {
@@ -376,7 +379,7 @@ alignas(32) constexpr std::int32_t kChannelLanes[3][4][8] = {
     {{0, -1, 0, 0, -1, 0, 0, -1}, {0, 0, -1, 0, 0, -1, 0, 0}, {-1, 0, 0, -1, 0, 0, -1, 0}, {0, 0, 0, 0, 0, 0, -1, 0}},
     {{0, 0, -1, 0, 0, -1, 0, 0}, {-1, 0, 0, -1, 0, 0, -1, 0}, {0, -1, 0, 0, -1, 0, 0, -1}, {0, 0, 0, 0, 0, 0, 0, -1}}};
 
-// Pass 6: blend the corners' SH, 27 floats each: floats 0 .. 23 in three vectors, then
+// Pass 5: blend the corners' SH, 27 floats each: floats 0 .. 23 in three vectors, then
 // 19 .. 26 (so the read stays inside the probe) with the basis zero on the five it
 // repeats; evaluate once for the normal. A pruned corner adds its weight, zero, times a
 // valid probe's SH: cheaper than a branch.
@@ -706,7 +709,6 @@ PROBEFORGE_AVX2 void sample_irradiance_avx2(const WorldSnapshot& world, const st
   ChunkMemo memo;
   Located located[kBlock];
   Corners corners[kBlock];
-  Basis basis[kBlock];
   for (std::size_t begin = 0; begin < count; begin += kBlock) {
     const std::size_t n = count - begin < kBlock ? count - begin : kBlock;
     const std::array<double, 3>* p = positions + begin;
@@ -737,12 +739,13 @@ PROBEFORGE_AVX2 void sample_irradiance_avx2(const WorldSnapshot& world, const st
     for (std::size_t i = 0; i < n; ++i)
       if (o[i].status != SampleStatus::outside)
         o[i].status = depth_test(located[i].chunk->view.depths.data(), settings.pcf, corners[i]);
-    for (std::size_t i = 0; i < n; ++i) basis_for(nrm[i], basis[i]);
     for (std::size_t i = 0; i < n; ++i) {
       if (o[i].status == SampleStatus::outside) continue;
       const std::span<const fmt::ProbeSh> sh = world.chunk_sh(located[i].chunk);
       if (sh.size() != located[i].chunk->view.probes.size()) continue;  // a chunk without PROBE_SH: unlit
-      o[i].rgb = blend(sh.data(), corners[i], basis[i]);
+      Basis basis;
+      basis_for(nrm[i], basis);
+      o[i].rgb = blend(sh.data(), corners[i], basis);
     }
   }
 }
@@ -756,7 +759,6 @@ PROBEFORGE_AVX512 void sample_irradiance_avx512(const WorldSnapshot& world, cons
   ChunkMemo memo;
   Located located[kBlock];
   Corners corners[kBlock];
-  Basis basis[kBlock];
   std::uint32_t inside[kBlock + 1];
   for (std::size_t begin = 0; begin < count; begin += kBlock) {
     const std::size_t n = count - begin < kBlock ? count - begin : kBlock;
@@ -807,12 +809,13 @@ PROBEFORGE_AVX512 void sample_irradiance_avx512(const WorldSnapshot& world, cons
       depth_test_pair(located[a].chunk->view.depths.data(), located[b].chunk->view.depths.data(), settings.pcf,
                       corners[a], corners[b], o[a].status, o[b].status);
     }
-    for (std::size_t i = 0; i < n; ++i) basis_for(nrm[i], basis[i]);
     for (std::size_t i = 0; i < n; ++i) {
       if (o[i].status == SampleStatus::outside) continue;
       const std::span<const fmt::ProbeSh> sh = world.chunk_sh(located[i].chunk);
       if (sh.size() != located[i].chunk->view.probes.size()) continue;  // a chunk without PROBE_SH: unlit
-      o[i].rgb = blend_avx512(sh.data(), corners[i], basis[i]);
+      Basis basis;
+      basis_for(nrm[i], basis);
+      o[i].rgb = blend_avx512(sh.data(), corners[i], basis);
     }
   }
 }
