@@ -750,9 +750,9 @@ PROBEFORGE_AVX2 void sample_irradiance_avx2(const WorldSnapshot& world, const st
   }
 }
 
-// The AVX2 batch's passes, with the weighing and the depth test run on pairs of the
-// block's points that have a cell (the odd one out is paired with itself: the same writes
-// twice).
+// The AVX2 batch's passes, with the locate pass in its three steps (find_lut_entry()) and
+// the weighing and the depth test run on pairs of the block's points that have a cell (the
+// odd one out is paired with itself: the same writes twice).
 PROBEFORGE_AVX512 void sample_irradiance_avx512(const WorldSnapshot& world, const std::array<double, 3>* positions,
                                                 const std::array<float, 3>* normals, std::size_t count,
                                                 IrradianceSample* out, const ProbeWeightSettings& settings) {
