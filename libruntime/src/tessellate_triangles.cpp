@@ -11,12 +11,10 @@ namespace {
 // no displacement; a triangle only patches in its index), and the grid's own triangle
 // indices in slot order. Tessellating is then copying, at memory speed.
 struct LodTemplate {
-  std::vector<std::uint32_t> slot_of_worker;
-  std::vector<formats::SubdVertex> vertex_of_worker;
-  std::vector<formats::SubdVertex> vertex_of_slot;  // the same vertices in slot order
-  std::vector<std::array<float, 2>> uv_of_worker;  // (u, v) exactly: multiples of 2^-lod
-  std::vector<std::uint32_t> local_indices;         // 3 per triangle, by triangle_index slot
-  std::vector<std::uint32_t> row_first_index;       // local_indices offset of row y, y = 0 .. N
+  std::vector<std::uint32_t> vertex_words;       // the SubD vertices in slot order, three words each
+  std::vector<std::array<float, 2>> uv_of_slot;  // (u, v) exactly: multiples of 2^-lod
+  std::vector<std::uint32_t> local_indices;      // 3 per triangle, by triangle_index slot
+  std::vector<std::uint32_t> row_first_index;    // local_indices offset of row y, y = 0 .. N
 };
 
 std::array<LodTemplate, kMaxTessellationLod + 1> build_templates() {
@@ -24,15 +22,16 @@ std::array<LodTemplate, kMaxTessellationLod + 1> build_templates() {
   for (std::uint32_t lod = 0; lod <= kMaxTessellationLod; ++lod) {
     const TriangleGrid g = make_triangle_grid(lod);
     LodTemplate& t = all[lod];
+    t.vertex_words.resize(3 * std::size_t(g.num_verts));
+    t.uv_of_slot.resize(g.num_verts);
     for (std::uint32_t i = 0; i < g.num_verts; ++i) {
       const auto c = worker_grid_coord(g, i);
       const float u = float(g.num_edges - c[0] - c[1]) / float(g.num_edges), v = float(c[0]) / float(g.num_edges);
-      t.slot_of_worker.push_back(vertex_index(g, c[0], c[1]));
-      t.vertex_of_worker.push_back(formats::encode_subd_vertex({0, u, v, {}}));
-      t.uv_of_worker.push_back({u, v});
+      const std::uint32_t slot = vertex_index(g, c[0], c[1]);
+      const formats::SubdVertex vertex = formats::encode_subd_vertex({0, u, v, {}});
+      std::memcpy(&t.vertex_words[3 * std::size_t(slot)], vertex.bytes, sizeof vertex.bytes);
+      t.uv_of_slot[slot] = {u, v};
     }
-    t.vertex_of_slot.resize(g.num_verts);
-    for (std::uint32_t i = 0; i < g.num_verts; ++i) t.vertex_of_slot[t.slot_of_worker[i]] = t.vertex_of_worker[i];
     t.local_indices.resize(g.index_count);
     for (std::uint32_t y = 0; y < g.num_edges; ++y) {
       t.row_first_index.push_back(3 * triangle_index(g, 0, y));
@@ -53,35 +52,114 @@ const std::array<LodTemplate, kMaxTessellationLod + 1>& lod_templates() {
   return templates;
 }
 
-// A template vertex for `triangle`: its first 8 bytes with the triangle in bits 0 .. 23
-// (the template's bits there are zero), then its last 4.
-inline void copy_template_vertex(const formats::SubdVertex& from, std::uint32_t triangle, formats::SubdVertex& to) {
-  std::uint64_t low;
-  std::memcpy(&low, from.bytes, 8);
-  low |= triangle;
-  std::memcpy(to.bytes, &low, 8);
-  std::memcpy(to.bytes + 8, from.bytes + 8, 4);
+// The two copies undisplaced tessellation is made of, W words at a time in vectors of GCC's
+// and Clang's vector extensions (W = 4: SSE2, in every x86-64 build; W = 8: AVX2, in the
+// loop compiled for it below; W = 1, word by word, where the extensions are missing). Storing
+// 12-byte vertices one by one was store-bound (two or three stores a vertex, measured 23 - 26
+// GB/s at uniform LOD 2 against 36 GB/s for plain stores on this machine). A run shorter than
+// a vector goes word by word; a longer one ends with a vector that overlaps the one before
+// it, writing some words again with the same values, never past the run.
+#if defined(__GNUC__) || defined(__clang__)
+#define PROBEFORGE_WORD_VECTORS 1
+template <std::uint32_t W>
+struct WordVector;
+template <>
+struct WordVector<4> {
+  typedef std::uint32_t Type __attribute__((vector_size(16)));
+};
+template <>
+struct WordVector<8> {
+  typedef std::uint32_t Type __attribute__((vector_size(32)));
+};
+#endif
+
+// dst = src for `words` words of SubD vertices (three words each, src and dst starting at a
+// vertex), with `triangle` (< 2^24) or'ed into each vertex's first word: its bits 0 .. 23
+// are the base triangle, zero in the template (subd_vertex.h).
+template <std::uint32_t W>
+inline void patch_vertex_words(const std::uint32_t* src, std::uint32_t words, std::uint32_t triangle,
+                               std::uint32_t* dst) {
+  if (W == 1 || words < W) {
+    for (std::uint32_t i = 0; i < words; ++i) {
+      const std::uint32_t word = src[i] | (i % 3 == 0 ? triangle : 0);
+      std::memcpy(dst + i, &word, sizeof word);  // dst is a pool of byte arrays: no word stores
+    }
+    return;
+  }
+#if PROBEFORGE_WORD_VECTORS
+  if constexpr (W > 1) {
+    using V = typename WordVector<W>::Type;
+    // kVertexStart[p]: all ones in the lanes that start a vertex, for a vector starting p
+    // words past a vertex's first.
+    static constexpr std::uint32_t kOn = ~0u;
+    alignas(32) static constexpr std::uint32_t kVertexStart[3][8] = {
+        {kOn, 0, 0, kOn, 0, 0, kOn, 0}, {0, 0, kOn, 0, 0, kOn, 0, 0}, {0, kOn, 0, 0, kOn, 0, 0, kOn}};
+    const V broadcast = V{} + triangle;
+    V p0, p1, p2;  // pN: for a vector starting N words past a vertex's first
+    std::memcpy(&p0, kVertexStart[0], sizeof(V));
+    std::memcpy(&p1, kVertexStart[1], sizeof(V));
+    std::memcpy(&p2, kVertexStart[2], sizeof(V));
+    p0 &= broadcast;
+    p1 &= broadcast;
+    p2 &= broadcast;
+    const auto patch_at = [&](std::uint32_t i) {
+      V v;
+      std::memcpy(&v, src + i, sizeof v);
+      const std::uint32_t phase = i % 3;
+      v |= phase == 0 ? p0 : phase == 1 ? p1 : p2;
+      std::memcpy(dst + i, &v, sizeof v);
+    };
+    // Three vectors a step: the pattern's period, so each has a fixed phase.
+    std::uint32_t i = 0;
+    for (; i + 3 * W <= words; i += 3 * W) {
+      patch_at(i);
+      patch_at(i + W);
+      patch_at(i + 2 * W);
+    }
+    for (; i + W <= words; i += W) patch_at(i);
+    if (i < words) patch_at(words - W);
+  }
+#endif
 }
 
-// An undisplaced triangle of LOD L in one item: the template's vertices and indices with
-// their counts known when compiling, so both copies unroll and the index offsets vectorize
-// (most of a view is triangles at LOD 1 to 4, a few dozen bytes each).
-template <std::uint32_t L>
-void write_whole_triangle(const LodTemplate& t, std::uint32_t triangle, std::uint32_t vbase,
-                          formats::SubdVertex* vertices, std::uint32_t* indices) {
-  constexpr std::uint32_t n = 1u << L, edge_verts = n + 1;
+// dst = base + local for `count` indices.
+template <std::uint32_t W>
+inline void offset_indices(const std::uint32_t* local, std::uint32_t count, std::uint32_t base, std::uint32_t* dst) {
+  if (W == 1 || count < W) {
+    for (std::uint32_t i = 0; i < count; ++i) dst[i] = base + local[i];
+    return;
+  }
+#if PROBEFORGE_WORD_VECTORS
+  if constexpr (W > 1) {
+    using V = typename WordVector<W>::Type;
+    const V b = V{} + base;
+    std::uint32_t i = 0;
+    for (; i + W <= count; i += W) {
+      V v;
+      std::memcpy(&v, local + i, sizeof v);
+      v += b;
+      std::memcpy(dst + i, &v, sizeof v);
+    }
+    if (i < count) {
+      V v;
+      std::memcpy(&v, local + count - W, sizeof v);
+      v += b;
+      std::memcpy(dst + count - W, &v, sizeof v);
+    }
+  }
+#endif
+}
+
+// An undisplaced triangle of LOD L in one item, its sizes known when compiling (most of a
+// view is triangles at LOD 0 to 4, a few dozen to a few thousand bytes each).
+template <std::uint32_t W, std::uint32_t L>
+inline void write_whole_triangle(const LodTemplate& t, std::uint32_t triangle, std::uint32_t vbase,
+                                 std::uint32_t* vertex_words, std::uint32_t* indices) {
+  constexpr std::uint32_t edge_verts = (1u << L) + 1;
   constexpr std::uint32_t vertex_count = (edge_verts * edge_verts + edge_verts) >> 1, index_count = 3u << (2 * L);
-  const formats::SubdVertex* src = t.vertex_of_slot.data();
-  for (std::uint32_t j = 0; j < vertex_count; ++j) copy_template_vertex(src[j], triangle, vertices[j]);
-  const std::uint32_t* local = t.local_indices.data();
-  for (std::uint32_t j = 0; j < index_count; ++j) indices[j] = vbase + local[j];
+  patch_vertex_words<W>(t.vertex_words.data(), 3 * vertex_count, triangle, vertex_words);
+  offset_indices<W>(t.local_indices.data(), index_count, vbase, indices);
 }
-
-using WholeTriangleWriter = void (*)(const LodTemplate&, std::uint32_t, std::uint32_t, formats::SubdVertex*,
-                                     std::uint32_t*);
-constexpr WholeTriangleWriter kWholeTriangleWriters[] = {&write_whole_triangle<0>, &write_whole_triangle<1>,
-                                                         &write_whole_triangle<2>, &write_whole_triangle<3>,
-                                                         &write_whole_triangle<4>};
 
 }  // namespace
 
@@ -120,52 +198,120 @@ void setup_work(const std::vector<TriangleTally>& tallies, const PoolAllocation&
   }
 }
 
-void tessellate(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies, const PoolAllocation& allocation,
-                const std::vector<TessellationWork>& work, const Displacement& displace,
-                std::vector<formats::SubdVertex>& vertex_pool, std::vector<std::uint32_t>& index_pool) {
-  // Locals for everything the loop reads: the vertex writes are byte stores, which may alias
-  // any object, so fields read through references would be reloaded after each one.
-  formats::SubdVertex* const vertices = vertex_pool.data();
-  std::uint32_t* const indices = index_pool.data();
-  const TessellationWork* const items = work.data();
-  const std::size_t item_count = work.size();
+namespace {
+
+// The undisplaced items: template copies only. Inline, so that each caller below compiles it
+// for its own instruction set.
+template <std::uint32_t W>
+inline void run_undisplaced_items(const std::vector<TriangleTally>& tallies, const PoolAllocation& allocation,
+                                  const std::vector<TessellationWork>& work, std::uint32_t* vertex_words,
+                                  std::uint32_t* indices) {
   const LodTemplate* const templates = lod_templates().data();
-  const bool undisplaced = !displace;
-  for (std::size_t k = 0; k < item_count; ++k) {
-    const TessellationWork w = items[k];
+  for (const TessellationWork& w : work) {
     const std::uint32_t lod = std::min(tallies[w.triangle].lod, kMaxTessellationLod);
     const LodTemplate& t = templates[lod];
     const std::uint32_t vbase = allocation.first_vertex[w.triangle], ibase = allocation.first_index[w.triangle];
-    if (undisplaced && w.part == WorkPart::whole && lod < std::size(kWholeTriangleWriters)) {
-      kWholeTriangleWriters[lod](t, w.triangle & formats::kSubdMaxBaseTriangle, vbase, vertices + vbase, indices + ibase);
-      continue;
+    const std::uint32_t tri = w.triangle & formats::kSubdMaxBaseTriangle;
+    std::uint32_t* const vout = vertex_words + 3 * std::size_t(vbase);
+    std::uint32_t* const iout = indices + ibase;
+    if (w.part == WorkPart::whole) {
+      switch (lod) {
+        case 0:
+          write_whole_triangle<W, 0>(t, tri, vbase, vout, iout);
+          continue;
+        case 1:
+          write_whole_triangle<W, 1>(t, tri, vbase, vout, iout);
+          continue;
+        case 2:
+          write_whole_triangle<W, 2>(t, tri, vbase, vout, iout);
+          continue;
+        case 3:
+          write_whole_triangle<W, 3>(t, tri, vbase, vout, iout);
+          continue;
+        case 4:
+          write_whole_triangle<W, 4>(t, tri, vbase, vout, iout);
+          continue;
+        default:
+          break;
+      }
     }
     if (w.part != WorkPart::rows) {
-      formats::SubdVertex* out = vertices + vbase;
+      const std::uint32_t first = w.part == WorkPart::whole ? 0 : w.first;
+      const std::uint32_t count = w.part == WorkPart::whole ? std::uint32_t(t.uv_of_slot.size()) : w.count;
+      patch_vertex_words<W>(t.vertex_words.data() + 3 * std::size_t(first), 3 * count, tri,
+                            vout + 3 * std::size_t(first));
+    }
+    if (w.part != WorkPart::vertices) {
+      const bool whole = w.part == WorkPart::whole;
+      const std::uint32_t begin = whole ? 0 : t.row_first_index[w.first];
+      const std::uint32_t end = whole ? std::uint32_t(t.local_indices.size()) : t.row_first_index[w.first + w.count];
+      offset_indices<W>(t.local_indices.data() + begin, end - begin, vbase, iout + begin);
+    }
+  }
+}
+
+void run_undisplaced_items_portable(const std::vector<TriangleTally>& tallies, const PoolAllocation& allocation,
+                                    const std::vector<TessellationWork>& work, std::uint32_t* vertex_words,
+                                    std::uint32_t* indices) {
+#if PROBEFORGE_WORD_VECTORS
+  run_undisplaced_items<4>(tallies, allocation, work, vertex_words, indices);
+#else
+  run_undisplaced_items<1>(tallies, allocation, work, vertex_words, indices);
+#endif
+}
+
+#if (defined(__GNUC__) || defined(__clang__)) && defined(__x86_64__)
+#define PROBEFORGE_TESSELLATE_AVX2 1
+// The same loop with every copy inlined (flatten) and compiled for AVX2: one 32-byte store a
+// vector instead of two. Chosen at run time where the processor has AVX2.
+__attribute__((target("avx2"), flatten)) void run_undisplaced_items_avx2(const std::vector<TriangleTally>& tallies,
+                                                                         const PoolAllocation& allocation,
+                                                                         const std::vector<TessellationWork>& work,
+                                                                         std::uint32_t* vertex_words,
+                                                                         std::uint32_t* indices) {
+  run_undisplaced_items<8>(tallies, allocation, work, vertex_words, indices);
+}
+#endif
+
+}  // namespace
+
+void tessellate(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies,
+                const PoolAllocation& allocation, const std::vector<TessellationWork>& work,
+                const Displacement& displace, std::vector<formats::SubdVertex>& vertex_pool,
+                std::vector<std::uint32_t>& index_pool, TessellatePath path) {
+  static_assert(sizeof(formats::SubdVertex) == 3 * sizeof(std::uint32_t));
+  // SubdVertex is bytes: the copies address the pool in words and write it with memcpy.
+  std::uint32_t* const vertex_words = reinterpret_cast<std::uint32_t*>(vertex_pool.data());
+  std::uint32_t* const indices = index_pool.data();
+  if (!displace) {
+#if PROBEFORGE_TESSELLATE_AVX2
+    static const bool avx2 = __builtin_cpu_supports("avx2");
+    if (avx2 && path == TessellatePath::fastest)
+      return run_undisplaced_items_avx2(tallies, allocation, work, vertex_words, indices);
+#endif
+    return run_undisplaced_items_portable(tallies, allocation, work, vertex_words, indices);
+  }
+  formats::SubdVertex* const vertices = vertex_pool.data();
+  const LodTemplate* const templates = lod_templates().data();
+  for (const TessellationWork& w : work) {
+    const std::uint32_t lod = std::min(tallies[w.triangle].lod, kMaxTessellationLod);
+    const LodTemplate& t = templates[lod];
+    const std::uint32_t vbase = allocation.first_vertex[w.triangle], ibase = allocation.first_index[w.triangle];
+    if (w.part != WorkPart::rows) {
+      const std::uint32_t first = w.part == WorkPart::whole ? 0 : w.first;
+      const std::uint32_t count = w.part == WorkPart::whole ? std::uint32_t(t.uv_of_slot.size()) : w.count;
       const std::uint32_t tri = w.triangle & formats::kSubdMaxBaseTriangle;
-      if (displace) {
-        for (std::uint32_t i = w.first; i < w.first + w.count; ++i) {
-          const auto& uv = t.uv_of_worker[i];
-          out[t.slot_of_worker[i]] = formats::encode_subd_vertex(
-              {tri, uv[0], uv[1], displace(w.triangle, uv[0], uv[1], base_position(mesh, w.triangle, uv[0], uv[1]))});
-        }
-      } else if (w.first == 0 && w.count == t.vertex_of_slot.size()) {
-        // The whole triangle in one item (every LOD up to 4 at the default item size): the
-        // template in slot order, one contiguous run of writes.
-        const formats::SubdVertex* src = t.vertex_of_slot.data();
-        for (std::uint32_t j = 0; j < w.count; ++j) copy_template_vertex(src[j], tri, out[j]);
-      } else {
-        for (std::uint32_t i = w.first; i < w.first + w.count; ++i)
-          copy_template_vertex(t.vertex_of_worker[i], tri, out[t.slot_of_worker[i]]);
+      for (std::uint32_t i = first; i < first + count; ++i) {
+        const auto& uv = t.uv_of_slot[i];
+        vertices[vbase + i] = formats::encode_subd_vertex(
+            {tri, uv[0], uv[1], displace(w.triangle, uv[0], uv[1], base_position(mesh, w.triangle, uv[0], uv[1]))});
       }
     }
     if (w.part != WorkPart::vertices) {
       const bool whole = w.part == WorkPart::whole;
       const std::uint32_t begin = whole ? 0 : t.row_first_index[w.first];
       const std::uint32_t end = whole ? std::uint32_t(t.local_indices.size()) : t.row_first_index[w.first + w.count];
-      std::uint32_t* out = indices + ibase;
-      const std::uint32_t* local = t.local_indices.data();
-      for (std::uint32_t j = begin; j < end; ++j) out[j] = vbase + local[j];
+      offset_indices<1>(t.local_indices.data() + begin, end - begin, vbase, indices + ibase + begin);
     }
   }
 }
@@ -212,7 +358,9 @@ namespace {
 
 using D3 = std::array<double, 3>;
 
-D3 to_d(const std::array<float, 3>& a) { return {a[0], a[1], a[2]}; }
+D3 to_d(const std::array<float, 3>& a) {
+  return {a[0], a[1], a[2]};
+}
 
 // The PN edge control point next to `a` on the edge a -> b: (2a + b - ((b - a) . na) na) / 3.
 D3 pn_edge_point(const D3& a, const D3& na, const D3& b) {
@@ -235,7 +383,8 @@ std::array<float, 3> pn_position(const TessellationMesh& mesh, const CornerBlend
     return out;
   }
   // Inside: b300 = P0, b030 = P1, b003 = P2 with weights (w0, w1, w2).
-  const D3 p[3] = {to_d(mesh.positions[b.vertex[0]]), to_d(mesh.positions[b.vertex[1]]), to_d(mesh.positions[b.vertex[2]])};
+  const D3 p[3] = {to_d(mesh.positions[b.vertex[0]]), to_d(mesh.positions[b.vertex[1]]),
+                   to_d(mesh.positions[b.vertex[2]])};
   const D3 n[3] = {to_d(mesh.normals[b.vertex[0]]), to_d(mesh.normals[b.vertex[1]]), to_d(mesh.normals[b.vertex[2]])};
   const D3 b210 = pn_edge_point(p[0], n[0], p[1]), b120 = pn_edge_point(p[1], n[1], p[0]);
   const D3 b021 = pn_edge_point(p[1], n[1], p[2]), b012 = pn_edge_point(p[2], n[2], p[1]);
@@ -246,10 +395,10 @@ std::array<float, 3> pn_position(const TessellationMesh& mesh, const CornerBlend
     const double e = (b210[c] + b120[c] + b021[c] + b012[c] + b102[c] + b201[c]) / 6;
     const double centre = (p[0][c] + p[1][c] + p[2][c]) / 3;
     const double b111 = e + (e - centre) / 2;
-    out[c] = float(w0 * w0 * w0 * p[0][c] + w1 * w1 * w1 * p[1][c] + w2 * w2 * w2 * p[2][c] +
-                   3 * w0 * w0 * w1 * b210[c] + 3 * w0 * w1 * w1 * b120[c] + 3 * w1 * w1 * w2 * b021[c] +
-                   3 * w1 * w2 * w2 * b012[c] + 3 * w0 * w2 * w2 * b102[c] + 3 * w0 * w0 * w2 * b201[c] +
-                   6 * w0 * w1 * w2 * b111);
+    out[c] =
+        float(w0 * w0 * w0 * p[0][c] + w1 * w1 * w1 * p[1][c] + w2 * w2 * w2 * p[2][c] + 3 * w0 * w0 * w1 * b210[c] +
+              3 * w0 * w1 * w1 * b120[c] + 3 * w1 * w1 * w2 * b021[c] + 3 * w1 * w2 * w2 * b012[c] +
+              3 * w0 * w2 * w2 * b102[c] + 3 * w0 * w0 * w2 * b201[c] + 6 * w0 * w1 * w2 * b111);
   }
   return out;
 }

@@ -40,7 +40,6 @@ GridMesh grid_mesh(int w, int h, float y0 = 0) {
   return m;
 }
 
-
 }  // namespace
 
 TEST(Tessellator, EdgeLodIsSymmetricMonotoneAndRampsOut) {
@@ -225,7 +224,8 @@ TEST(Tessellator, EveryAllocatedVertexIsWrittenOnceAndSharedEdgesDecodeToTheSame
     std::memset(vertices.data(), 0xFF, vertices.size() * sizeof(formats::SubdVertex));
     tessellate(m.view(), t, a, work, {}, vertices, indices);
     // Every vertex slot written (no 0xFF left), every index inside its own triangle's range.
-    for (const auto& v : vertices) ASSERT_NE(formats::decode_subd_vertex(v).base_triangle, formats::kSubdMaxBaseTriangle);
+    for (const auto& v : vertices)
+      ASSERT_NE(formats::decode_subd_vertex(v).base_triangle, formats::kSubdMaxBaseTriangle);
     for (std::size_t tri = 0; tri < t.size(); ++tri)
       for (std::uint32_t k = 0; k < t[tri].indices; ++k) {
         const std::uint32_t i = indices[a.first_index[tri] + k];
@@ -275,14 +275,25 @@ TEST(Tessellator, TemplatesWriteWhatMakeSubdVertexWould) {
       std::vector<std::uint32_t> indices(a.indices_used);
       const Displacement d = displaced ? wave : Displacement{};
       tessellate(mesh, tallies, a, setup_work(tallies, a, 7), d, vertices, indices);
+      if (!displaced) {
+        // The portable copies write what the fastest path (AVX2, where present) writes.
+        std::vector<formats::SubdVertex> portable(a.vertices_used);
+        std::vector<std::uint32_t> portable_indices(a.indices_used);
+        tessellate(mesh, tallies, a, setup_work(tallies, a, 7), d, portable, portable_indices,
+                   TessellatePath::portable);
+        ASSERT_EQ(std::memcmp(portable.data(), vertices.data(), vertices.size() * sizeof(formats::SubdVertex)), 0)
+            << "lod " << lod;
+        ASSERT_EQ(portable_indices, indices) << "lod " << lod;
+      }
       const TriangleGrid g = make_triangle_grid(lod);
       for (std::uint32_t t : {1u, far_triangle})
         for (std::uint32_t y = 0; y <= g.num_edges; ++y)
           for (std::uint32_t x = 0; x + y <= g.num_edges; ++x) {
-            const formats::SubdVertex want = make_subd_vertex(
-                mesh, t, float(g.num_edges - x - y) / float(g.num_edges), float(x) / float(g.num_edges), d);
+            const formats::SubdVertex want = make_subd_vertex(mesh, t, float(g.num_edges - x - y) / float(g.num_edges),
+                                                              float(x) / float(g.num_edges), d);
             const formats::SubdVertex& got = vertices[a.first_vertex[t] + vertex_index(g, x, y)];
-            ASSERT_EQ(std::memcmp(want.bytes, got.bytes, 12), 0) << "lod " << lod << " triangle " << t << " (" << x << ", " << y << ")";
+            ASSERT_EQ(std::memcmp(want.bytes, got.bytes, 12), 0)
+                << "lod " << lod << " triangle " << t << " (" << x << ", " << y << ")";
           }
       // Indices: each grid triangle's corners, offset into the pool.
       for (std::uint32_t t : {1u, far_triangle})
@@ -317,24 +328,29 @@ TEST(Tessellator, TemplateCopiesWriteWhatEncodingEachVertexWrites) {
     }
     const PoolAllocation a = allocate_pools(t, {1u << 22, 3u << 22});
     ASSERT_EQ(a.dropped, 0u);
-    for (std::uint32_t per_item : {256u, 5u}) {
-      const std::vector<TessellationWork> work = setup_work(t, a, per_item);
-      std::vector<formats::SubdVertex> copied(a.vertices_used), encoded(a.vertices_used);
-      std::vector<std::uint32_t> indices(a.indices_used), indices2(a.indices_used);
-      tessellate(m.view(), t, a, work, {}, copied, indices);
-      tessellate(m.view(), t, a, work, zero, encoded, indices2);
-      ASSERT_EQ(std::memcmp(copied.data(), encoded.data(), copied.size() * sizeof(formats::SubdVertex)), 0)
-          << "LOD " << lod << ", " << per_item << " workers an item";
-      ASSERT_EQ(indices, indices2);
-      for (std::size_t tri = 0; tri < t.size(); ++tri)
-        for (std::uint32_t k = 0; k < g.index_count; k += 3) {
-          P p[3];
-          for (int c = 0; c < 3; ++c) p[c] = subd_position(m.view(), copied[indices[a.first_index[tri] + k + std::uint32_t(c)]]);
-          // Signed area seen from +Y (the grid's base triangles are 0.5 m^2, counter-clockwise).
-          const double area = 0.5 * ((double(p[2][0]) - p[0][0]) * (double(p[1][2]) - p[0][2]) -
-                                     (double(p[1][0]) - p[0][0]) * (double(p[2][2]) - p[0][2]));
-          ASSERT_NEAR(area, 0.5 / double(1u << (2 * lod)), 1e-9) << "LOD " << lod << " triangle " << tri << " index " << k;
-        }
-    }
+    // Item sizes: whole triangles up to LOD 4, and runs of slots and rows whose lengths are
+    // and are not multiples of a vector (the copies' overlapping last vector).
+    for (std::uint32_t per_item : {256u, 5u, 8u, 11u, 24u})
+      for (const TessellatePath path : {TessellatePath::fastest, TessellatePath::portable}) {
+        const std::vector<TessellationWork> work = setup_work(t, a, per_item);
+        std::vector<formats::SubdVertex> copied(a.vertices_used), encoded(a.vertices_used);
+        std::vector<std::uint32_t> indices(a.indices_used), indices2(a.indices_used);
+        tessellate(m.view(), t, a, work, {}, copied, indices, path);
+        tessellate(m.view(), t, a, work, zero, encoded, indices2);
+        ASSERT_EQ(std::memcmp(copied.data(), encoded.data(), copied.size() * sizeof(formats::SubdVertex)), 0)
+            << "LOD " << lod << ", " << per_item << " workers an item, path " << int(path);
+        ASSERT_EQ(indices, indices2);
+        for (std::size_t tri = 0; tri < t.size(); ++tri)
+          for (std::uint32_t k = 0; k < g.index_count; k += 3) {
+            P p[3];
+            for (int c = 0; c < 3; ++c)
+              p[c] = subd_position(m.view(), copied[indices[a.first_index[tri] + k + std::uint32_t(c)]]);
+            // Signed area seen from +Y (the grid's base triangles are 0.5 m^2, counter-clockwise).
+            const double area = 0.5 * ((double(p[2][0]) - p[0][0]) * (double(p[1][2]) - p[0][2]) -
+                                       (double(p[1][0]) - p[0][0]) * (double(p[2][2]) - p[0][2]));
+            ASSERT_NEAR(area, 0.5 / double(1u << (2 * lod)), 1e-9)
+                << "LOD " << lod << " triangle " << tri << " index " << k;
+          }
+      }
   }
 }

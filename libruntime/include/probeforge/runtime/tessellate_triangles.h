@@ -1,11 +1,13 @@
 // Tessellator passes 3 and 4, "Setup work" and "Tessellate": split each allocated triangle
-// into work items (runs of at most `workers_per_item` vertex workers, and runs of triangle
+// into work items (runs of at most `workers_per_item` vertex slots, and runs of triangle
 // rows, so a large triangle spreads over many workers; a triangle with no more vertices and
-// triangles than that is one item), then run them: vertex worker i of a
-// triangle at LOD L writes the SubD vertex of grid vertex worker_grid_coord(i) at
-// first_vertex + vertex_index(...); a row item writes the three indices of each triangle of
-// its rows at first_index + 3 * triangle_index(...) (tessellation_grid.h). Indices are
-// absolute into the vertex pool; vertices are reused within the triangle.
+// triangles than that is one item), then run them: a vertex item writes the SubD vertices of
+// its run of slots, slot s (from first_vertex) holding the grid vertex that vertex_index()
+// puts there; a row item writes the three indices of each triangle of its rows at
+// first_index + 3 * triangle_index(...) (tessellation_grid.h). Indices are absolute into the
+// vertex pool; vertices are reused within the triangle. (The talk's GPU worker i computes its
+// vertex at worker_grid_coord(i), GetUV, and writes it at vertex_index() of that: the same
+// pools, in another order; the CPU walks slots in order, so a run is one contiguous copy.)
 //
 // Grid vertex (x, y) of base triangle (p0, p1, p2) is p0 + (x / N)(p1 - p0) + (y / N)(p2 - p0):
 // its SubD barycentrics are u = (N - x - y) / N (weight of p0) and v = x / N (weight of p1),
@@ -33,7 +35,7 @@ namespace probeforge::runtime {
 
 // What a work item covers of its triangle.
 enum class WorkPart : std::uint8_t {
-  vertices,  // vertex workers [first, first + count)
+  vertices,  // vertex slots [first, first + count)
   rows,      // triangle rows [first, first + count)
   whole,     // every vertex and every row: a triangle small enough for one item
 };
@@ -97,11 +99,17 @@ std::array<float, N> blend_values(const CornerBlend& blend, const std::array<flo
   return out;
 }
 
+// Which code writes the undisplaced pools: `fastest`, the AVX2 loop where the processor has
+// it (else portable); `portable`, the loop every build has (SSE2 vectors on x86-64). Both
+// write the same bytes (tested); the choice is there to test and measure them.
+enum class TessellatePath : std::uint8_t { fastest, portable };
+
 // Runs every work item (any order gives the same pools). The pools must hold pools.vertices
 // and pools.indices entries (allocate_pools never places anything past them).
-void tessellate(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies, const PoolAllocation& allocation,
-                const std::vector<TessellationWork>& work, const Displacement& displace,
-                std::vector<formats::SubdVertex>& vertex_pool, std::vector<std::uint32_t>& index_pool);
+void tessellate(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies,
+                const PoolAllocation& allocation, const std::vector<TessellationWork>& work,
+                const Displacement& displace, std::vector<formats::SubdVertex>& vertex_pool,
+                std::vector<std::uint32_t>& index_pool, TessellatePath path = TessellatePath::fastest);
 
 std::array<float, 3> subd_position(const TessellationMesh& mesh, const formats::SubdVertex& vertex);
 
