@@ -172,30 +172,49 @@ std::vector<TessellationWork> setup_work(const std::vector<TriangleTally>& talli
 
 void setup_work(const std::vector<TriangleTally>& tallies, const PoolAllocation& allocation,
                 std::uint32_t workers_per_item, std::vector<TessellationWork>& work) {
-  work.clear();
   const std::uint32_t per = std::max(1u, workers_per_item);
-  work.reserve(std::size_t(allocation.allocated));  // one whole-triangle item each, mostly
-  for (std::uint32_t t = 0; t < tallies.size(); ++t) {
-    if (allocation.first_vertex[t] == kNotAllocated) continue;
-    const TriangleGrid g = make_triangle_grid(tallies[t].lod);
-    // One item where one worker group would run both parts anyway: half the items for the
-    // small triangles most of a view is made of.
-    if (g.num_verts <= per && g.index_count / 3 <= per) {
-      work.push_back({t, WorkPart::whole, 0, g.num_verts});
+  // Per LOD: its vertex count, and whether one item holds a triangle (where one worker group
+  // would run both parts anyway: half the items for the small triangles most of a view is).
+  std::uint32_t verts_at[kMaxTessellationLod + 1];
+  bool whole_at[kMaxTessellationLod + 1];
+  for (std::uint32_t lod = 0; lod <= kMaxTessellationLod; ++lod) {
+    const TriangleGrid g = make_triangle_grid(lod);
+    verts_at[lod] = g.num_verts;
+    whole_at[lod] = g.num_verts <= per && g.index_count / 3 <= per;
+  }
+  // One whole-triangle item each, mostly: written through a pointer, grown only for the
+  // split ones.
+  work.resize(allocation.allocated);
+  std::size_t n = 0;
+  const TriangleTally* const all = tallies.data();
+  const std::uint32_t* const first_vertex = allocation.first_vertex.data();
+  const std::uint32_t count = std::uint32_t(tallies.size());
+  for (std::uint32_t t = 0; t < count; ++t) {
+    if (first_vertex[t] == kNotAllocated) continue;
+    const std::uint32_t lod = std::min(all[t].lod, kMaxTessellationLod);
+    if (whole_at[lod]) {
+      if (n == work.size()) work.resize(2 * n + 16);
+      work[n++] = {t, WorkPart::whole, 0, verts_at[lod]};
       continue;
     }
+    const TriangleGrid g = make_triangle_grid(lod);
+    const auto add = [&](const TessellationWork& item) {
+      if (n == work.size()) work.resize(2 * n + 16);
+      work[n++] = item;
+    };
     for (std::uint32_t first = 0; first < g.num_verts; first += per)
-      work.push_back({t, WorkPart::vertices, first, std::min(per, g.num_verts - first)});
+      add({t, WorkPart::vertices, first, std::min(per, g.num_verts - first)});
     // Rows hold 2 (N - y) - 1 triangles: group rows until about `per` triangles.
     std::uint32_t y = 0;
     while (y < g.num_edges) {
       std::uint32_t rows = 0, tris = 0;
       while (y + rows < g.num_edges && (rows == 0 || tris + triangles_in_row(g, y + rows) <= per))
         tris += triangles_in_row(g, y + rows++);
-      work.push_back({t, WorkPart::rows, y, rows});
+      add({t, WorkPart::rows, y, rows});
       y += rows;
     }
   }
+  work.resize(n);
 }
 
 namespace {
@@ -208,33 +227,35 @@ inline void run_undisplaced_items(const std::vector<TriangleTally>& tallies, con
                                   std::uint32_t* indices) {
   const LodTemplate* const templates = lod_templates().data();
   for (const TessellationWork& w : work) {
-    const std::uint32_t lod = std::min(tallies[w.triangle].lod, kMaxTessellationLod);
-    const LodTemplate& t = templates[lod];
     const std::uint32_t vbase = allocation.first_vertex[w.triangle], ibase = allocation.first_index[w.triangle];
     const std::uint32_t tri = w.triangle & formats::kSubdMaxBaseTriangle;
     std::uint32_t* const vout = vertex_words + 3 * std::size_t(vbase);
     std::uint32_t* const iout = indices + ibase;
     if (w.part == WorkPart::whole) {
-      switch (lod) {
-        case 0:
-          write_whole_triangle<W, 0>(t, tri, vbase, vout, iout);
-          continue;
-        case 1:
-          write_whole_triangle<W, 1>(t, tri, vbase, vout, iout);
-          continue;
-        case 2:
-          write_whole_triangle<W, 2>(t, tri, vbase, vout, iout);
-          continue;
+      // A whole item's count is its triangle's vertex count, which names its LOD: the
+      // tallies are not read (28 bytes a triangle, for 4 bytes of LOD).
+      switch (w.count) {
         case 3:
-          write_whole_triangle<W, 3>(t, tri, vbase, vout, iout);
+          write_whole_triangle<W, 0>(templates[0], tri, vbase, vout, iout);
           continue;
-        case 4:
-          write_whole_triangle<W, 4>(t, tri, vbase, vout, iout);
+        case 6:
+          write_whole_triangle<W, 1>(templates[1], tri, vbase, vout, iout);
+          continue;
+        case 15:
+          write_whole_triangle<W, 2>(templates[2], tri, vbase, vout, iout);
+          continue;
+        case 45:
+          write_whole_triangle<W, 3>(templates[3], tri, vbase, vout, iout);
+          continue;
+        case 153:
+          write_whole_triangle<W, 4>(templates[4], tri, vbase, vout, iout);
           continue;
         default:
           break;
       }
     }
+    const std::uint32_t lod = std::min(tallies[w.triangle].lod, kMaxTessellationLod);
+    const LodTemplate& t = templates[lod];
     if (w.part != WorkPart::rows) {
       const std::uint32_t first = w.part == WorkPart::whole ? 0 : w.first;
       const std::uint32_t count = w.part == WorkPart::whole ? std::uint32_t(t.uv_of_slot.size()) : w.count;

@@ -13,23 +13,32 @@ void allocate_pools(const std::vector<TriangleTally>& tallies, const PoolSizes& 
   out = PoolAllocation{};
   out.first_vertex = std::move(first_vertex);
   out.first_index = std::move(first_index);
-  out.first_vertex.assign(tallies.size(), kNotAllocated);
-  out.first_index.assign(tallies.size(), kNotAllocated);
+  // Every entry is written below: no fill first (the two arrays are 8 bytes a base triangle).
+  out.first_vertex.resize(tallies.size());
+  out.first_index.resize(tallies.size());
+  std::uint32_t* const first_vertex_out = out.first_vertex.data();
+  std::uint32_t* const first_index_out = out.first_index.data();
+  const TriangleTally* const all = tallies.data();
+  const std::size_t count = tallies.size();
   std::uint64_t v = 0, i = 0;  // 64-bit: the sums cannot wrap before the check
-  for (std::size_t t = 0; t < tallies.size(); ++t) {
-    const TriangleTally& tally = tallies[t];
-    if (!tally.visible) continue;
-    if (v + tally.vertices > pools.vertices || i + tally.indices > pools.indices) {
-      ++out.dropped;
-      out.dropped_vertices += tally.vertices;
-      out.dropped_indices += tally.indices;
-      continue;
+  for (std::size_t t = 0; t < count; ++t) {
+    const TriangleTally& tally = all[t];
+    std::uint32_t fv = kNotAllocated, fi = kNotAllocated;
+    if (tally.visible) {
+      if (v + tally.vertices > pools.vertices || i + tally.indices > pools.indices) {
+        ++out.dropped;
+        out.dropped_vertices += tally.vertices;
+        out.dropped_indices += tally.indices;
+      } else {
+        fv = std::uint32_t(v);
+        fi = std::uint32_t(i);
+        v += tally.vertices;
+        i += tally.indices;
+        ++out.allocated;
+      }
     }
-    out.first_vertex[t] = std::uint32_t(v);
-    out.first_index[t] = std::uint32_t(i);
-    v += tally.vertices;
-    i += tally.indices;
-    ++out.allocated;
+    first_vertex_out[t] = fv;
+    first_index_out[t] = fi;
   }
   out.vertices_used = std::uint32_t(v);
   out.indices_used = std::uint32_t(i);

@@ -37,7 +37,8 @@ namespace probeforge::runtime {
 enum class WorkPart : std::uint8_t {
   vertices,  // vertex slots [first, first + count)
   rows,      // triangle rows [first, first + count)
-  whole,     // every vertex and every row: a triangle small enough for one item
+  whole,     // every vertex and every row: a triangle small enough for one item; first 0,
+             // count its vertex count (tessellate() takes the LOD from it, not the tallies)
 };
 
 struct TessellationWork {
