@@ -53,6 +53,128 @@ void put_row(formats::SubdVertex* row, std::uint32_t first, std::uint32_t last, 
   if (x == last) put_bits(row[x], even);
 }
 
+// One triangle's vertices (the loop in morph() below); kN = 2^LOD when known when
+// compiling (the small LODs most of a view's morphing triangles are at), else 0.
+template <std::uint32_t kN>
+std::uint64_t morph_triangle(const TessellationMesh& mesh, const TriangleTally& tally, std::uint32_t t,
+                             formats::SubdVertex* const out, const Displacement& displace) {
+  constexpr std::uint32_t kScale = formats::kSubdBarycentricScale;
+  const bool displaced = bool(displace);
+  std::uint64_t written = 0;
+  const std::uint32_t n = kN != 0 ? kN : make_triangle_grid(tally.lod).num_edges;
+  const std::uint32_t grid_step = kScale / n;
+  std::uint32_t id[3];
+  for (int k = 0; k < 3; ++k) id[k] = mesh.indices[3 * std::size_t(t) + std::size_t(k)];
+  // A non-finite edge LOD counts as 0, as edge_morph() takes it: m stays a number.
+  float f = 0;
+  for (const float e : tally.edge_lods) f = std::max(f, std::isfinite(e) ? e : 0.0f);
+  const double m = std::clamp(double(tally.lod) - double(f), 0.0, 1.0);
+  // Edge e's point at grid step j from corner e, as the weight of one of its corners: the
+  // edge rule counts from the edge's start (edge_starts_at), whose corner takes 2048 - s.
+  bool forward[3];
+  EdgeMorph rule[3];
+  for (int e = 0; e < 3; ++e) {
+    forward[e] = edge_starts_at(mesh, id[e], id[(e + 1) % 3]);
+    rule[e] = edge_morph(tally.lod, tally.edge_lods[std::size_t(e)]);
+  }
+  auto corner1_on_edge0 = [&](std::uint32_t j) {  // (j, 0): corner 0 takes the rest
+    const std::uint32_t s = rule[0].steps_at(forward[0] ? j : n - j);
+    return forward[0] ? s : kScale - s;
+  };
+  auto corner1_on_edge1 = [&](std::uint32_t j) {  // (n - j, j): corner 2 takes the rest
+    const std::uint32_t s = rule[1].steps_at(forward[1] ? j : n - j);
+    return forward[1] ? kScale - s : s;
+  };
+  auto corner0_on_edge2 = [&](std::uint32_t j) {  // (0, n - j): corner 2 takes the rest
+    const std::uint32_t s = rule[2].steps_at(forward[2] ? j : n - j);
+    return forward[2] ? s : kScale - s;
+  };
+  // Writes vertex x of grid row y (starting at `row`) with quantized weights q0, q1 (every
+  // caller has q0 + q1 <= 2048). Undisplaced, a vertex that stays is written too, as
+  // tessellated: the same bits, and no branch to mispredict; displaced, it is left alone
+  // (its displacement is already the grid point's).
+  const std::uint64_t triangle_bits = t & formats::kSubdMaxBaseTriangle;
+  auto put = [&](formats::SubdVertex* row, std::uint32_t x, std::uint32_t y, std::uint32_t q0, std::uint32_t q1) {
+    if (!displaced) {
+      put_bits(row[x], triangle_bits | (std::uint64_t(q0) << 24) | (std::uint64_t(q1) << 36));
+      ++written;
+      return;
+    }
+    if (q0 == (n - x - y) * grid_step && q1 == x * grid_step) return;
+    ++written;
+    row[x] = make_subd_vertex(mesh, t, float(q0) / float(kScale), float(q1) / float(kScale), displace);  // exact
+  };
+  // Inside, each moving vertex goes from its grid point toward its target by the
+  // triangle's m in 1/65536ths, in whole 1/2048 steps. A target on the boundary (row y = 1;
+  // x = 1 of the even rows) is where the edge rule puts it (the edge's own LOD may be lower
+  // than the triangle's), so at full morph the grid is exactly the coarser triangle as
+  // drawn, edges included: no pop when the LOD drops. Toward an interior target, a whole
+  // grid step away, every moving vertex moves by the same `slide`.
+  const std::uint32_t fixed_m = morph_fixed(m);
+  const std::uint32_t slide = morph_interior_steps(tally.lod, m);
+  // Toward the boundary, one weight moves toward the edge point's and the other, zero at
+  // the target and one grid step at the vertex, by the interior slide: row 1 toward edge 0
+  // (q2 = step - slide) and x = 1 toward edge 2 (q1 = step - slide).
+  const std::uint32_t near_edge = grid_step - slide;
+  // (The two rounded moves add to at most 2048: each is within half a step of its exact
+  // value, whose sum is below 2048 unless m = 1, where both are exact. Clamped anyway: a
+  // wrapped weight would be a vertex anywhere.)
+  auto toward_edge0 = [&](formats::SubdVertex* row, std::uint32_t x, std::uint32_t target1) {
+    const std::int32_t g1 = std::int32_t(x * grid_step);
+    const std::int32_t q1 =
+        std::min(g1 + morph_toward(std::int32_t(target1) - g1, fixed_m), std::int32_t(kScale - near_edge));
+    put(row, x, 1, kScale - std::uint32_t(q1) - near_edge, std::uint32_t(q1));
+  };
+  auto toward_edge2 = [&](formats::SubdVertex* row, std::uint32_t y, std::uint32_t target2) {
+    const std::int32_t g2 = std::int32_t(y * grid_step);
+    const std::int32_t q2 =
+        std::min(g2 + morph_toward(std::int32_t(target2) - g2, fixed_m), std::int32_t(kScale - near_edge));
+    put(row, 1, y, kScale - near_edge - std::uint32_t(q2), near_edge);
+  };
+  // Undisplaced interior runs: bits(x) = t + q0 << 24 + q1 << 36 with q0 = 2048 - q1 - q2,
+  // linear in q1 (put_row); per grid step of x and per slide, in those bits.
+  constexpr std::uint64_t kPerQ1 = (std::uint64_t(1) << 36) - (std::uint64_t(1) << 24);
+  const std::uint64_t per_x = std::uint64_t(grid_step) * kPerQ1, slide_bits = std::uint64_t(slide) * kPerQ1;
+  // Row by row, front to back through the triangle's vertices: one pass in memory order,
+  // which the processor fetches ahead of (measured faster than edge by edge and then the
+  // inside: 2.4 -> 2.0 ms on the bench's 1.3M view, in a driver). Edge 0 is
+  // row y = 0 (step x), edge 1 the diagonal x + y = n (step y), edge 2 the column x = 0
+  // (step n - y); corners never move.
+  for (std::uint32_t x = 1; x < n; ++x) {
+    const std::uint32_t q1 = corner1_on_edge0(x);
+    put(out, x, 0, kScale - q1, q1);
+  }
+  formats::SubdVertex* row = out + (n + 1);  // row 1; row y holds n + 1 - y vertices
+  for (std::uint32_t y = 1; y < n; row += n + 1 - y, ++y) {
+    const std::uint32_t last = n - y - 1;  // the row's last interior vertex
+    put(row, 0, y, corner0_on_edge2(n - y), 0);
+    const bool odd_row = y & 1u;
+    if (y == 1) {
+      for (std::uint32_t x = 1; x <= last; ++x) toward_edge0(row, x, corner1_on_edge0((x & 1u) ? x + 1 : x));
+    } else {
+      if (!odd_row) toward_edge2(row, y, kScale - corner0_on_edge2(n - y));
+      // Odd rows: even x to (x, y - 1), odd x to (x + 1, y - 1); even rows: odd x to (x - 1, y).
+      const std::uint32_t first = odd_row ? 1 : 2;
+      const std::uint32_t q2 = y * grid_step - (odd_row ? slide : 0);
+      if (slide != 0 && first <= last) {
+        if (displaced) {
+          for (std::uint32_t x = first; x <= last; ++x)
+            if (odd_row || (x & 1u)) {
+              const std::uint32_t q1 = x * grid_step + ((x & 1u) ? (odd_row ? slide : 0u - slide) : 0u);
+              put(row, x, y, kScale - q1 - q2, q1);
+            }
+        } else {
+          put_row(row, first, last, triangle_bits | (std::uint64_t(kScale - q2) << 24), per_x,
+                  odd_row ? slide_bits : 0 - slide_bits);
+          written += last - first + 1;
+        }
+      }
+    }
+    put(row, n - y, y, 0, corner1_on_edge1(y));
+  }
+  return written;
+}
+
 }  // namespace
 
 // The rules in the header, walked row by row through each triangle's vertices, each vertex
@@ -70,14 +192,12 @@ std::uint64_t morph(const TessellationMesh& mesh, const std::vector<TriangleTall
                     const PoolAllocation& allocation, const Displacement& displace,
                     std::vector<formats::SubdVertex>& vertex_pool) {
   std::uint64_t written = 0;
-  constexpr std::uint32_t kScale = formats::kSubdBarycentricScale;
   // Locals for everything the loop reads: the vertex writes are byte stores, which may alias
   // any object, so sizes and flags read through references would be reloaded after each one.
   formats::SubdVertex* const pool = vertex_pool.data();
   const TriangleTally* const all_tallies = tallies.data();
   const std::uint32_t* const first_vertex = allocation.first_vertex.data();
   const std::uint32_t triangle_count = std::uint32_t(tallies.size());
-  const bool displaced = bool(displace);
   for (std::uint32_t t = 0; t < triangle_count; ++t) {
     const TriangleTally& tally = all_tallies[t];
     if (tally.lod == 0) continue;  // corners only
@@ -87,118 +207,23 @@ std::uint64_t morph(const TessellationMesh& mesh, const std::vector<TriangleTall
     const float whole = float(tally.lod);
     if (tally.edge_lods[0] == whole && tally.edge_lods[1] == whole && tally.edge_lods[2] == whole) continue;
     if (first_vertex[t] == kNotAllocated) continue;
-    const TriangleGrid g = make_triangle_grid(tally.lod);
-    const std::uint32_t n = g.num_edges;
-    const std::uint32_t grid_step = kScale / n;
     formats::SubdVertex* const out = pool + first_vertex[t];
-    std::uint32_t id[3];
-    for (int k = 0; k < 3; ++k) id[k] = mesh.indices[3 * std::size_t(t) + std::size_t(k)];
-    // A non-finite edge LOD counts as 0, as edge_morph() takes it: m stays a number.
-    float f = 0;
-    for (const float e : tally.edge_lods) f = std::max(f, std::isfinite(e) ? e : 0.0f);
-    const double m = std::clamp(double(tally.lod) - double(f), 0.0, 1.0);
-    // Edge e's point at grid step j from corner e, as the weight of one of its corners: the
-    // edge rule counts from the edge's start (edge_starts_at), whose corner takes 2048 - s.
-    bool forward[3];
-    EdgeMorph rule[3];
-    for (int e = 0; e < 3; ++e) {
-      forward[e] = edge_starts_at(mesh, id[e], id[(e + 1) % 3]);
-      rule[e] = edge_morph(tally.lod, tally.edge_lods[std::size_t(e)]);
-    }
-    auto corner1_on_edge0 = [&](std::uint32_t j) {  // (j, 0): corner 0 takes the rest
-      const std::uint32_t s = rule[0].steps_at(forward[0] ? j : n - j);
-      return forward[0] ? s : kScale - s;
-    };
-    auto corner1_on_edge1 = [&](std::uint32_t j) {  // (n - j, j): corner 2 takes the rest
-      const std::uint32_t s = rule[1].steps_at(forward[1] ? j : n - j);
-      return forward[1] ? kScale - s : s;
-    };
-    auto corner0_on_edge2 = [&](std::uint32_t j) {  // (0, n - j): corner 2 takes the rest
-      const std::uint32_t s = rule[2].steps_at(forward[2] ? j : n - j);
-      return forward[2] ? s : kScale - s;
-    };
-    // Writes vertex x of grid row y (starting at `row`) with quantized weights q0, q1 (every
-    // caller has q0 + q1 <= 2048). Undisplaced, a vertex that stays is written too, as
-    // tessellated: the same bits, and no branch to mispredict; displaced, it is left alone
-    // (its displacement is already the grid point's).
-    const std::uint64_t triangle_bits = t & formats::kSubdMaxBaseTriangle;
-    auto put = [&](formats::SubdVertex* row, std::uint32_t x, std::uint32_t y, std::uint32_t q0, std::uint32_t q1) {
-      if (!displaced) {
-        put_bits(row[x], triangle_bits | (std::uint64_t(q0) << 24) | (std::uint64_t(q1) << 36));
-        ++written;
-        return;
-      }
-      if (q0 == (n - x - y) * grid_step && q1 == x * grid_step) return;
-      ++written;
-      row[x] = make_subd_vertex(mesh, t, float(q0) / float(kScale), float(q1) / float(kScale), displace);  // exact
-    };
-    // Inside, each moving vertex goes from its grid point toward its target by the
-    // triangle's m in 1/65536ths, in whole 1/2048 steps. A target on the boundary (row y = 1;
-    // x = 1 of the even rows) is where the edge rule puts it (the edge's own LOD may be lower
-    // than the triangle's), so at full morph the grid is exactly the coarser triangle as
-    // drawn, edges included: no pop when the LOD drops. Toward an interior target, a whole
-    // grid step away, every moving vertex moves by the same `slide`.
-    const std::uint32_t fixed_m = morph_fixed(m);
-    const std::uint32_t slide = morph_interior_steps(tally.lod, m);
-    // Toward the boundary, one weight moves toward the edge point's and the other, zero at
-    // the target and one grid step at the vertex, by the interior slide: row 1 toward edge 0
-    // (q2 = step - slide) and x = 1 toward edge 2 (q1 = step - slide).
-    const std::uint32_t near_edge = grid_step - slide;
-    // (The two rounded moves add to at most 2048: each is within half a step of its exact
-    // value, whose sum is below 2048 unless m = 1, where both are exact. Clamped anyway: a
-    // wrapped weight would be a vertex anywhere.)
-    auto toward_edge0 = [&](formats::SubdVertex* row, std::uint32_t x, std::uint32_t target1) {
-      const std::int32_t g1 = std::int32_t(x * grid_step);
-      const std::int32_t q1 =
-          std::min(g1 + morph_toward(std::int32_t(target1) - g1, fixed_m), std::int32_t(kScale - near_edge));
-      put(row, x, 1, kScale - std::uint32_t(q1) - near_edge, std::uint32_t(q1));
-    };
-    auto toward_edge2 = [&](formats::SubdVertex* row, std::uint32_t y, std::uint32_t target2) {
-      const std::int32_t g2 = std::int32_t(y * grid_step);
-      const std::int32_t q2 =
-          std::min(g2 + morph_toward(std::int32_t(target2) - g2, fixed_m), std::int32_t(kScale - near_edge));
-      put(row, 1, y, kScale - near_edge - std::uint32_t(q2), near_edge);
-    };
-    // Undisplaced interior runs: bits(x) = t + q0 << 24 + q1 << 36 with q0 = 2048 - q1 - q2,
-    // linear in q1 (put_row); per grid step of x and per slide, in those bits.
-    constexpr std::uint64_t kPerQ1 = (std::uint64_t(1) << 36) - (std::uint64_t(1) << 24);
-    const std::uint64_t per_x = std::uint64_t(grid_step) * kPerQ1, slide_bits = std::uint64_t(slide) * kPerQ1;
-    // Row by row, front to back through the triangle's vertices: one pass in memory order,
-    // which the processor fetches ahead of (measured faster than edge by edge and then the
-    // inside: 2.4 -> 2.0 ms on the bench's 1.3M view, in a driver). Edge 0 is
-    // row y = 0 (step x), edge 1 the diagonal x + y = n (step y), edge 2 the column x = 0
-    // (step n - y); corners never move.
-    for (std::uint32_t x = 1; x < n; ++x) {
-      const std::uint32_t q1 = corner1_on_edge0(x);
-      put(out, x, 0, kScale - q1, q1);
-    }
-    formats::SubdVertex* row = out + (n + 1);  // row 1; row y holds n + 1 - y vertices
-    for (std::uint32_t y = 1; y < n; row += n + 1 - y, ++y) {
-      const std::uint32_t last = n - y - 1;  // the row's last interior vertex
-      put(row, 0, y, corner0_on_edge2(n - y), 0);
-      const bool odd_row = y & 1u;
-      if (y == 1) {
-        for (std::uint32_t x = 1; x <= last; ++x) toward_edge0(row, x, corner1_on_edge0((x & 1u) ? x + 1 : x));
-      } else {
-        if (!odd_row) toward_edge2(row, y, kScale - corner0_on_edge2(n - y));
-        // Odd rows: even x to (x, y - 1), odd x to (x + 1, y - 1); even rows: odd x to (x - 1, y).
-        const std::uint32_t first = odd_row ? 1 : 2;
-        const std::uint32_t q2 = y * grid_step - (odd_row ? slide : 0);
-        if (slide != 0 && first <= last) {
-          if (displaced) {
-            for (std::uint32_t x = first; x <= last; ++x)
-              if (odd_row || (x & 1u)) {
-                const std::uint32_t q1 = x * grid_step + ((x & 1u) ? (odd_row ? slide : 0u - slide) : 0u);
-                put(row, x, y, kScale - q1 - q2, q1);
-              }
-          } else {
-            put_row(row, first, last, triangle_bits | (std::uint64_t(kScale - q2) << 24), per_x,
-                    odd_row ? slide_bits : 0 - slide_bits);
-            written += last - first + 1;
-          }
-        }
-      }
-      put(row, n - y, y, 0, corner1_on_edge1(y));
+    switch (tally.lod) {
+      case 1:
+        written += morph_triangle<2>(mesh, tally, t, out, displace);
+        break;
+      case 2:
+        written += morph_triangle<4>(mesh, tally, t, out, displace);
+        break;
+      case 3:
+        written += morph_triangle<8>(mesh, tally, t, out, displace);
+        break;
+      case 4:
+        written += morph_triangle<16>(mesh, tally, t, out, displace);
+        break;
+      default:
+        written += morph_triangle<0>(mesh, tally, t, out, displace);
+        break;
     }
   }
   return written;
