@@ -161,6 +161,59 @@ inline void write_whole_triangle(const LodTemplate& t, std::uint32_t triangle, s
   offset_indices<W>(t.local_indices.data(), index_count, vbase, indices);
 }
 
+// Undisplaced LOD 0 triangles t, t + 1, ... placed back to back: everything past the ramp,
+// most of a view's triangles. Their vertices are the LOD 0 template's 9 words with t + j
+// patched into words 0, 3 and 6 of triangle j, and their indices count up from vbase, so W
+// triangles are 9 vectors of vertex words and 3 of indices, written without a pass through
+// the item loop each (measured 3.6 ns an item, one at a time).
+template <std::uint32_t W>
+inline void write_lod0_run(const LodTemplate& t, std::uint32_t triangle, std::uint32_t count, std::uint32_t vbase,
+                           std::uint32_t* vertex_words, std::uint32_t* indices) {
+  std::uint32_t done = 0;
+#if PROBEFORGE_WORD_VECTORS
+  if constexpr (W > 1) {
+    using V = typename WordVector<W>::Type;
+    // Word w of a block of W triangles (9 W words): the template's word w % 9; triangle
+    // w / 9 of the block in bits 0 .. 23 where w % 3 == 0.
+    V words[9], offsets[9], masks[9];
+    for (std::uint32_t q = 0; q < 9; ++q) {
+      std::uint32_t word[W], offset[W], mask[W];
+      for (std::uint32_t lane = 0; lane < W; ++lane) {
+        const std::uint32_t w = q * W + lane;
+        word[lane] = t.vertex_words[w % 9];
+        offset[lane] = w / 9;
+        mask[lane] = w % 3 == 0 ? formats::kSubdMaxBaseTriangle : 0;
+      }
+      std::memcpy(&words[q], word, sizeof(V));
+      std::memcpy(&offsets[q], offset, sizeof(V));
+      std::memcpy(&masks[q], mask, sizeof(V));
+    }
+    V lanes;
+    {
+      std::uint32_t lane_index[W];
+      for (std::uint32_t lane = 0; lane < W; ++lane) lane_index[lane] = lane;
+      std::memcpy(&lanes, lane_index, sizeof(V));
+    }
+    for (; done + W <= count; done += W) {
+      const V first = V{} + (triangle + done);
+      std::uint32_t* const out = vertex_words + 9 * std::size_t(done);
+      for (std::uint32_t q = 0; q < 9; ++q) {
+        const V v = words[q] | ((first + offsets[q]) & masks[q]);
+        std::memcpy(out + q * W, &v, sizeof v);
+      }
+      const V index = lanes + (vbase + 3 * done);
+      for (std::uint32_t q = 0; q < 3; ++q) {
+        const V v = index + q * W;
+        std::memcpy(indices + 3 * std::size_t(done) + q * W, &v, sizeof v);
+      }
+    }
+  }
+#endif
+  for (; done < count; ++done)
+    write_whole_triangle<W, 0>(t, (triangle + done) & formats::kSubdMaxBaseTriangle, vbase + 3 * done,
+                               vertex_words + 9 * std::size_t(done), indices + 3 * std::size_t(done));
+}
+
 }  // namespace
 
 std::vector<TessellationWork> setup_work(const std::vector<TriangleTally>& tallies, const PoolAllocation& allocation,
@@ -226,18 +279,36 @@ inline void run_undisplaced_items(const std::vector<TriangleTally>& tallies, con
                                   const std::vector<TessellationWork>& work, std::uint32_t* vertex_words,
                                   std::uint32_t* indices) {
   const LodTemplate* const templates = lod_templates().data();
-  for (const TessellationWork& w : work) {
-    const std::uint32_t vbase = allocation.first_vertex[w.triangle], ibase = allocation.first_index[w.triangle];
+  const TessellationWork* const items = work.data();
+  const std::size_t item_count = work.size();
+  const std::uint32_t* const first_vertex = allocation.first_vertex.data();
+  const std::uint32_t* const first_index = allocation.first_index.data();
+  for (std::size_t k = 0; k < item_count; ++k) {
+    const TessellationWork& w = items[k];
+    const std::uint32_t vbase = first_vertex[w.triangle], ibase = first_index[w.triangle];
     const std::uint32_t tri = w.triangle & formats::kSubdMaxBaseTriangle;
     std::uint32_t* const vout = vertex_words + 3 * std::size_t(vbase);
     std::uint32_t* const iout = indices + ibase;
+    if (w.part == WorkPart::whole && w.count == 3) {
+      // LOD 0: the run of whole LOD 0 items that follow for the next triangles, placed
+      // right after this one (as allocate_pools places them).
+      std::uint32_t run = 1;
+      while (k + run < item_count) {
+        const TessellationWork& next = items[k + run];
+        if (next.part != WorkPart::whole || next.count != 3 ||
+            std::uint64_t(next.triangle) != std::uint64_t(w.triangle) + run ||
+            first_vertex[next.triangle] != vbase + 3 * run || first_index[next.triangle] != ibase + 3 * run)
+          break;
+        ++run;
+      }
+      write_lod0_run<W>(templates[0], tri, run, vbase, vout, iout);
+      k += run - 1;
+      continue;
+    }
     if (w.part == WorkPart::whole) {
       // A whole item's count is its triangle's vertex count, which names its LOD: the
       // tallies are not read (28 bytes a triangle, for 4 bytes of LOD).
       switch (w.count) {
-        case 3:
-          write_whole_triangle<W, 0>(templates[0], tri, vbase, vout, iout);
-          continue;
         case 6:
           write_whole_triangle<W, 1>(templates[1], tri, vbase, vout, iout);
           continue;

@@ -354,3 +354,66 @@ TEST(Tessellator, TemplateCopiesWriteWhatEncodingEachVertexWrites) {
       }
   }
 }
+
+// Runs of LOD 0 triangles (everything past the ramp: most of a view) are written a block of
+// triangles at a time. Runs of every length from 1 to 40, broken by triangles at other
+// LODs, by culled ones and by ones a full pool dropped, on both paths: every vertex is what
+// make_subd_vertex gives and every index its grid corner, and nothing is written outside
+// the allocated slots.
+TEST(Tessellator, RunsOfLodZeroTrianglesWriteWhatEachTriangleWouldAlone) {
+  const GridMesh m = grid_mesh(30, 30);  // 1,800 triangles
+  const TessellationMesh mesh = m.view();
+  std::vector<TriangleTally> tallies(mesh.triangle_count);
+  std::vector<bool> culled(mesh.triangle_count, false);
+  std::uint32_t t = 0, run = 1;
+  while (t < mesh.triangle_count) {
+    t += run;                                                         // a run of LOD 0 (tallies start at LOD 0)
+    if (t < mesh.triangle_count) tallies[t++].lod = 1 + run % 3;      // broken by another LOD
+    if (run % 4 == 0 && t < mesh.triangle_count) culled[t++] = true;  // or by a culled triangle
+    run = run % 40 + 1;
+  }
+  for (std::uint32_t i = 0; i < tallies.size(); ++i) {
+    TriangleTally& x = tallies[i];
+    const TriangleGrid g = make_triangle_grid(x.lod);
+    x.visible = !culled[i];
+    x.edge_lods = {float(x.lod), float(x.lod), float(x.lod)};
+    x.vertices = x.visible ? g.num_verts : 0;
+    x.indices = x.visible ? g.index_count : 0;
+  }
+  // A pool that drops the last triangles whole, so runs near the end stop at a dropped one.
+  std::uint64_t all_vertices = 0, all_indices = 0;
+  for (const auto& x : tallies) all_vertices += x.vertices, all_indices += x.indices;
+  const PoolAllocation a = allocate_pools(tallies, {std::uint32_t(all_vertices * 9 / 10), std::uint32_t(all_indices)});
+  ASSERT_GT(a.dropped, 0u);
+  for (const TessellatePath path : {TessellatePath::fastest, TessellatePath::portable}) {
+    // One slot past each pool, to catch a write beyond what was allocated.
+    std::vector<formats::SubdVertex> vertices(a.vertices_used + 1);
+    std::vector<std::uint32_t> indices(a.indices_used + 1, 0xDEADBEEFu);
+    std::memset(vertices.data(), 0xAB, vertices.size() * sizeof(formats::SubdVertex));
+    tessellate(mesh, tallies, a, setup_work(tallies, a), {}, vertices, indices, path);
+    EXPECT_EQ(vertices.back().bytes[0], 0xAB);
+    EXPECT_EQ(indices.back(), 0xDEADBEEFu);
+    std::size_t checked = 0;
+    for (std::uint32_t tri = 0; tri < tallies.size(); ++tri) {
+      if (a.first_vertex[tri] == kNotAllocated) continue;
+      const TriangleGrid g = make_triangle_grid(tallies[tri].lod);
+      for (std::uint32_t y = 0; y <= g.num_edges; ++y)
+        for (std::uint32_t x = 0; x + y <= g.num_edges; ++x) {
+          const formats::SubdVertex want = make_subd_vertex(mesh, tri, float(g.num_edges - x - y) / float(g.num_edges),
+                                                            float(x) / float(g.num_edges), {});
+          ASSERT_EQ(std::memcmp(want.bytes, vertices[a.first_vertex[tri] + vertex_index(g, x, y)].bytes, 12), 0)
+              << "triangle " << tri << " path " << int(path);
+        }
+      for (std::uint32_t y = 0; y < g.num_edges; ++y)
+        for (std::uint32_t x = 0; x < triangles_in_row(g, y); ++x) {
+          const auto corners = triangle_vertices(x, y);
+          for (int k = 0; k < 3; ++k)
+            ASSERT_EQ(indices[a.first_index[tri] + 3 * triangle_index(g, x, y) + std::uint32_t(k)],
+                      a.first_vertex[tri] + vertex_index(g, corners[std::size_t(k)][0], corners[std::size_t(k)][1]))
+                << "triangle " << tri << " path " << int(path);
+        }
+      ++checked;
+    }
+    EXPECT_EQ(checked, a.allocated);
+  }
+}
