@@ -7,6 +7,11 @@ namespace probeforge::runtime {
 
 namespace {
 
+double corner_distance_sq(const std::array<float, 3>& p, const TessellationCamera& camera) {
+  const double dx = p[0] - camera.position[0], dy = p[1] - camera.position[1], dz = p[2] - camera.position[2];
+  return dx * dx + dy * dy + dz * dz;
+}
+
 double camera_distance(const std::array<float, 3>& p, const TessellationCamera& camera) {
   const double dx = p[0] - camera.position[0], dy = p[1] - camera.position[1], dz = p[2] - camera.position[2];
   return std::sqrt(dx * dx + dy * dy + dz * dz);
@@ -60,6 +65,10 @@ TallyTotals cull_and_tally(const TessellationMesh& mesh, const TessellationCamer
   std::size_t plane_count = 0;
   for (const auto& p : camera.frustum)
     if (!(p[0] == 0 && p[1] == 0 && p[2] == 0)) planes[plane_count++] = p;
+  // The ramp's end squared, for the test below; a ramp of no width (or inverted) leaves
+  // every triangle to the edge rule.
+  const double ramp_end_sq = double(s.ramp_end_m) * double(s.ramp_end_m);
+  const bool ramp_has_width = double(s.ramp_end_m) > double(s.ramp_start_m) && std::isfinite(ramp_end_sq);
   for (std::size_t t = 0; t < mesh.triangle_count; ++t) {
     TriangleTally& tally = out[t];
     tally = TriangleTally{};  // culled, unless it passes the tests below
@@ -77,21 +86,24 @@ TallyTotals cull_and_tally(const TessellationMesh& mesh, const TessellationCamer
       ++totals.bad_index;
       continue;
     }
-    // Frustum: the box of the corners, grown by the displacement bound.
-    std::array<double, 3> lo, hi;
-    for (std::size_t a = 0; a < 3; ++a) {
-      lo[a] = std::min(std::min(v[0][a], v[1][a]), v[2][a]) - grow;
-      hi[a] = std::max(std::max(v[0][a], v[1][a]), v[2][a]) + grow;
-    }
+    // Frustum: the box of the corners, grown by the displacement bound (not even built
+    // without planes).
     bool outside = false;
-    for (std::size_t i = 0; i < plane_count; ++i) {
-      const auto& p = planes[i];
-      // The box corner farthest along the plane normal.
-      const double far = p[0] * (p[0] > 0 ? hi[0] : lo[0]) + p[1] * (p[1] > 0 ? hi[1] : lo[1]) +
-                         p[2] * (p[2] > 0 ? hi[2] : lo[2]) + p[3];
-      if (far < 0) {
-        outside = true;
-        break;
+    if (plane_count != 0) {
+      std::array<double, 3> lo, hi;
+      for (std::size_t a = 0; a < 3; ++a) {
+        lo[a] = std::min(std::min(v[0][a], v[1][a]), v[2][a]) - grow;
+        hi[a] = std::max(std::max(v[0][a], v[1][a]), v[2][a]) + grow;
+      }
+      for (std::size_t i = 0; i < plane_count; ++i) {
+        const auto& p = planes[i];
+        // The box corner farthest along the plane normal.
+        const double far = p[0] * (p[0] > 0 ? hi[0] : lo[0]) + p[1] * (p[1] > 0 ? hi[1] : lo[1]) +
+                           p[2] * (p[2] > 0 ? hi[2] : lo[2]) + p[3];
+        if (far < 0) {
+          outside = true;
+          break;
+        }
       }
     }
     if (outside) {
@@ -110,6 +122,20 @@ TallyTotals cull_and_tally(const TessellationMesh& mesh, const TessellationCamer
         ++totals.culled_backface;
         continue;
       }
+    }
+    // Every corner past the ramp's end: so is every edge (an edge's distance is one of its
+    // corners'), all three LOD 0, and most of a view's triangles are. Asked of the squared
+    // distances, without the roots: d^2 >= end^2 (exact: end is a float) gives a rounded root
+    // of at least end, so this only ever takes triangles that the edge rule gives LOD 0.
+    if (ramp_has_width && corner_distance_sq(v[0], camera) >= ramp_end_sq &&
+        corner_distance_sq(v[1], camera) >= ramp_end_sq && corner_distance_sq(v[2], camera) >= ramp_end_sq) {
+      tally.visible = true;
+      tally.vertices = 3;
+      tally.indices = 3;
+      ++totals.visible;
+      totals.vertices += 3;
+      totals.indices += 3;
+      continue;
     }
     const double d[3] = {camera_distance(v[0], camera), camera_distance(v[1], camera), camera_distance(v[2], camera)};
     float top = 0, uncapped = 0;

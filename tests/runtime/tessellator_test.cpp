@@ -88,6 +88,57 @@ TEST(Tessellator, TriangleLodIsTheCeilingOfItsLargestEdgeLodAndNeighboursAgree) 
   }
 }
 
+// cull_and_tally() gives triangles whose every corner is past the ramp's end LOD 0 without
+// asking each edge (it compares squared distances, without roots): every tally must still
+// be what edge_lod() gives each edge, bit for bit, for long edges whose corners sit exactly
+// at the ramp's end, a float step inside it and outside it, and for ramps of no width and
+// inverted ones.
+TEST(Tessellator, TalliesPastTheRampAreWhatEachEdgeGives) {
+  const TessellationCamera cam = camera_at(0, 0, 0);
+  LodSettings ramp;  // 15 - 20 m
+  LodSettings no_width;
+  no_width.ramp_start_m = no_width.ramp_end_m = 18;
+  LodSettings inverted;
+  inverted.ramp_start_m = 20;
+  inverted.ramp_end_m = 15;
+  std::vector<P> positions;
+  std::vector<std::uint32_t> indices;
+  // Corners at distances around each setting's ramp end, on the x axis and off it (5 m
+  // edges: at 20 m still 30 pixels, so any ramp factor above zero gives LOD 1).
+  for (const float end : {20.0f, 18.0f, 15.0f})
+    for (const float r : {std::nextafter(end, 0.0f), end, std::nextafter(end, 100.0f), end + 0.5f}) {
+      const std::uint32_t base = std::uint32_t(positions.size());
+      positions.push_back({r, 0, 0});
+      positions.push_back({r * 0.8f, 0, r * 0.6f});   // |(0.8, 0.6)| = 1, up to rounding
+      positions.push_back({r * 0.6f, 0, -r * 0.8f});  // facing +Y or -Y: both kept, no bound
+      indices.insert(indices.end(), {base, base + 1, base + 2, base, base + 2, base + 1});
+    }
+  const TessellationMesh mesh{positions.data(), positions.size(), indices.data(), indices.size() / 3};
+  std::size_t lod_zero = 0, finer = 0;
+  for (LodSettings s : {ramp, no_width, inverted}) {
+    s.max_displacement_m = 1e6f;  // no back-face culling: every triangle is tallied
+    std::vector<TriangleTally> t;
+    const TallyTotals totals = cull_and_tally(mesh, cam, s, t);
+    ASSERT_EQ(totals.visible, t.size());
+    for (std::size_t i = 0; i < t.size(); ++i) {
+      float top = 0;
+      for (int k = 0; k < 3; ++k) {
+        const P& a = positions[indices[3 * i + std::size_t(k)]];
+        const P& b = positions[indices[3 * i + std::size_t((k + 1) % 3)]];
+        const float want = edge_lod(a, b, cam, s);
+        EXPECT_EQ(std::memcmp(&want, &t[i].edge_lods[std::size_t(k)], 4), 0)
+            << "triangle " << i << " edge " << k << ": " << t[i].edge_lods[std::size_t(k)] << " want " << want;
+        top = std::max(top, want);
+      }
+      EXPECT_EQ(t[i].lod, std::min<std::uint32_t>(std::uint32_t(std::ceil(top)), kMaxTessellationLod));
+      EXPECT_EQ(t[i].vertices, make_triangle_grid(t[i].lod).num_verts);
+      (t[i].lod == 0 ? lod_zero : finer) += 1;
+    }
+  }
+  EXPECT_GT(lod_zero, 0u);  // both sides of the boundary are in the test
+  EXPECT_GT(finer, 0u);
+}
+
 TEST(Tessellator, CullingIsConservativeByTheDisplacementBound) {
   const GridMesh m = grid_mesh(2, 2);
   std::vector<TriangleTally> t;
