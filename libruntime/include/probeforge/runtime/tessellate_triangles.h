@@ -79,7 +79,13 @@ CornerBlend corner_blend(const TessellationMesh& mesh, std::uint32_t triangle, f
 inline bool edge_starts_at(const TessellationMesh& mesh, std::uint32_t a, std::uint32_t b) {
   const auto& pa = mesh.positions[a];
   const auto& pb = mesh.positions[b];
-  return pa < pb || (pa == pb && a < b);
+  // std::array's < and == spelled out (the same order: the first coordinate that differs
+  // decides, a NaN one says no), without the library's three-way compare, which morph()
+  // paid three times a triangle.
+  if (pa[0] != pb[0]) return pa[0] < pb[0];
+  if (pa[1] != pb[1]) return pa[1] < pb[1];
+  if (pa[2] != pb[2]) return pa[2] < pb[2];
+  return a < b;
 }
 
 // Blends per-vertex values (values[vertex]) by `blend`, the same arithmetic as base_position.
