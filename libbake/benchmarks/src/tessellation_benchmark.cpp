@@ -1,9 +1,9 @@
 #include "probeforge/bake/tessellation_benchmark.h"
 
-#include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
-#include <OpenMesh/Tools/Subdivider/Uniform/LoopT.hh>
 #include <opensubdiv/bfr/tessellation.h>
 
+#include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
+#include <OpenMesh/Tools/Subdivider/Uniform/LoopT.hh>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -11,6 +11,9 @@
 #include <functional>
 #include <map>
 #include <vector>
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 
 #include "probeforge/formats/chunk.h"
 #include "probeforge/formats/subd_vertex.h"
@@ -80,7 +83,8 @@ struct PassTimes {
 };
 
 PassTimes run_passes(const rt::TessellationMesh& mesh, const std::vector<rt::TriangleTally>& tallies,
-                     const rt::Displacement& displace, int repetitions) {
+                     const rt::Displacement& displace, int repetitions,
+                     rt::TessellatePath path = rt::TessellatePath::fastest) {
   PassTimes best;
   best.allocate = best.setup = best.tessellate = best.morph = 1e300;
   // What a frame loop keeps from frame to frame: the pools, the allocation and the work list
@@ -99,7 +103,7 @@ PassTimes run_passes(const rt::TessellationMesh& mesh, const std::vector<rt::Tri
     vertices.assign(a.vertices_used, formats::SubdVertex{});  // pools exist before the frame
     indices.assign(a.indices_used, 0);
     t = Clock::now();
-    rt::tessellate(mesh, tallies, a, work, displace, vertices, indices);
+    rt::tessellate(mesh, tallies, a, work, displace, vertices, indices, path);
     best.tessellate = std::min(best.tessellate, std::chrono::duration<double>(Clock::now() - t).count());
     t = Clock::now();
     best.morph_vertices_written = rt::morph(mesh, tallies, a, displace, vertices);
@@ -133,9 +137,19 @@ OmMesh to_openmesh(const rt::TessellationBaseMesh& m) {
 nlohmann::json benchmark_tessellation(const TessellationBenchmarkOptions& options) {
   nlohmann::json rows = nlohmann::json::array();
   const int reps = std::max(1, options.repetitions);
+#if defined(__GLIBC__)
+  // Every variant's repetitions on warm memory, as a frame loop would run them: ours keep
+  // their pools from frame to frame, and a peer's freed arrays are reused by its next
+  // repetition only if glibc keeps them in the heap instead of unmapping them (by default it
+  // maps blocks above a threshold that moves with what was last freed, so OpenMesh's arrays
+  // were mapped and faulted in afresh each repetition or not, by the order of the rows
+  // before: measured 9.7 against 17.8 M triangles/s for OpenMesh at LOD 2, ours unchanged).
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's largest
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
+#endif
   const double bandwidth = memory_write_bytes_per_s(reps);
-  rows.push_back({{"suite", "tessellate"}, {"scenario", "machine"}, {"variant", "memset_write"},
-                  {"bytes_per_s", bandwidth}});
+  rows.push_back(
+      {{"suite", "tessellate"}, {"scenario", "machine"}, {"variant", "memset_write"}, {"bytes_per_s", bandwidth}});
 
   const rt::TessellationBaseMesh terrain = make_terrain(options.base_triangles);
   const rt::TessellationMesh mesh = terrain.view();
@@ -171,14 +185,20 @@ nlohmann::json benchmark_tessellation(const TessellationBenchmarkOptions& option
       t.indices = g.index_count;
     }
     double ours_rate = 0;
-    for (bool displaced : {false, true}) {
-      const PassTimes p = run_passes(mesh, tallies, displaced ? displace : rt::Displacement{}, reps);
+    // The fastest copies, the portable ones (what a processor without AVX2 runs; the same
+    // bytes), and displaced.
+    for (const char* variant : {"probeforge", "probeforge_portable", "probeforge_displaced"}) {
+      const std::string v = variant;
+      const bool displaced = v == "probeforge_displaced";
+      const rt::TessellatePath path =
+          v == "probeforge_portable" ? rt::TessellatePath::portable : rt::TessellatePath::fastest;
+      const PassTimes p = run_passes(mesh, tallies, displaced ? displace : rt::Displacement{}, reps, path);
       const double out = double(p.indices / 3);
       const double bytes = double(pool_bytes(p.vertices, p.indices));
-      if (!displaced) ours_rate = out / p.total();
+      if (v == "probeforge") ours_rate = out / p.total();
       rows.push_back({{"suite", "tessellate"},
                       {"scenario", scenario},
-                      {"variant", displaced ? "probeforge_displaced" : "probeforge"},
+                      {"variant", v},
                       {"base_triangles", base},
                       {"output_triangles", p.indices / 3},
                       {"seconds", p.total()},
@@ -193,13 +213,15 @@ nlohmann::json benchmark_tessellation(const TessellationBenchmarkOptions& option
     OmMesh om;
     const OmMesh pristine = to_openmesh(terrain);
     std::size_t om_faces = 0;
-    const double om_seconds = best_seconds(reps, [&] { om = pristine; }, [&] {
-      OpenMesh::Subdivider::Uniform::LoopT<OmMesh> loop;
-      loop.attach(om);
-      loop(lod, false);
-      loop.detach();
-      om_faces = om.n_faces();
-    });
+    const double om_seconds = best_seconds(
+        reps, [&] { om = pristine; },
+        [&] {
+          OpenMesh::Subdivider::Uniform::LoopT<OmMesh> loop;
+          loop.attach(om);
+          loop(lod, false);
+          loop.detach();
+          om_faces = om.n_faces();
+        });
     rows.push_back({{"suite", "tessellate"},
                     {"scenario", scenario},
                     {"variant", "openmesh_loop_no_update"},
