@@ -26,10 +26,13 @@ struct TessellateArgs {
   std::uint32_t pool_vertices = 1u << 20, pool_indices = 3u << 20;
   std::string obj;
   bool pn = false;
+  int frames = 1;
 };
 
 using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+double seconds_since(Clock::time_point t) {
+  return std::chrono::duration<double>(Clock::now() - t).count();
+}
 
 // The base mesh to tessellate: a baked folder's TESS_ sections (with their material
 // displacement), or any mesh file's triangles (undisplaced).
@@ -51,7 +54,8 @@ Input load_folder(const std::filesystem::path& folder, const std::array<std::int
     if (!c.view.tess_triangles.empty()) chunks.push_back(std::move(c));
   }
   if (chunks.empty())
-    throw bake::Error(folder.string() + ": no chunk holds tessellation data (the scene has no displaced material; "
+    throw bake::Error(folder.string() +
+                      ": no chunk holds tessellation data (the scene has no displaced material; "
                       "see libbake/SETTINGS.md, \"Displaced materials\")");
   std::vector<const formats::ChunkView*> views;
   for (const runtime::LoadedChunk& c : chunks) views.push_back(&c.view);
@@ -85,7 +89,10 @@ Runner add_tessellate_command(CLI::App& app, const GlobalOptions& global) {
       "      displaced as their materials say; positions relative to the camera's chunk.\n"
       "  MESH (glTF, OBJ, PLY, OFF, STL): every triangle, undisplaced.\n"
       "--look and --fov give a perspective frustum (16:9, --viewport pixels high); without --look\n"
-      "nothing is frustum-culled. --obj writes the tessellated, morphed, displaced surface.");
+      "nothing is frustum-culled. --obj writes the tessellated, morphed, displaced surface.\n"
+      "Times are of the passes alone: the pools exist before the frame, as in an engine. With\n"
+      "--frames N the passes run N times on the same memory and each pass's best time is\n"
+      "printed (a steady frame; the first also pays for touching new memory).");
   cmd->add_option("INPUT", args->input, "A baked folder, or a mesh or scene file")->required();
   cmd->add_option("--camera", args->camera, "Camera position X Y Z or X,Y,Z, world metres")
       ->delimiter(',')
@@ -108,6 +115,9 @@ Runner add_tessellate_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_option("--pool-indices", args->pool_indices, "Index pool size")->capture_default_str();
   cmd->add_option("--obj", args->obj, "Write the tessellated surface here (OBJ)");
   cmd->add_flag("--pn", args->pn, "Smooth the base surface with PN triangles (from its vertex normals) first");
+  cmd->add_option("--frames", args->frames, "Run the passes this many times and report each one's best time")
+      ->check(CLI::Range(1, 100000))
+      ->capture_default_str();
   return [args, &global]() {
     for (double c : args->camera)
       if (!std::isfinite(c)) throw bake::Error("--camera must be finite");
@@ -131,8 +141,8 @@ Runner add_tessellate_command(CLI::App& app, const GlobalOptions& global) {
     const double fov_rad = args->fov_deg * 3.14159265358979323846 / 180.0;
     camera.pixels_per_radian = args->viewport_height / fov_rad;
     if (!args->look.empty())
-      camera = runtime::perspective_camera(eye, {args->look[0], args->look[1], args->look[2]}, args->fov_deg, 16.0 / 9.0,
-                                           args->viewport_height);
+      camera = runtime::perspective_camera(eye, {args->look[0], args->look[1], args->look[2]}, args->fov_deg,
+                                           16.0 / 9.0, args->viewport_height);
     runtime::LodSettings lod;
     lod.target_edge_pixels = args->target_pixels;
     lod.max_displacement_m = in.displaced ? runtime::max_material_displacement(base) : 0.0f;
@@ -142,25 +152,39 @@ Runner add_tessellate_command(CLI::App& app, const GlobalOptions& global) {
         return runtime::material_displacement(base, tri, u, v, p);
       };
 
-    nlohmann::json passes = nlohmann::json::array();
-    t = Clock::now();
+    // The frames: each reuses the previous one's tallies, allocation, work list and pools,
+    // as an engine's frame loop would; each pass keeps its best time.
     std::vector<runtime::TriangleTally> tallies;
-    const runtime::TallyTotals totals = runtime::cull_and_tally(mesh, camera, lod, tallies);
-    passes.push_back({{"name", "cull_and_tally"}, {"seconds", seconds_since(t)}});
-    t = Clock::now();
-    const runtime::PoolAllocation allocation = runtime::allocate_pools(tallies, {args->pool_vertices, args->pool_indices});
-    passes.push_back({{"name", "allocate"}, {"seconds", seconds_since(t)}});
-    t = Clock::now();
-    const std::vector<runtime::TessellationWork> work = runtime::setup_work(tallies, allocation);
-    passes.push_back({{"name", "setup_work"}, {"seconds", seconds_since(t)}});
-    t = Clock::now();
-    std::vector<formats::SubdVertex> vertices(allocation.vertices_used);
-    std::vector<std::uint32_t> pool_indices(allocation.indices_used);
-    runtime::tessellate(mesh, tallies, allocation, work, displace, vertices, pool_indices);
-    passes.push_back({{"name", "tessellate"}, {"seconds", seconds_since(t)}});
-    t = Clock::now();
-    const std::uint64_t morphed = runtime::morph(mesh, tallies, allocation, displace, vertices);
-    passes.push_back({{"name", "morph"}, {"seconds", seconds_since(t)}, {"vertices_written", morphed}});
+    runtime::TallyTotals totals;
+    runtime::PoolAllocation allocation;
+    std::vector<runtime::TessellationWork> work;
+    std::vector<formats::SubdVertex> vertices;
+    std::vector<std::uint32_t> pool_indices;
+    std::uint64_t morphed = 0;
+    double best[5] = {1e300, 1e300, 1e300, 1e300, 1e300};
+    for (int f = 0; f < args->frames; ++f) {
+      t = Clock::now();
+      totals = runtime::cull_and_tally(mesh, camera, lod, tallies);
+      best[0] = std::min(best[0], seconds_since(t));
+      t = Clock::now();
+      runtime::allocate_pools(tallies, {args->pool_vertices, args->pool_indices}, allocation);
+      best[1] = std::min(best[1], seconds_since(t));
+      t = Clock::now();
+      runtime::setup_work(tallies, allocation, runtime::kDefaultWorkersPerItem, work);
+      best[2] = std::min(best[2], seconds_since(t));
+      vertices.resize(allocation.vertices_used);  // the pools exist before the frame
+      pool_indices.resize(allocation.indices_used);
+      t = Clock::now();
+      runtime::tessellate(mesh, tallies, allocation, work, displace, vertices, pool_indices);
+      best[3] = std::min(best[3], seconds_since(t));
+      t = Clock::now();
+      morphed = runtime::morph(mesh, tallies, allocation, displace, vertices);
+      best[4] = std::min(best[4], seconds_since(t));
+    }
+    nlohmann::json passes = nlohmann::json::array();
+    const char* const pass_names[5] = {"cull_and_tally", "allocate", "setup_work", "tessellate", "morph"};
+    for (int k = 0; k < 5; ++k) passes.push_back({{"name", pass_names[k]}, {"seconds", best[k]}});
+    passes.back()["vertices_written"] = morphed;
 
     std::map<std::uint32_t, std::size_t> per_lod;
     for (const auto& tl : tallies)
@@ -193,12 +217,13 @@ Runner add_tessellate_command(CLI::App& app, const GlobalOptions& global) {
                                    {"pool_indices", args->pool_indices},
                                    {"work_items", work.size()},
                                    {"output_triangles", allocation.indices_used / 3},
+                                   {"frames", args->frames},
                                    {"passes", passes}};
     if (!args->obj.empty()) {
       std::string text = "# probeforge tessellate " + args->input + "\n";
       if (folder)
-        text += "# positions in metres from chunk (" + std::to_string(frame[0]) + ", " + std::to_string(frame[1]) + ", " +
-                std::to_string(frame[2]) + ") x 64 m\n";
+        text += "# positions in metres from chunk (" + std::to_string(frame[0]) + ", " + std::to_string(frame[1]) +
+                ", " + std::to_string(frame[2]) + ") x 64 m\n";
       char line[96];
       for (const auto& v : vertices) {
         const auto p = runtime::subd_position(mesh, v);
@@ -206,7 +231,8 @@ Runner add_tessellate_command(CLI::App& app, const GlobalOptions& global) {
         text += line;
       }
       for (std::size_t i = 0; i + 2 < pool_indices.size(); i += 3) {
-        std::snprintf(line, sizeof line, "f %u %u %u\n", pool_indices[i] + 1, pool_indices[i + 1] + 1, pool_indices[i + 2] + 1);
+        std::snprintf(line, sizeof line, "f %u %u %u\n", pool_indices[i] + 1, pool_indices[i + 1] + 1,
+                      pool_indices[i + 2] + 1);
         text += line;
       }
       if (formats::Status s = formats::write_text_atomic(args->obj, text); !s) throw bake::Error(s.message);
@@ -220,16 +246,21 @@ Runner add_tessellate_command(CLI::App& app, const GlobalOptions& global) {
                 args->input.c_str(), triangle_count,
                 folder ? (" from " + std::to_string(in.chunks_loaded) + " chunks").c_str() : "", totals.visible,
                 totals.culled_frustum, totals.culled_backface);
-    if (totals.sliver_capped) std::printf("%zu flagged slivers capped at LOD %u\n", totals.sliver_capped, lod.sliver_max_lod);
+    if (totals.sliver_capped)
+      std::printf("%zu flagged slivers capped at LOD %u\n", totals.sliver_capped, lod.sliver_max_lod);
     std::printf("LODs:");
     for (const auto& [l, n] : per_lod) std::printf(" %u: %zu", l, n);
-    std::printf("\npools: %u of %u vertices, %u of %u indices (%u output triangles) in %zu work items; dropped %zu "
-                "triangles (%llu vertices)\n",
-                allocation.vertices_used, args->pool_vertices, allocation.indices_used, args->pool_indices,
-                allocation.indices_used / 3, work.size(), allocation.dropped,
-                (unsigned long long)allocation.dropped_vertices);
-    std::printf("time:");
-    for (const auto& p : passes) std::printf(" %s %.3f ms", p["name"].get<std::string>().c_str(), p["seconds"].get<double>() * 1e3);
+    std::printf(
+        "\npools: %u of %u vertices, %u of %u indices (%u output triangles) in %zu work items; dropped %zu "
+        "triangles (%llu vertices)\n",
+        allocation.vertices_used, args->pool_vertices, allocation.indices_used, args->pool_indices,
+        allocation.indices_used / 3, work.size(), allocation.dropped, (unsigned long long)allocation.dropped_vertices);
+    if (args->frames > 1)
+      std::printf("time (each pass's best of %d frames):", args->frames);
+    else
+      std::printf("time:");
+    for (const auto& p : passes)
+      std::printf(" %s %.3f ms", p["name"].get<std::string>().c_str(), p["seconds"].get<double>() * 1e3);
     std::printf("\n");
     return kExitOk;
   };
