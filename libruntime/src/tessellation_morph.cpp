@@ -54,12 +54,14 @@ void put_row(formats::SubdVertex* row, std::uint32_t first, std::uint32_t last, 
 }
 
 // One triangle's vertices (the loop in morph() below); kN = 2^LOD when known when
-// compiling (the small LODs most of a view's morphing triangles are at), else 0.
-template <std::uint32_t kN>
+// compiling (the small LODs most of a view's morphing triangles are at), else 0; kDisplaced
+// whether a displacement is given (compiled apart, so the undisplaced walk carries no test
+// of it: 3 - 14% of morph on the bench's views).
+template <std::uint32_t kN, bool kDisplaced>
 std::uint64_t morph_triangle(const TessellationMesh& mesh, const TriangleTally& tally, std::uint32_t t,
                              formats::SubdVertex* const out, const Displacement& displace) {
   constexpr std::uint32_t kScale = formats::kSubdBarycentricScale;
-  const bool displaced = bool(displace);
+  constexpr bool displaced = kDisplaced;
   std::uint64_t written = 0;
   const std::uint32_t n = kN != 0 ? kN : make_triangle_grid(tally.lod).num_edges;
   const std::uint32_t grid_step = kScale / n;
@@ -175,6 +177,13 @@ std::uint64_t morph_triangle(const TessellationMesh& mesh, const TriangleTally& 
   return written;
 }
 
+template <std::uint32_t kN>
+std::uint64_t morph_triangle_of_size(const TessellationMesh& mesh, const TriangleTally& tally, std::uint32_t t,
+                                     formats::SubdVertex* const out, const Displacement& displace) {
+  return displace ? morph_triangle<kN, true>(mesh, tally, t, out, displace)
+                  : morph_triangle<kN, false>(mesh, tally, t, out, displace);
+}
+
 }  // namespace
 
 // The rules in the header, walked row by row through each triangle's vertices, each vertex
@@ -210,19 +219,19 @@ std::uint64_t morph(const TessellationMesh& mesh, const std::vector<TriangleTall
     formats::SubdVertex* const out = pool + first_vertex[t];
     switch (tally.lod) {
       case 1:
-        written += morph_triangle<2>(mesh, tally, t, out, displace);
+        written += morph_triangle_of_size<2>(mesh, tally, t, out, displace);
         break;
       case 2:
-        written += morph_triangle<4>(mesh, tally, t, out, displace);
+        written += morph_triangle_of_size<4>(mesh, tally, t, out, displace);
         break;
       case 3:
-        written += morph_triangle<8>(mesh, tally, t, out, displace);
+        written += morph_triangle_of_size<8>(mesh, tally, t, out, displace);
         break;
       case 4:
-        written += morph_triangle<16>(mesh, tally, t, out, displace);
+        written += morph_triangle_of_size<16>(mesh, tally, t, out, displace);
         break;
       default:
-        written += morph_triangle<0>(mesh, tally, t, out, displace);
+        written += morph_triangle_of_size<0>(mesh, tally, t, out, displace);
         break;
     }
   }
