@@ -7,8 +7,9 @@ namespace probeforge::runtime {
 namespace {
 
 // Everything about a LOD's grid that does not depend on the base triangle, computed once:
-// which slot each vertex worker writes and the SubD vertex it writes there (base triangle 0,
-// no displacement; a triangle only patches in its index), and the grid's own triangle
+// the SubD vertex of each slot (base triangle 0, no displacement; a triangle only patches in
+// its index) and its (u, v), placed by walking the vertex workers in the talk's GetUV order
+// (worker_grid_coord) to the slots vertex_index gives them, and the grid's own triangle
 // indices in slot order. Tessellating is then copying, at memory speed.
 struct LodTemplate {
   std::vector<std::uint32_t> vertex_words;       // the SubD vertices in slot order, three words each
