@@ -120,6 +120,8 @@ inline void patch_vertex_words(const std::uint32_t* src, std::uint32_t words, st
     for (; i + W <= words; i += W) patch_at(i);
     if (i < words) patch_at(words - W);
   }
+#else
+  static_assert(W == 1, "vectors of W words need GCC's or Clang's vector extensions");
 #endif
 }
 
@@ -148,6 +150,8 @@ inline void offset_indices(const std::uint32_t* local, std::uint32_t count, std:
       std::memcpy(dst + count - W, &v, sizeof v);
     }
   }
+#else
+  static_assert(W == 1, "vectors of W words need GCC's or Clang's vector extensions");
 #endif
 }
 
@@ -209,6 +213,8 @@ inline void write_lod0_run(const LodTemplate& t, std::uint32_t triangle, std::ui
       }
     }
   }
+#else
+  static_assert(W == 1, "vectors of W words need GCC's or Clang's vector extensions");
 #endif
   for (; done < count; ++done)
     write_whole_triangle<W, 0>(t, (triangle + done) & formats::kSubdMaxBaseTriangle, vbase + 3 * done,
