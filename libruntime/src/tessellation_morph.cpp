@@ -113,7 +113,8 @@ std::uint64_t morph_triangle(const TessellationMesh& mesh, const TriangleTally& 
   // drawn, edges included: no pop when the LOD drops. Toward an interior target, a whole
   // grid step away, every moving vertex moves by the same `slide`.
   const std::uint32_t fixed_m = morph_fixed(m);
-  const std::uint32_t slide = morph_interior_steps(tally.lod, m);
+  // morph_interior_steps(lod, m), with M at hand (lod >= 1 here: LOD 0 never morphs).
+  const std::uint32_t slide = std::uint32_t(morph_toward(std::int32_t(grid_step), fixed_m));
   // Toward the boundary, one weight moves toward the edge point's and the other, zero at
   // the target and one grid step at the vertex, by the interior slide: row 1 toward edge 0
   // (q2 = step - slide) and x = 1 toward edge 2 (q1 = step - slide).
