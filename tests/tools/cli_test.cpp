@@ -1,20 +1,22 @@
 // Golden-behaviour tests of the real probeforge binary: exit codes, messages, JSON output.
-#include <ImfChannelList.h>
-#include <ImfFrameBuffer.h>
-#include <ImfHeader.h>
-#include <ImfInputFile.h>
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
 #include <array>
-#include <cmath>
-#include <cstdio>
-#include <cstring>
-#include <fstream>
 #include <functional>
+#include <fstream>
 #include <map>
-#include <nlohmann/json.hpp>
+#include <cstdio>
 #include <sstream>
+#include <nlohmann/json.hpp>
+
+#include <ImfChannelList.h>
+#include <ImfFrameBuffer.h>
+#include <ImfHeader.h>
+#include <ImfInputFile.h>
+
+#include <cmath>
+#include <cstring>
 
 #include "../formats/format_test_util.h"
 #include "../support/baked_files.h"
@@ -78,7 +80,7 @@ TEST(Cli, BakeValidateInspect) {
   probeforge::bake::write_glb(probeforge::testing::box_scene({60, 1, 1}, {70, 2, 4}), dir / "scene.glb");
   const std::string out = (dir / "out").string();
   CliRun r = probeforge_cli("bake " + (dir / "scene.glb").string() + " -o " + out + " --report " +
-                            (dir / "report.json").string());
+                         (dir / "report.json").string());
   ASSERT_EQ(r.exit_code, 0) << r.out;
   EXPECT_NE(r.out.find("wrote 2 chunks"), std::string::npos) << r.out;
   std::ifstream report(dir / "report.json");
@@ -177,39 +179,14 @@ TEST(Cli, EveryChunkCorruptionIsNamedByValidateAndRefusedBySample) {
       {"truncated by one byte", [](Bytes& b) { b.pop_back(); }, "header", "file"},
       {"header bit flip", [](Bytes& b) { b[20] ^= std::byte{4}; }, "header", "checksum mismatch"},
       {"table bit flip", [](Bytes& b) { b[table_field(0, 16)] ^= std::byte{1}; }, "section table", "checksum mismatch"},
-      {"payload bit flip", [&](Bytes& b) { b[field64(table_field(1, 8))] ^= std::byte{0x80}; }, second,
-       "checksum mismatch"},
+      {"payload bit flip", [&](Bytes& b) { b[field64(table_field(1, 8))] ^= std::byte{0x80}; }, second, "checksum mismatch"},
       {"wrong magic", [](Bytes& b) { b[0] = std::byte{'X'}; }, "header", "bad magic"},
-      {"newer version",
-       [](Bytes& b) {
-         poke<std::uint32_t>(b, 8, 2);
-         reseal(b);
-       },
-       "header", "version 2"},
-      {"overlapping sections",
-       [&](Bytes& b) {
-         poke<std::uint64_t>(b, table_field(1, 8), field64(table_field(0, 8)));
-         reseal(b);
-       },
+      {"newer version", [](Bytes& b) { poke<std::uint32_t>(b, 8, 2); reseal(b); }, "header", "version 2"},
+      {"overlapping sections", [&](Bytes& b) { poke<std::uint64_t>(b, table_field(1, 8), field64(table_field(0, 8))); reseal(b); },
        second, "overlaps"},
-      {"offset past the end",
-       [&](Bytes& b) {
-         poke<std::uint64_t>(b, table_field(1, 8), b.size() + 16);
-         reseal(b);
-       },
-       second, "past"},
-      {"count that overflows",
-       [](Bytes& b) {
-         poke<std::uint64_t>(b, table_field(1, 16), std::uint64_t(1) << 61);
-         reseal(b);
-       },
-       second, ""},
-      {"section count 2^31 - 1",
-       [](Bytes& b) {
-         poke<std::uint32_t>(b, 16, 0x7FFFFFFFu);
-         reseal(b);
-       },
-       "header", "section_count"},
+      {"offset past the end", [&](Bytes& b) { poke<std::uint64_t>(b, table_field(1, 8), b.size() + 16); reseal(b); }, second, "past"},
+      {"count that overflows", [](Bytes& b) { poke<std::uint64_t>(b, table_field(1, 16), std::uint64_t(1) << 61); reseal(b); }, second, ""},
+      {"section count 2^31 - 1", [](Bytes& b) { poke<std::uint32_t>(b, 16, 0x7FFFFFFFu); reseal(b); }, "header", "section_count"},
   };
   for (const Case& c : cases) {
     SCOPED_TRACE(c.name);
@@ -245,16 +222,14 @@ TEST(Cli, BenchRefusesToWriteItsResultsOverTheScene) {
   probeforge::bake::write_glb(probeforge::testing::box_scene(), dir / "scene.glb");
   const std::string settings = R"({"scene": "scene.glb"})";
   probeforge::testing::write_text(dir / "level.json", settings);
-  const CliRun r = probeforge_cli("bench --suite bake --no-generated --default-only --scene " +
-                                  (dir / "level.json").string() + " --out " + (dir / "level").string());
+  const CliRun r = probeforge_cli("bench --suite bake --no-generated --default-only --scene " + (dir / "level.json").string() +
+                                  " --out " + (dir / "level").string());
   // A build without the benchmarks (the sanitizer builds) says so and exits 2; either way
   // the settings file is left as it was.
   const bool has_benchmarks = r.out.find("this build has no benchmarks") == std::string::npos;
   if (has_benchmarks) {
     EXPECT_EQ(r.exit_code, 1) << r.out;
-    EXPECT_NE(r.out.find("level.json: --out " + (dir / "level").string() + " would overwrite this file"),
-              std::string::npos)
-        << r.out;
+    EXPECT_NE(r.out.find("level.json: --out " + (dir / "level").string() + " would overwrite this file"), std::string::npos) << r.out;
   } else {
     EXPECT_EQ(r.exit_code, 2) << r.out;
   }
@@ -278,8 +253,7 @@ TEST(Cli, BadInputsExitOneWithAMessageAndWriteNothing) {
                                                         "max": [2000, 60, 2000]}, "probes": {"filler_spacing": 1}})");
   {
     auto flat = probeforge::bake::make_gltf_document();  // only a collinear triangle
-    probeforge::bake::add_node(
-        flat, "flat", probeforge::bake::add_triangle_mesh(flat, "flat", {{0, 0, 0}, {1, 0, 0}, {2, 0, 0}}, {0, 1, 2}));
+    probeforge::bake::add_node(flat, "flat", probeforge::bake::add_triangle_mesh(flat, "flat", {{0, 0, 0}, {1, 0, 0}, {2, 0, 0}}, {0, 1, 2}));
     probeforge::bake::write_glb(flat, dir / "degenerate.glb");
     auto empty = probeforge::bake::make_gltf_document();
     probeforge::bake::write_glb(empty, dir / "empty.glb");
@@ -319,8 +293,7 @@ TEST(Cli, BadInputsExitOneWithAMessageAndWriteNothing) {
 TEST(Cli, ThreadCountDoesNotChangeOutput) {
   TempDir dir;
   probeforge::bake::write_glb(probeforge::testing::box_scene({-70, 1, 1}, {70, 2, 4}), dir / "scene.glb");
-  probeforge::testing::write_text(dir / "s.json",
-                                  R"({"scene": "scene.glb", "probes": {"min_spacing": 4}, "quality": "draft"})");
+  probeforge::testing::write_text(dir / "s.json", R"({"scene": "scene.glb", "probes": {"min_spacing": 4}, "quality": "draft"})");
   const std::string in = (dir / "s.json").string();
   ASSERT_EQ(probeforge_cli("--threads 1 bake -q " + in + " -o " + (dir / "a").string()).exit_code, 0);
   ASSERT_EQ(probeforge_cli("bake -q --threads 2 " + in + " -o " + (dir / "b").string()).exit_code, 0);
@@ -339,8 +312,7 @@ TEST(Cli, ThreadCountDoesNotChangeOutput) {
 TEST(Cli, PlanChunkJobsAndMergeGiveTheLocalBake) {
   TempDir dir;
   probeforge::bake::write_glb(probeforge::testing::box_scene({60, 1, 1}, {70, 2, 4}), dir / "scene.glb");
-  probeforge::testing::write_text(dir / "s.json",
-                                  R"({"scene": "scene.glb", "probes": {"min_spacing": 4}, "quality": "draft",
+  probeforge::testing::write_text(dir / "s.json", R"({"scene": "scene.glb", "probes": {"min_spacing": 4}, "quality": "draft",
                                                      "sky": {"color": [0.3, 0.4, 0.5]}})");
   const std::string in = (dir / "s.json").string();
   CliRun plan = probeforge_cli("plan " + in + " -o " + (dir / "plan.json").string());
@@ -365,8 +337,7 @@ TEST(Cli, PlanChunkJobsAndMergeGiveTheLocalBake) {
   const auto names = probeforge::testing::files_in(dir / "local");
   ASSERT_EQ(names, probeforge::testing::files_in(dir / "out"));
   for (const auto& n : names)
-    EXPECT_EQ(probeforge::testing::read_bytes(dir / "local" / n), probeforge::testing::read_bytes(dir / "out" / n))
-        << n;
+    EXPECT_EQ(probeforge::testing::read_bytes(dir / "local" / n), probeforge::testing::read_bytes(dir / "out" / n)) << n;
   EXPECT_EQ(probeforge_cli("validate -q " + (dir / "out").string()).exit_code, 0);
 
   CliRun empty = probeforge_cli("bake " + in + " --chunks \"\" -o " + (dir / "c").string());
@@ -386,8 +357,7 @@ TEST(Cli, PlanChunkJobsAndMergeGiveTheLocalBake) {
 TEST(Cli, FarmSlurmScriptsBakeWhatALocalBakeDoes) {
   TempDir dir;
   probeforge::bake::write_glb(probeforge::testing::box_scene({-70, 1, 1}, {70, 2, 4}), dir / "scene.glb");
-  probeforge::testing::write_text(dir / "s.json",
-                                  R"({"scene": "scene.glb", "probes": {"min_spacing": 4}, "quality": "draft",
+  probeforge::testing::write_text(dir / "s.json", R"({"scene": "scene.glb", "probes": {"min_spacing": 4}, "quality": "draft",
                                                      "sky": {"color": [0.3, 0.4, 0.5]}})");
   const std::string in = (dir / "s.json").string();
   ASSERT_EQ(probeforge_cli("bake -q " + in + " -o " + (dir / "local").string()).exit_code, 0);
@@ -399,8 +369,7 @@ TEST(Cli, FarmSlurmScriptsBakeWhatALocalBakeDoes) {
   EXPECT_EQ(before.exit_code, 1);
   EXPECT_NE(before.out.find("resubmit: sbatch --array=1,2,3 "), std::string::npos) << before.out;
   for (int task = 1; task <= 3; ++task) {
-    const std::string run =
-        "SLURM_ARRAY_TASK_ID=" + std::to_string(task) + " bash " + scripts + "/bake_array.sbatch 2>&1";
+    const std::string run = "SLURM_ARRAY_TASK_ID=" + std::to_string(task) + " bash " + scripts + "/bake_array.sbatch 2>&1";
     ASSERT_EQ(std::system(run.c_str()), 0) << run;
   }
   CliRun after = probeforge_cli("farm status " + (dir / "farm").string());
@@ -411,9 +380,7 @@ TEST(Cli, FarmSlurmScriptsBakeWhatALocalBakeDoes) {
   const auto names = probeforge::testing::files_in(dir / "local");
   ASSERT_EQ(names, probeforge::testing::files_in(dir / "farm" / "baked"));
   for (const auto& n : names)
-    EXPECT_EQ(probeforge::testing::read_bytes(dir / "local" / n),
-              probeforge::testing::read_bytes(dir / "farm" / "baked" / n))
-        << n;
+    EXPECT_EQ(probeforge::testing::read_bytes(dir / "local" / n), probeforge::testing::read_bytes(dir / "farm" / "baked" / n)) << n;
   EXPECT_TRUE(std::filesystem::exists(dir / "farm" / "farm" / "logs" / "bake_2.json"));
   // Without Slurm on this machine, --submit says so and exits 1 (the scripts are written).
   if (std::system("command -v sbatch > /dev/null 2>&1") != 0) {
@@ -462,8 +429,7 @@ TEST(Cli, TessellateABakedFolderDisplacesTheExampleFloor) {
   const std::string out = (dir / "baked").string();
   ASSERT_EQ(probeforge_cli("bake -q --quality draft " + settings + " -o " + out).exit_code, 0);
   const std::string obj = (dir / "floor.obj").string();
-  CliRun r =
-      probeforge_cli("--json tessellate " + out + " --camera 63 1.7 5 --look 1 -0.3 0.1 --fov 70 --obj " + obj, false);
+  CliRun r = probeforge_cli("--json tessellate " + out + " --camera 63 1.7 5 --look 1 -0.3 0.1 --fov 70 --obj " + obj, false);
   ASSERT_EQ(r.exit_code, 0) << r.out;
   const nlohmann::json j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["chunks"], 2);
@@ -517,9 +483,7 @@ TEST(Cli, TessellateABakedFolderDisplacesTheExampleFloor) {
   EXPECT_NE(r.out.find("no_such_bake: no such file or folder"), std::string::npos) << r.out;
   // A bake without displaced materials has nothing to tessellate: said, exit 1.
   probeforge::bake::write_glb(probeforge::testing::box_scene(), dir / "box.glb");
-  ASSERT_EQ(probeforge_cli("bake -q --quality draft " + (dir / "box.glb").string() + " -o " + (dir / "box").string())
-                .exit_code,
-            0);
+  ASSERT_EQ(probeforge_cli("bake -q --quality draft " + (dir / "box.glb").string() + " -o " + (dir / "box").string()).exit_code, 0);
   r = probeforge_cli("tessellate " + (dir / "box").string() + " --camera 2 1.5 2");
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.out.find("no chunk holds tessellation data"), std::string::npos) << r.out;
@@ -532,18 +496,15 @@ TEST(Cli, ABakeKilledAfterAnyFileLeavesThePreviousBakeOrTheNewOne) {
   // it always validates. A later bake removes what a killed one left.
   TempDir dir;
   probeforge::bake::write_glb(probeforge::testing::box_scene({-70, 1, 1}, {70, 2, 4}), dir / "scene.glb");
-  probeforge::testing::write_text(dir / "a.json",
-                                  R"({"scene": "scene.glb", "probes": {"min_spacing": 4}, "quality": "draft"})");
-  probeforge::testing::write_text(dir / "b.json",
-                                  R"({"scene": "scene.glb", "probes": {"min_spacing": 4}, "quality": "draft",
+  probeforge::testing::write_text(dir / "a.json", R"({"scene": "scene.glb", "probes": {"min_spacing": 4}, "quality": "draft"})");
+  probeforge::testing::write_text(dir / "b.json", R"({"scene": "scene.glb", "probes": {"min_spacing": 4}, "quality": "draft",
                                                       "sky": {"color": [1, 1, 1]}})");
   auto bake = [&](const char* settings, const std::filesystem::path& out) {
     return probeforge_cli("bake -q " + (dir / settings).string() + " -o " + out.string());
   };
   auto contents = [](const std::filesystem::path& folder) {
     std::map<std::string, std::vector<std::byte>> files;
-    for (const std::string& n : probeforge::testing::files_in(folder))
-      files[n] = probeforge::testing::read_bytes(folder / n);
+    for (const std::string& n : probeforge::testing::files_in(folder)) files[n] = probeforge::testing::read_bytes(folder / n);
     return files;
   };
   ASSERT_EQ(bake("a.json", dir / "a").exit_code, 0);
@@ -581,8 +542,7 @@ TEST(Cli, SliversFindsNeedlesCapsAndDegenerateTrianglesAndWhatTheyCost) {
   probeforge::testing::write_text(dir / "m.obj",
                                   "v 0 0 0\nv 2 0 0\nv 1 1.7 0\nv 4 0 1\nv 4 0.001 1\nv 1 0.0005 0\nv 3 0 0\n"
                                   "f 1 2 3\nf 1 4 5\nf 1 2 6\nf 1 2 7\n");
-  CliRun r =
-      probeforge_cli("--json slivers " + (dir / "m.obj").string() + " --report " + (dir / "r.json").string(), false);
+  CliRun r = probeforge_cli("--json slivers " + (dir / "m.obj").string() + " --report " + (dir / "r.json").string(), false);
   ASSERT_EQ(r.exit_code, 0) << r.out;
   const nlohmann::json j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["summary"]["triangles"], 4);
@@ -634,14 +594,11 @@ TEST(Cli, SliversFixWritesTheFixedMeshInTheInputsFormat) {
   EXPECT_EQ(vertices, 3u * 98u);
   EXPECT_NE(flags.find(" 0.95 0.2 0.15\n"), std::string::npos);  // needles are red
   EXPECT_GT(j["histograms"]["waste_factor"][0]["triangles"].get<int>(), 0);
-  const auto slivers = [](const nlohmann::json& s) {
-    return s["needles"].get<int>() + s["caps"].get<int>() + s["degenerate"].get<int>();
-  };
+  const auto slivers = [](const nlohmann::json& s) { return s["needles"].get<int>() + s["caps"].get<int>() + s["degenerate"].get<int>(); };
   EXPECT_GT(slivers(j["fix"]["before"]), 0);
   EXPECT_EQ(slivers(j["fix"]["after"]), 0);
   EXPECT_GE(j["fix"]["collapses"].get<int>(), 1);
-  EXPECT_LT(j["fix"]["after"]["sliver_vertices_at_ramp_in"].get<double>(),
-            j["fix"]["before"]["sliver_vertices_at_ramp_in"].get<double>());
+  EXPECT_LT(j["fix"]["after"]["sliver_vertices_at_ramp_in"].get<double>(), j["fix"]["before"]["sliver_vertices_at_ramp_in"].get<double>());
   r = probeforge_cli("--json slivers " + (dir / "fixed.off").string(), false);
   ASSERT_EQ(r.exit_code, 0) << r.out;
   EXPECT_EQ(slivers(nlohmann::json::parse(r.out)["summary"]), 0);
@@ -762,8 +719,7 @@ TEST(Cli, TessellateRunsThePassesAndReportsWhatDidNotFit) {
   // From below, everything is back-facing; with a tiny pool, whole triangles are dropped.
   j = nlohmann::json::parse(probeforge_cli("--json tessellate " + in + " --camera 2 -5 2", false).out);
   EXPECT_EQ(j["culled_backface"], 32);
-  j = nlohmann::json::parse(
-      probeforge_cli("--json tessellate " + in + " --camera 2 1.5 2 --pool-vertices 200", false).out);
+  j = nlohmann::json::parse(probeforge_cli("--json tessellate " + in + " --camera 2 1.5 2 --pool-vertices 200", false).out);
   EXPECT_GT(j["dropped"].get<int>(), 0);
   EXPECT_LE(j["vertices_used"].get<int>(), 200);
   EXPECT_EQ(probeforge_cli("tessellate " + (dir / "none.obj").string()).exit_code, 1);
