@@ -30,9 +30,7 @@ struct TessellateArgs {
 };
 
 using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t) {
-  return std::chrono::duration<double>(Clock::now() - t).count();
-}
+double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
 // The base mesh to tessellate: a baked folder's TESS_ sections (with their material
 // displacement), or any mesh file's triangles (undisplaced).
@@ -54,8 +52,7 @@ Input load_folder(const std::filesystem::path& folder, const std::array<std::int
     if (!c.view.tess_triangles.empty()) chunks.push_back(std::move(c));
   }
   if (chunks.empty())
-    throw bake::Error(folder.string() +
-                      ": no chunk holds tessellation data (the scene has no displaced material; "
+    throw bake::Error(folder.string() + ": no chunk holds tessellation data (the scene has no displaced material; "
                       "see libbake/SETTINGS.md, \"Displaced materials\")");
   std::vector<const formats::ChunkView*> views;
   for (const runtime::LoadedChunk& c : chunks) views.push_back(&c.view);
@@ -141,8 +138,8 @@ Runner add_tessellate_command(CLI::App& app, const GlobalOptions& global) {
     const double fov_rad = args->fov_deg * 3.14159265358979323846 / 180.0;
     camera.pixels_per_radian = args->viewport_height / fov_rad;
     if (!args->look.empty())
-      camera = runtime::perspective_camera(eye, {args->look[0], args->look[1], args->look[2]}, args->fov_deg,
-                                           16.0 / 9.0, args->viewport_height);
+      camera = runtime::perspective_camera(eye, {args->look[0], args->look[1], args->look[2]}, args->fov_deg, 16.0 / 9.0,
+                                           args->viewport_height);
     runtime::LodSettings lod;
     lod.target_edge_pixels = args->target_pixels;
     lod.max_displacement_m = in.displaced ? runtime::max_material_displacement(base) : 0.0f;
@@ -222,8 +219,8 @@ Runner add_tessellate_command(CLI::App& app, const GlobalOptions& global) {
     if (!args->obj.empty()) {
       std::string text = "# probeforge tessellate " + args->input + "\n";
       if (folder)
-        text += "# positions in metres from chunk (" + std::to_string(frame[0]) + ", " + std::to_string(frame[1]) +
-                ", " + std::to_string(frame[2]) + ") x 64 m\n";
+        text += "# positions in metres from chunk (" + std::to_string(frame[0]) + ", " + std::to_string(frame[1]) + ", " +
+                std::to_string(frame[2]) + ") x 64 m\n";
       char line[96];
       for (const auto& v : vertices) {
         const auto p = runtime::subd_position(mesh, v);
@@ -231,8 +228,7 @@ Runner add_tessellate_command(CLI::App& app, const GlobalOptions& global) {
         text += line;
       }
       for (std::size_t i = 0; i + 2 < pool_indices.size(); i += 3) {
-        std::snprintf(line, sizeof line, "f %u %u %u\n", pool_indices[i] + 1, pool_indices[i + 1] + 1,
-                      pool_indices[i + 2] + 1);
+        std::snprintf(line, sizeof line, "f %u %u %u\n", pool_indices[i] + 1, pool_indices[i + 1] + 1, pool_indices[i + 2] + 1);
         text += line;
       }
       if (formats::Status s = formats::write_text_atomic(args->obj, text); !s) throw bake::Error(s.message);
@@ -246,21 +242,19 @@ Runner add_tessellate_command(CLI::App& app, const GlobalOptions& global) {
                 args->input.c_str(), triangle_count,
                 folder ? (" from " + std::to_string(in.chunks_loaded) + " chunks").c_str() : "", totals.visible,
                 totals.culled_frustum, totals.culled_backface);
-    if (totals.sliver_capped)
-      std::printf("%zu flagged slivers capped at LOD %u\n", totals.sliver_capped, lod.sliver_max_lod);
+    if (totals.sliver_capped) std::printf("%zu flagged slivers capped at LOD %u\n", totals.sliver_capped, lod.sliver_max_lod);
     std::printf("LODs:");
     for (const auto& [l, n] : per_lod) std::printf(" %u: %zu", l, n);
-    std::printf(
-        "\npools: %u of %u vertices, %u of %u indices (%u output triangles) in %zu work items; dropped %zu "
-        "triangles (%llu vertices)\n",
-        allocation.vertices_used, args->pool_vertices, allocation.indices_used, args->pool_indices,
-        allocation.indices_used / 3, work.size(), allocation.dropped, (unsigned long long)allocation.dropped_vertices);
+    std::printf("\npools: %u of %u vertices, %u of %u indices (%u output triangles) in %zu work items; dropped %zu "
+                "triangles (%llu vertices)\n",
+                allocation.vertices_used, args->pool_vertices, allocation.indices_used, args->pool_indices,
+                allocation.indices_used / 3, work.size(), allocation.dropped,
+                (unsigned long long)allocation.dropped_vertices);
     if (args->frames > 1)
       std::printf("time (each pass's best of %d frames):", args->frames);
     else
       std::printf("time:");
-    for (const auto& p : passes)
-      std::printf(" %s %.3f ms", p["name"].get<std::string>().c_str(), p["seconds"].get<double>() * 1e3);
+    for (const auto& p : passes) std::printf(" %s %.3f ms", p["name"].get<std::string>().c_str(), p["seconds"].get<double>() * 1e3);
     std::printf("\n");
     return kExitOk;
   };
