@@ -1,9 +1,9 @@
 #include "probeforge/bake/tessellation_benchmark.h"
 
-#include <opensubdiv/bfr/tessellation.h>
-
 #include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
 #include <OpenMesh/Tools/Subdivider/Uniform/LoopT.hh>
+#include <opensubdiv/bfr/tessellation.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -148,8 +148,8 @@ nlohmann::json benchmark_tessellation(const TessellationBenchmarkOptions& option
   mallopt(M_TRIM_THRESHOLD, 1 << 30);
 #endif
   const double bandwidth = memory_write_bytes_per_s(reps);
-  rows.push_back(
-      {{"suite", "tessellate"}, {"scenario", "machine"}, {"variant", "memset_write"}, {"bytes_per_s", bandwidth}});
+  rows.push_back({{"suite", "tessellate"}, {"scenario", "machine"}, {"variant", "memset_write"},
+                  {"bytes_per_s", bandwidth}});
 
   const rt::TessellationBaseMesh terrain = make_terrain(options.base_triangles);
   const rt::TessellationMesh mesh = terrain.view();
@@ -213,15 +213,13 @@ nlohmann::json benchmark_tessellation(const TessellationBenchmarkOptions& option
     OmMesh om;
     const OmMesh pristine = to_openmesh(terrain);
     std::size_t om_faces = 0;
-    const double om_seconds = best_seconds(
-        reps, [&] { om = pristine; },
-        [&] {
-          OpenMesh::Subdivider::Uniform::LoopT<OmMesh> loop;
-          loop.attach(om);
-          loop(lod, false);
-          loop.detach();
-          om_faces = om.n_faces();
-        });
+    const double om_seconds = best_seconds(reps, [&] { om = pristine; }, [&] {
+      OpenMesh::Subdivider::Uniform::LoopT<OmMesh> loop;
+      loop.attach(om);
+      loop(lod, false);
+      loop.detach();
+      om_faces = om.n_faces();
+    });
     rows.push_back({{"suite", "tessellate"},
                     {"scenario", scenario},
                     {"variant", "openmesh_loop_no_update"},
