@@ -457,9 +457,7 @@ namespace {
 
 using D3 = std::array<double, 3>;
 
-D3 to_d(const std::array<float, 3>& a) {
-  return {a[0], a[1], a[2]};
-}
+D3 to_d(const std::array<float, 3>& a) { return {a[0], a[1], a[2]}; }
 
 // The PN edge control point next to `a` on the edge a -> b: (2a + b - ((b - a) . na) na) / 3.
 D3 pn_edge_point(const D3& a, const D3& na, const D3& b) {
@@ -482,8 +480,7 @@ std::array<float, 3> pn_position(const TessellationMesh& mesh, const CornerBlend
     return out;
   }
   // Inside: b300 = P0, b030 = P1, b003 = P2 with weights (w0, w1, w2).
-  const D3 p[3] = {to_d(mesh.positions[b.vertex[0]]), to_d(mesh.positions[b.vertex[1]]),
-                   to_d(mesh.positions[b.vertex[2]])};
+  const D3 p[3] = {to_d(mesh.positions[b.vertex[0]]), to_d(mesh.positions[b.vertex[1]]), to_d(mesh.positions[b.vertex[2]])};
   const D3 n[3] = {to_d(mesh.normals[b.vertex[0]]), to_d(mesh.normals[b.vertex[1]]), to_d(mesh.normals[b.vertex[2]])};
   const D3 b210 = pn_edge_point(p[0], n[0], p[1]), b120 = pn_edge_point(p[1], n[1], p[0]);
   const D3 b021 = pn_edge_point(p[1], n[1], p[2]), b012 = pn_edge_point(p[2], n[2], p[1]);
@@ -494,10 +491,10 @@ std::array<float, 3> pn_position(const TessellationMesh& mesh, const CornerBlend
     const double e = (b210[c] + b120[c] + b021[c] + b012[c] + b102[c] + b201[c]) / 6;
     const double centre = (p[0][c] + p[1][c] + p[2][c]) / 3;
     const double b111 = e + (e - centre) / 2;
-    out[c] =
-        float(w0 * w0 * w0 * p[0][c] + w1 * w1 * w1 * p[1][c] + w2 * w2 * w2 * p[2][c] + 3 * w0 * w0 * w1 * b210[c] +
-              3 * w0 * w1 * w1 * b120[c] + 3 * w1 * w1 * w2 * b021[c] + 3 * w1 * w2 * w2 * b012[c] +
-              3 * w0 * w2 * w2 * b102[c] + 3 * w0 * w0 * w2 * b201[c] + 6 * w0 * w1 * w2 * b111);
+    out[c] = float(w0 * w0 * w0 * p[0][c] + w1 * w1 * w1 * p[1][c] + w2 * w2 * w2 * p[2][c] +
+                   3 * w0 * w0 * w1 * b210[c] + 3 * w0 * w1 * w1 * b120[c] + 3 * w1 * w1 * w2 * b021[c] +
+                   3 * w1 * w2 * w2 * b012[c] + 3 * w0 * w2 * w2 * b102[c] + 3 * w0 * w0 * w2 * b201[c] +
+                   6 * w0 * w1 * w2 * b111);
   }
   return out;
 }
