@@ -103,8 +103,8 @@ TEST(Tessellator, TalliesPastTheRampAreWhatEachEdgeGives) {
   inverted.ramp_end_m = 15;
   std::vector<P> positions;
   std::vector<std::uint32_t> indices;
-  // Corners at distances around each setting's ramp end, on the x axis and off it (5 m
-  // edges: at 20 m still 30 pixels, so any ramp factor above zero gives LOD 1).
+  // Corners at distances around each setting's ramp end, on the x axis and off it (edges of
+  // 13 - 28 m, hundreds of pixels at 20 m: any ramp factor above zero gives a LOD above 0).
   for (const float end : {20.0f, 18.0f, 15.0f})
     for (const float r : {std::nextafter(end, 0.0f), end, std::nextafter(end, 100.0f), end + 0.5f}) {
       const std::uint32_t base = std::uint32_t(positions.size());
