@@ -155,6 +155,27 @@ inline void offset_indices(const std::uint32_t* local, std::uint32_t count, std:
 #endif
 }
 
+// What an item covers of its triangle's template: vertex slots [first, first + count) and
+// local indices [begin, end) (an empty range for the part it does not cover).
+struct ItemSpan {
+  std::uint32_t first = 0, count = 0, begin = 0, end = 0;
+};
+
+inline ItemSpan item_span(const TessellationWork& w, const LodTemplate& t) {
+  ItemSpan s;
+  if (w.part == WorkPart::whole) {
+    s.count = std::uint32_t(t.uv_of_slot.size());
+    s.end = std::uint32_t(t.local_indices.size());
+  } else if (w.part == WorkPart::vertices) {
+    s.first = w.first;
+    s.count = w.count;
+  } else {
+    s.begin = t.row_first_index[w.first];
+    s.end = t.row_first_index[w.first + w.count];
+  }
+  return s;
+}
+
 // An undisplaced triangle of LOD L in one item, its sizes known when compiling (most of a
 // view is triangles at LOD 0 to 4, a few dozen to a few thousand bytes each).
 template <std::uint32_t W, std::uint32_t L>
@@ -249,19 +270,18 @@ void setup_work(const std::vector<TriangleTally>& tallies, const PoolAllocation&
   const TriangleTally* const all = tallies.data();
   const std::uint32_t* const first_vertex = allocation.first_vertex.data();
   const std::uint32_t count = std::uint32_t(tallies.size());
+  const auto add = [&](const TessellationWork& item) {
+    if (n == work.size()) work.resize(2 * n + 16);
+    work[n++] = item;
+  };
   for (std::uint32_t t = 0; t < count; ++t) {
     if (first_vertex[t] == kNotAllocated) continue;
     const std::uint32_t lod = std::min(all[t].lod, kMaxTessellationLod);
     if (whole_at[lod]) {
-      if (n == work.size()) work.resize(2 * n + 16);
-      work[n++] = {t, WorkPart::whole, 0, verts_at[lod]};
+      add({t, WorkPart::whole, 0, verts_at[lod]});
       continue;
     }
     const TriangleGrid g = make_triangle_grid(lod);
-    const auto add = [&](const TessellationWork& item) {
-      if (n == work.size()) work.resize(2 * n + 16);
-      work[n++] = item;
-    };
     for (std::uint32_t first = 0; first < g.num_verts; first += per)
       add({t, WorkPart::vertices, first, std::min(per, g.num_verts - first)});
     // Rows hold 2 (N - y) - 1 triangles: group rows until about `per` triangles.
@@ -332,20 +352,11 @@ inline void run_undisplaced_items(const std::vector<TriangleTally>& tallies, con
           break;
       }
     }
-    const std::uint32_t lod = std::min(tallies[w.triangle].lod, kMaxTessellationLod);
-    const LodTemplate& t = templates[lod];
-    if (w.part != WorkPart::rows) {
-      const std::uint32_t first = w.part == WorkPart::whole ? 0 : w.first;
-      const std::uint32_t count = w.part == WorkPart::whole ? std::uint32_t(t.uv_of_slot.size()) : w.count;
-      patch_vertex_words<W>(t.vertex_words.data() + 3 * std::size_t(first), 3 * count, tri,
-                            vout + 3 * std::size_t(first));
-    }
-    if (w.part != WorkPart::vertices) {
-      const bool whole = w.part == WorkPart::whole;
-      const std::uint32_t begin = whole ? 0 : t.row_first_index[w.first];
-      const std::uint32_t end = whole ? std::uint32_t(t.local_indices.size()) : t.row_first_index[w.first + w.count];
-      offset_indices<W>(t.local_indices.data() + begin, end - begin, vbase, iout + begin);
-    }
+    const LodTemplate& t = templates[std::min(tallies[w.triangle].lod, kMaxTessellationLod)];
+    const ItemSpan span = item_span(w, t);
+    patch_vertex_words<W>(t.vertex_words.data() + 3 * std::size_t(span.first), 3 * span.count, tri,
+                          vout + 3 * std::size_t(span.first));
+    offset_indices<W>(t.local_indices.data() + span.begin, span.end - span.begin, vbase, iout + span.begin);
   }
 }
 
@@ -393,25 +404,17 @@ void tessellate(const TessellationMesh& mesh, const std::vector<TriangleTally>& 
   formats::SubdVertex* const vertices = vertex_pool.data();
   const LodTemplate* const templates = lod_templates().data();
   for (const TessellationWork& w : work) {
-    const std::uint32_t lod = std::min(tallies[w.triangle].lod, kMaxTessellationLod);
-    const LodTemplate& t = templates[lod];
+    const LodTemplate& t = templates[std::min(tallies[w.triangle].lod, kMaxTessellationLod)];
     const std::uint32_t vbase = allocation.first_vertex[w.triangle], ibase = allocation.first_index[w.triangle];
-    if (w.part != WorkPart::rows) {
-      const std::uint32_t first = w.part == WorkPart::whole ? 0 : w.first;
-      const std::uint32_t count = w.part == WorkPart::whole ? std::uint32_t(t.uv_of_slot.size()) : w.count;
-      const std::uint32_t tri = w.triangle & formats::kSubdMaxBaseTriangle;
-      for (std::uint32_t i = first; i < first + count; ++i) {
-        const auto& uv = t.uv_of_slot[i];
-        vertices[vbase + i] = formats::encode_subd_vertex(
-            {tri, uv[0], uv[1], displace(w.triangle, uv[0], uv[1], base_position(mesh, w.triangle, uv[0], uv[1]))});
-      }
+    const ItemSpan span = item_span(w, t);
+    const std::uint32_t tri = w.triangle & formats::kSubdMaxBaseTriangle;
+    for (std::uint32_t i = span.first; i < span.first + span.count; ++i) {
+      const auto& uv = t.uv_of_slot[i];
+      vertices[vbase + i] = formats::encode_subd_vertex(
+          {tri, uv[0], uv[1], displace(w.triangle, uv[0], uv[1], base_position(mesh, w.triangle, uv[0], uv[1]))});
     }
-    if (w.part != WorkPart::vertices) {
-      const bool whole = w.part == WorkPart::whole;
-      const std::uint32_t begin = whole ? 0 : t.row_first_index[w.first];
-      const std::uint32_t end = whole ? std::uint32_t(t.local_indices.size()) : t.row_first_index[w.first + w.count];
-      offset_indices<1>(t.local_indices.data() + begin, end - begin, vbase, indices + ibase + begin);
-    }
+    offset_indices<1>(t.local_indices.data() + span.begin, span.end - span.begin, vbase,
+                      indices + ibase + span.begin);
   }
 }
 
