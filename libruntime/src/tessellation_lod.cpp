@@ -127,27 +127,23 @@ TallyTotals cull_and_tally(const TessellationMesh& mesh, const TessellationCamer
     // corners'), all three LOD 0, and most of a view's triangles are. Asked of the squared
     // distances, without the roots: d^2 >= end^2 (exact: end is a float) gives a rounded root
     // of at least end, so this only ever takes triangles that the edge rule gives LOD 0.
-    if (ramp_has_width && corner_distance_sq(v[0], camera) >= ramp_end_sq &&
-        corner_distance_sq(v[1], camera) >= ramp_end_sq && corner_distance_sq(v[2], camera) >= ramp_end_sq) {
-      tally.visible = true;
-      tally.vertices = 3;
-      tally.indices = 3;
-      ++totals.visible;
-      totals.vertices += 3;
-      totals.indices += 3;
-      continue;
-    }
-    const double d[3] = {camera_distance(v[0], camera), camera_distance(v[1], camera), camera_distance(v[2], camera)};
-    float top = 0, uncapped = 0;
-    constexpr std::size_t kNext[3] = {1, 2, 0};
-    for (std::size_t k = 0; k < 3; ++k) {
-      const std::size_t k1 = kNext[k];
-      float e = edge_lod_at_distance(std::min(d[k], d[k1]), v[k], v[k1], camera, s);
-      uncapped = std::max(uncapped, e);
-      if (mesh.capped_edges && mesh.capped_edges[3 * t + k])
-        e = std::min(e, float(std::min(s.sliver_max_lod, kMaxTessellationLod)));
-      tally.edge_lods[k] = e;
-      top = std::max(top, e);
+    const bool past_ramp = ramp_has_width && corner_distance_sq(v[0], camera) >= ramp_end_sq &&
+                           corner_distance_sq(v[1], camera) >= ramp_end_sq &&
+                           corner_distance_sq(v[2], camera) >= ramp_end_sq;
+    float top = 0, uncapped = 0;  // past the ramp: edge LODs 0, as the tally starts
+    if (!past_ramp) {
+      const double d[3] = {camera_distance(v[0], camera), camera_distance(v[1], camera),
+                           camera_distance(v[2], camera)};
+      constexpr std::size_t kNext[3] = {1, 2, 0};
+      for (std::size_t k = 0; k < 3; ++k) {
+        const std::size_t k1 = kNext[k];
+        float e = edge_lod_at_distance(std::min(d[k], d[k1]), v[k], v[k1], camera, s);
+        uncapped = std::max(uncapped, e);
+        if (mesh.capped_edges && mesh.capped_edges[3 * t + k])
+          e = std::min(e, float(std::min(s.sliver_max_lod, kMaxTessellationLod)));
+        tally.edge_lods[k] = e;
+        top = std::max(top, e);
+      }
     }
     tally.visible = true;
     tally.lod = std::min(ceil_of_lod(top), kMaxTessellationLod);
