@@ -9,6 +9,41 @@ namespace probeforge::runtime {
 
 namespace fmt = probeforge::formats;
 
+namespace {
+
+// The weights of h's sources: each one's PCF visibility of the hanging probe, as the
+// sampler weighs a corner (probe_weights.h, no normal; the sources lie on one face or edge
+// around it, so their trilinear weights there are equal), times the hanging probe's own
+// PCF visibility of the source, normalised. The second factor is for silhouettes: a
+// bilinear tap that straddles a floor's edge sees past it, so a probe under a floor reads
+// half visible a probe just above it, but the one above sees the floor in between. False
+// when no source sees it.
+bool hanging_weights(const std::vector<ProbeSlot>& slots, HangingProbe& h) {
+  const ProbeSlot& target = slots[h.slot];
+  const Vec3& to = target.position;
+  const float depth_bias = ProbeWeightSettings{}.depth_bias_m;
+  double total = 0;
+  h.weight.resize(h.from.size());
+  for (std::size_t i = 0; i < h.from.size(); ++i) {
+    const ProbeSlot& source = slots[h.from[i]];
+    const double d[3] = {to[0] - source.position[0], to[1] - source.position[1], to[2] - source.position[2]};
+    const double distance = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+    float v = 1;
+    if (distance > 1e-6) {
+      const std::array<float, 3> dir{float(d[0] / distance), float(d[1] / distance), float(d[2] / distance)};
+      if (source.depth) v *= pcf_visibility(*source.depth, dir, float(distance), depth_bias);
+      if (target.depth) v *= pcf_visibility(*target.depth, {-dir[0], -dir[1], -dir[2]}, float(distance), depth_bias);
+    }
+    h.weight[i] = v;
+    total += v;
+  }
+  if (!(total > 0)) return false;
+  for (float& w : h.weight) w = float(w / total);
+  return true;
+}
+
+}  // namespace
+
 ProbeSlots build_probe_slots(const WorldSnapshot& world) {
   ProbeSlots out;
   std::map<std::array<std::int32_t, 3>, std::uint32_t> slot_of;
@@ -24,7 +59,7 @@ ProbeSlots build_probe_slots(const WorldSnapshot& world) {
       const std::array<std::int32_t, 3> key{p.lattice[0], p.lattice[1], p.lattice[2]};
       auto [it, inserted] = slot_of.try_emplace(key, std::uint32_t(out.slots.size()));
       if (inserted) {
-        out.slots.push_back({&v.gbuffers[i],
+        out.slots.push_back({&v.gbuffers[i], i < v.depths.size() ? &v.depths[i] : nullptr,
                              {cell_m * p.lattice[0] + p.offset_m[0], cell_m * p.lattice[1] + p.offset_m[1],
                               cell_m * p.lattice[2] + p.offset_m[2]},
                              key,
@@ -37,7 +72,7 @@ ProbeSlots build_probe_slots(const WorldSnapshot& world) {
   // Hanging probes: look up the cells just around each probe, in every chunk.
   for (const auto& [key, slot] : slot_of) {
     std::map<std::pair<const LoadedChunk*, std::uint32_t>, bool> seen;
-    HangingProbe h{slot, {}};
+    HangingProbe h{slot, {}, {}};
     for (int corner = 0; corner < 8 && h.from.empty(); ++corner) {
       const Vec3 probe_point{(key[0] + ((corner & 1) ? 0.25 : -0.25)) * cell_m, (key[1] + ((corner & 2) ? 0.25 : -0.25)) * cell_m,
                              (key[2] + ((corner & 4) ? 0.25 : -0.25)) * cell_m};
@@ -67,21 +102,22 @@ ProbeSlots build_probe_slots(const WorldSnapshot& world) {
         if (on && p != fmt::kInvalidIndex) h.from.push_back(of[p]);
       }
     }
-    if (!h.from.empty()) out.hanging.push_back(std::move(h));
+    if (hanging_weights(out.slots, h)) out.hanging.push_back(std::move(h));
   }
   return out;
 }
 
 namespace {
 
-// Each hanging probe's value becomes its sources' mean; coarse corners may hang on coarser
-// cells in turn, so a few rounds settle the chain. `add(mean, source, n)` adds source / n.
+// Each hanging probe's value becomes its sources' weighted mean; coarse corners may hang on
+// coarser cells in turn, so a few rounds settle the chain. `add(mean, source, w)` adds
+// source x w.
 template <typename T, typename AddShare>
 void average_hanging(const ProbeSlots& slots, std::vector<T>& values, AddShare add) {
   for (int round = 0; round < 4; ++round)
     for (const HangingProbe& h : slots.hanging) {
       T mean{};
-      for (std::uint32_t f : h.from) add(mean, values[f], float(h.from.size()));
+      for (std::size_t i = 0; i < h.from.size(); ++i) add(mean, values[h.from[i]], h.weight[i]);
       values[h.slot] = mean;
     }
 }
@@ -89,15 +125,15 @@ void average_hanging(const ProbeSlots& slots, std::vector<T>& values, AddShare a
 }  // namespace
 
 void apply_hanging_probes(const ProbeSlots& slots, std::vector<Sh9Rgb>& sh) {
-  average_hanging(slots, sh, [](Sh9Rgb& mean, const Sh9Rgb& source, float n) {
+  average_hanging(slots, sh, [](Sh9Rgb& mean, const Sh9Rgb& source, float w) {
     for (int i = 0; i < kShCoefficients; ++i)
-      for (int k = 0; k < 3; ++k) mean.c[std::size_t(i)][std::size_t(k)] += source.c[std::size_t(i)][std::size_t(k)] / n;
+      for (int k = 0; k < 3; ++k) mean.c[std::size_t(i)][std::size_t(k)] += source.c[std::size_t(i)][std::size_t(k)] * w;
   });
 }
 
 void apply_hanging_probes(const ProbeSlots& slots, std::vector<std::array<float, 768>>& maps) {
-  average_hanging(slots, maps, [](std::array<float, 768>& mean, const std::array<float, 768>& source, float n) {
-    for (std::size_t t = 0; t < 768; ++t) mean[t] += source[t] / n;
+  average_hanging(slots, maps, [](std::array<float, 768>& mean, const std::array<float, 768>& source, float w) {
+    for (std::size_t t = 0; t < 768; ++t) mean[t] += source[t] * w;
   });
 }
 

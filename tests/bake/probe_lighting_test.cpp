@@ -31,6 +31,7 @@
 #include "probeforge/runtime/probe_weights.h"
 #include "probeforge/runtime/octahedral_projection.h"
 #include "probeforge/runtime/probe_relight.h"
+#include "probeforge/runtime/probe_slots.h"
 #include "probeforge/runtime/probe_world.h"
 #include "probeforge/runtime/spherical_harmonics.h"
 
@@ -272,6 +273,74 @@ TEST(ProbeLighting, IrradianceIsContinuousAcrossLevelTransitionsAndChunkBorders)
     EXPECT_GE(levels_crossed.size(), 2u);  // ...and cells of different sizes
     EXPECT_LT(worst, 0.01) << "at height " << yz[0];
   }
+}
+
+TEST(ProbeLighting, HangingProbesTakeNoLightFromCornersBehindAWall) {
+  // A closed room as game levels build them (single-sided faces toward the inside, nothing
+  // beneath the floor) under an open sky: no light reaches the inside, at any bounce. The
+  // floor lies in the upper half of a row of 1 m cells, so the cells under it are 2 m, and
+  // the lattice points on their top faces hang on them; being under the floor they are
+  // relocated up into the room. The corners of those faces outside the walls stay where they
+  // are and see the sky: averaged in, they lit the room (at oa_bases3 and aggressor's
+  // floors, 2 - 7 times the reference). Weighted by visibility, they drop out.
+  TempDir dir;
+  GltfDocument doc = make_gltf_document();
+  std::vector<Vec3f> p;
+  std::vector<std::uint32_t> idx;
+  append_box(p, idx, {64.25f, 32.75f, 64.25f}, {69.75f, 35.75f, 69.75f});
+  for (std::size_t t = 0; t < idx.size(); t += 3) std::swap(idx[t + 1], idx[t + 2]);  // faces inward
+  add_node(doc, "room", add_triangle_mesh(doc, "room", p, idx, add_material(doc, "m", {0.7f, 0.7f, 0.7f, 1})));
+  const BakeResult r = bake_in(doc, dir,
+                               {{"sky", {{"color", {1.0, 1.0, 1.0}}}},
+                                {"bounces", 2},
+                                {"bounds", {{"min", {56, 24, 56}}, {"max", {78, 44, 78}}}}});
+  EXPECT_GT(pass(r, "lighting")["hanging_probes"].get<int>(), 0);
+  runtime::ProbeWorld world;
+  ASSERT_TRUE(world.open(dir / "out"));
+  world.stream_around({67, 34, 67}, 200);
+  const auto snap = world.snapshot();
+  auto inside = [](const runtime::Vec3& x) {
+    return x[0] > 64.25 && x[0] < 69.75 && x[1] > 32.75 && x[1] < 35.75 && x[2] > 64.25 && x[2] < 69.75;
+  };
+  // The case arises: relocated probes in the room hang on faces with corners outside it,
+  // which get no weight.
+  const runtime::ProbeSlots slots = runtime::build_probe_slots(*snap);
+  int hanging_inside = 0, outside_corners_dropped = 0;
+  for (const runtime::HangingProbe& h : slots.hanging) {
+    if (!inside(slots.slots[h.slot].position)) continue;
+    ++hanging_inside;
+    for (std::size_t i = 0; i < h.from.size(); ++i)
+      if (!inside(slots.slots[h.from[i]].position)) {
+        EXPECT_EQ(h.weight[i], 0.0f);
+        ++outside_corners_dropped;
+      }
+  }
+  EXPECT_GT(hanging_inside, 0);
+  EXPECT_GT(outside_corners_dropped, 0);
+  // Outside, the sky: irradiance pi for a normal facing up.
+  const runtime::IrradianceSample out = runtime::sample_irradiance(*snap, {60.5, 38.5, 60.5}, {0, 1, 0}, {});
+  ASSERT_GT(out.rgb[1], 1.0f);
+  // So the hanging probes in the room read no brighter than the room's other probes (which
+  // the sky reaches only through bounce lookups by the walls' corners, a few % of it: a
+  // bilinear depth tap by a floor's edge sees past it), where the outside corners' sky
+  // made them half as bright as the outside.
+  std::vector<bool> hangs(slots.slots.size(), false);
+  for (const runtime::HangingProbe& h : slots.hanging) hangs[h.slot] = true;
+  float brightest[2] = {0, 0};  // not hanging, hanging
+  for (const auto& [chunk, of] : slots.slot_of_probe)
+    for (std::size_t i = 0; i < of.size(); ++i) {
+      if (!inside(slots.slots[of[i]].position)) continue;
+      const runtime::Sh9Rgb sh = runtime::decode_sh(chunk->view.sh[i]);
+      for (const std::array<float, 3>& n :
+           {std::array<float, 3>{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}}) {
+        const std::array<float, 3> e = runtime::sh_irradiance(sh, n);
+        float& b = brightest[hangs[of[i]] ? 1 : 0];
+        b = std::max({b, e[0], e[1], e[2]});
+      }
+    }
+  std::printf("brightest probe in the room: %.4f hanging, %.4f not; outside %.4f\n", brightest[1], brightest[0], out.rgb[1]);
+  EXPECT_LT(brightest[0], 0.15f * out.rgb[1]);
+  EXPECT_LE(brightest[1], brightest[0]);
 }
 
 TEST(ProbeLighting, IrradianceMapAndDominantLightOnlyWhenAskedFor) {

@@ -5,8 +5,13 @@
 //   chunks, is lit once and so stored bit for bit alike;
 // - hanging probes (a corner of a fine cell on a face or edge of a coarser neighbour, in the
 //   same chunk or the next): after every lighting pass each takes the mean of the coarse
-//   cell's valid corners on that face or edge, which is what the coarse side interpolates
-//   there, so irradiance is continuous across every 2:1 transition and chunk border;
+//   cell's valid corners on that face or edge, each weighted by its PCF visibility of the
+//   hanging probe (probe_weights.h, no normal), which is what the coarse side interpolates
+//   there, so irradiance is continuous across every 2:1 transition and chunk border. A
+//   corner behind a wall or floor from the hanging probe (a probe outside a building, whose
+//   fine neighbour was relocated into a room) drops out, as it does from the sampler's
+//   blend, instead of carrying its light through; a hanging probe no corner sees keeps its
+//   own light;
 // - bounce light at a G-buffer hit: the slots' irradiance sampled with the runtime's weights
 //   (probe_weights.h), clamped at zero.
 #pragma once
@@ -25,6 +30,7 @@ namespace probeforge::runtime {
 
 struct ProbeSlot {
   const formats::ProbeGBuffer* gbuffer = nullptr;
+  const formats::ProbeDepth* depth = nullptr;  // its radial depth map, for hanging weights
   Vec3 position{0, 0, 0};
   std::array<std::int32_t, 3> lattice{0, 0, 0};  // world lattice key
   BakedLightFactors baked_lights;                // its chunk's light factors, if baked
@@ -32,7 +38,8 @@ struct ProbeSlot {
 
 struct HangingProbe {
   std::uint32_t slot = 0;
-  std::vector<std::uint32_t> from;  // slots whose mean it takes
+  std::vector<std::uint32_t> from;  // slots whose weighted mean it takes
+  std::vector<float> weight;        // one per slot in `from`, summing to 1
 };
 
 struct ProbeSlots {
@@ -44,7 +51,8 @@ struct ProbeSlots {
 // Slots in the snapshot's chunk order (by coordinate), then probe order.
 ProbeSlots build_probe_slots(const WorldSnapshot& world);
 
-// Sets every hanging probe's SH to its coarse face's mean (4 rounds, for chains of them).
+// Sets every hanging probe's SH to its coarse face's weighted mean (4 rounds, for chains of
+// them).
 void apply_hanging_probes(const ProbeSlots& slots, std::vector<Sh9Rgb>& sh);
 // The same for per-slot irradiance maps (irradiance_map.h: 256 texels x RGB).
 void apply_hanging_probes(const ProbeSlots& slots, std::vector<std::array<float, 768>>& maps);
