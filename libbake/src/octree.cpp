@@ -60,6 +60,16 @@ double distance_to_box(const Vec3d& p, const Box& b) {
   return std::sqrt(d2);
 }
 
+// The box grown by m on every side.
+Box grown(const Box& b, double m) {
+  Box g = b;
+  for (int a = 0; a < 3; ++a) {
+    g.lo[a] -= m;
+    g.hi[a] += m;
+  }
+  return g;
+}
+
 bool tri_overlaps(const Scene& s, std::uint32_t t, const Box& b) {
   const auto& tri = s.triangles[t];
   return triangle_overlaps_box(s.positions[tri[0]], s.positions[tri[1]], s.positions[tri[2]], b.lo, b.hi);
@@ -115,7 +125,9 @@ Octree build_octree(const OctreeInput& in) {
     leaves.push_back({{std::int64_t(c[0]) << D, std::int64_t(c[1]) << D, std::int64_t(c[2]) << D}, 0});
     tris.emplace_back();
   }
-  // Bin triangles into the roots their bounding box reaches, then test exactly.
+  // Bin triangles into the roots their bounding box (grown by the margin) reaches, then test
+  // exactly. A leaf keeps the triangles within the margin of it.
+  const double margin = in.geometry_margin_m;
   for (std::uint32_t t = 0; t < scene.triangles.size(); ++t) {
     Vec3d lo = scene.positions[scene.triangles[t][0]], hi = lo;
     for (std::uint32_t v : scene.triangles[t])
@@ -123,13 +135,17 @@ Octree build_octree(const OctreeInput& in) {
         lo[a] = std::min(lo[a], scene.positions[v][a]);
         hi[a] = std::max(hi[a], scene.positions[v][a]);
       }
+    for (int a = 0; a < 3; ++a) {
+      lo[a] -= margin;
+      hi[a] += margin;
+    }
     const ChunkCoord c0 = chunk_of_point(lo), c1 = chunk_of_point(hi);
     for (std::int32_t z = c0[2] - (std::fmod(lo[2], 64.0) == 0 ? 1 : 0); z <= c1[2]; ++z)
       for (std::int32_t y = c0[1] - (std::fmod(lo[1], 64.0) == 0 ? 1 : 0); y <= c1[1]; ++y)
         for (std::int32_t x = c0[0] - (std::fmod(lo[0], 64.0) == 0 ? 1 : 0); x <= c1[0]; ++x) {
           auto it = root_of.find({x, y, z});
           if (it == root_of.end()) continue;
-          if (tri_overlaps(scene, t, leaf_box(leaves[it->second], D))) tris[it->second].push_back(t);
+          if (tri_overlaps(scene, t, grown(leaf_box(leaves[it->second], D), margin))) tris[it->second].push_back(t);
         }
   }
 
@@ -148,8 +164,8 @@ Octree build_octree(const OctreeInput& in) {
         marked[i] = 1;
         return;
       }
-      // Geometry counts only where it lies inside the bounds.
-      Box clipped = box;
+      // Geometry counts only where it lies inside the bounds, within the margin of the leaf.
+      Box clipped = grown(box, margin);
       for (int a = 0; a < 3; ++a) {
         clipped.lo[a] = std::max(clipped.lo[a], in.bounds_min[a]);
         clipped.hi[a] = std::min(clipped.hi[a], in.bounds_max[a]);
@@ -202,7 +218,7 @@ Octree build_octree(const OctreeInput& in) {
                                std::uint8_t(leaf.level + 1)};
         const Box box = leaf_box(child, D);
         for (std::uint32_t t : tris[split[s]])
-          if (tri_overlaps(scene, t, box)) child_tris[s][c].push_back(t);
+          if (tri_overlaps(scene, t, grown(box, margin))) child_tris[s][c].push_back(t);
       }
     });
     std::vector<OctreeLeaf> next;

@@ -31,6 +31,7 @@ ProbePlacement place_probes(const Scene& scene, const BakeSettings& settings) {
   in.bounds_min = out.bounds_min;
   in.bounds_max = out.bounds_max;
   in.depth = out.depth;
+  in.geometry_margin_m = settings.probes.geometry_margin_m;
   if (settings.probes.filler_spacing_m > 0)
     in.filler_level = int(std::min<double>(out.depth, std::ceil(std::log2(64.0 / settings.probes.filler_spacing_m))));
   if (settings.probes.refine_near_lights)

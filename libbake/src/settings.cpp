@@ -181,6 +181,7 @@ BakeSettings parse_settings(const nlohmann::json& j, const std::string& source, 
                                       "from 0.25 (64 m / 2^8) to 64");
     s.probes.max_depth = p.integer("max_depth", s.probes.max_depth, -1, int(kMaxBakeDepth));  // -1: no cap
     s.probes.filler_spacing_m = p.number("filler_spacing", s.probes.filler_spacing_m, 0.0, 64.0, "from 0 (off) to 64");
+    s.probes.geometry_margin_m = p.number("geometry_margin", s.probes.geometry_margin_m, 0.0, 64.0, "from 0 to 64");
     s.probes.backface_threshold = p.number("backface_threshold", s.probes.backface_threshold, 0.0, 1.0, "from 0 to 1");
     s.probes.refine_near_lights = p.boolean("refine_near_lights", s.probes.refine_near_lights);
   }
@@ -308,6 +309,7 @@ nlohmann::json settings_to_json(const BakeSettings& s) {
   j["probes"] = {{"min_spacing", s.probes.min_spacing_m},
                  {"max_depth", s.probes.max_depth},
                  {"filler_spacing", s.probes.filler_spacing_m},
+                 {"geometry_margin", s.probes.geometry_margin_m},
                  {"backface_threshold", s.probes.backface_threshold},
                  {"refine_near_lights", s.probes.refine_near_lights}};
   j["kill_volumes"] = nlohmann::json::array();

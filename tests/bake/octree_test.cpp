@@ -173,6 +173,46 @@ TEST(Octree, FillerAndLightRefinement) {
   EXPECT_EQ(count_balance_violations(o), 0u);
 }
 
+TEST(Octree, CellsWithinTheGeometryMarginAreFinestToo) {
+  // A floor square at y = 10.5 over x, z in [20.5, 23.5], 1 m cells. With margin m every leaf
+  // whose box grown by m meets it is finest, and cells farther out are not (as far as octant
+  // splits allow); with no margin only the cells it passes through. Near the chunk border at
+  // x = 64 the margin reaches into the next chunk.
+  Scene s;
+  add_square_y(s, 10.5, 20.5, 23.5, 20.5, 23.5);
+  add_square_y(s, 30.5, 62.5, 63.5, 30.5, 31.5);  // 0.5 m from the border
+  OctreeInput in;
+  in.scene = &s;
+  in.chunks = chunks_overlapping({0, 0, 0}, {128, 64, 64});
+  in.bounds_min = {0, 0, 0};
+  in.bounds_max = {128, 64, 64};
+  in.depth = 6;
+  for (double margin : {0.0, 1.0, 2.0}) {
+    in.geometry_margin_m = margin;
+    const Octree o = build_octree(in);
+    EXPECT_EQ(count_balance_violations(o), 0u);
+    for (const OctreeLeaf& l : o.leaves) {
+      const double e = double(leaf_edge(6, l.level));
+      const Vec3d lo{double(l.min[0]) - margin, double(l.min[1]) - margin, double(l.min[2]) - margin};
+      const Vec3d hi{lo[0] + e + 2 * margin, lo[1] + e + 2 * margin, lo[2] + e + 2 * margin};
+      bool near = false;
+      for (const auto& t : s.triangles)
+        near = near || triangle_overlaps_box(s.positions[t[0]], s.positions[t[1]], s.positions[t[2]], lo, hi);
+      if (near) {
+        EXPECT_EQ(l.level, 6) << "margin " << margin << ": a leaf within it was left coarse at " << l.min[0] << " "
+                              << l.min[1] << " " << l.min[2];
+      }
+    }
+    // Straight above the floor's middle (in the 2 m cell [10, 12), which splits whole): the
+    // cell [12, 13) is 1.5 m away, in a 2 m cell [12, 14) of its own; [16, 17) beyond any
+    // margin here.
+    EXPECT_EQ(leaf_at(o, {22, 12, 22})->level == 6, margin >= 1.5) << margin;
+    EXPECT_LT(leaf_at(o, {22, 16, 22})->level, 6) << margin;
+    // Across the chunk border: the cell [64, 65) is 0.5 m from the second square.
+    EXPECT_EQ(leaf_at(o, {64, 30, 31})->level == 6, margin >= 0.5) << margin;
+  }
+}
+
 TEST(Octree, LeavesOutsideTheBoundsStayCoarse) {
   Scene s;
   add_triangle(s, {50, 50, 50}, {51, 50, 50}, {50, 51, 50});

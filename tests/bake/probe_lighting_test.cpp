@@ -293,6 +293,7 @@ TEST(ProbeLighting, HangingProbesTakeNoLightFromCornersBehindAWall) {
   const BakeResult r = bake_in(doc, dir,
                                {{"sky", {{"color", {1.0, 1.0, 1.0}}}},
                                 {"bounces", 2},
+                                {"probes", {{"geometry_margin", 0}}},  // 2 m cells right under the floor
                                 {"bounds", {{"min", {56, 24, 56}}, {"max", {78, 44, 78}}}}});
   EXPECT_GT(pass(r, "lighting")["hanging_probes"].get<int>(), 0);
   runtime::ProbeWorld world;

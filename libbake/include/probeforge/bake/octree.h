@@ -1,7 +1,8 @@
 // The sparse probe octree, built by mark and sweep (the talk's "Probe Placement").
 //
 // Each 64 m chunk is an octree root (level 0). Repeat until nothing is marked: walk the
-// leaves; mark a leaf that (inside the bake bounds) overlaps static geometry, lies within one
+// leaves; mark a leaf that (inside the bake bounds) overlaps static geometry or lies within
+// geometry_margin_m of it (its box grown by the margin on every side), lies within one
 // cell edge of a point or spot light (refine_near_lights), or is coarser than the filler
 // level; mark a leaf more than one level coarser than a face neighbour (2:1 balance, across
 // chunk borders too); split every marked leaf into 8. No leaf is finer than level D, the
@@ -39,6 +40,7 @@ struct OctreeInput {
   Vec3d bounds_min{0, 0, 0}, bounds_max{0, 0, 0};
   std::uint32_t depth = 6;           // D
   int filler_level = -1;             // split leaves coarser than this level; -1: off
+  double geometry_margin_m = 0;      // split leaves this close to geometry, as if they overlapped it
   std::vector<Vec3d> refine_points;  // local light positions to refine around
   std::size_t max_leaves = kMaxOctreeLeaves;  // a sweep that would pass it is an error
 };

@@ -28,6 +28,7 @@ struct ProbeSettings {
   double min_spacing_m = 1.0;       // finest cell edge is the largest 64 m / 2^k >= this
   int max_depth = -1;               // octree depth cap; -1: as deep as min_spacing allows
   double filler_spacing_m = 0.0;    // 0: off; else split cells coarser than this
+  double geometry_margin_m = 1.0;   // split cells this close to geometry too (octree.h)
   double backface_threshold = 0.25; // fraction of back-face hits that marks a probe inside
   bool refine_near_lights = true;
 };
