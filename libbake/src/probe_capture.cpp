@@ -513,7 +513,8 @@ void capture_gbuffer(const RayScene::Impl& rs, const Vec3f& org, const CaptureOp
   std::size_t back_hits = 0;
   for (int texel = 0; texel < n * n; ++texel) {
     Vec3f albedo{0, 0, 0}, normal{0, 0, 0};
-    double depth = 0;
+    double depth = 0, nearest = 0, farthest = 0;
+    double mean_hit[3] = {0, 0, 0};  // summed first: the hits' positions from the probe
     int hits = 0, misses = 0, sun_lit = 0;
     double sun_light = 0;  // over the hits: sun visible x max(0, n . to_sun)
     for (int k = 0; k < per; ++k) {
@@ -535,6 +536,9 @@ void capture_gbuffer(const RayScene::Impl& rs, const Vec3f& org, const CaptureOp
         normal[c] += nrm[c];
       }
       depth += h.t;
+      nearest = hits == 1 ? h.t : std::min(nearest, double(h.t));
+      farthest = std::max(farthest, double(h.t));
+      for (int c = 0; c < 3; ++c) mean_hit[c] += double(s.dirs[r][c]) * double(h.t);
       if (s.sun_ray_of[r] != SIZE_MAX && s.sun_visible[s.sun_ray_of[r]]) {
         ++sun_lit;
         sun_light += std::max(0.0f, dot3(nrm, sun));
@@ -557,7 +561,25 @@ void capture_gbuffer(const RayScene::Impl& rs, const Vec3f& org, const CaptureOp
       const float mean_cosine = dot3(fmt::gbuffer_texel_normal(t), sun);
       t.sun_visibility = mean_cosine > 1e-3f ? unorm8(std::min(1.0f, float(sun_light / hits) / mean_cosine))
                                              : unorm8(float(sun_lit) / float(hits));
-      t.depth_half = fmt::float_to_half(std::min(float(depth / hits), kFarDepthM));
+      // Readers place the texel's hit at its centre direction times the depth. The mean
+      // distance put there lies off the surface where the texel meets it at a slant (the
+      // mean of distances is not the distance to the mean point): behind a wall the probe
+      // sees at a grazing angle, where bounce lookups then read the light outside it. So
+      // the depth is where the centre ray meets the plane through the hits' mean point with
+      // their mean normal (before its 8-bit code, whose half-degree steps would tilt the plane),
+      // which for hits on one plane is on that plane; kept within the hits' own distances,
+      // and the mean where the plane faces away.
+      const fmt::OctDirection centre =
+          fmt::octahedral_decode(fmt::octahedral_coord(float(texel % n) + 0.5f, float(texel / n) + 0.5f, n));
+      double facing = 0, offset = 0, length = 0;  // over the summed normal
+      for (int c = 0; c < 3; ++c) {
+        facing += double(centre[std::size_t(c)]) * double(normal[c]);
+        offset += mean_hit[c] / hits * double(normal[c]);
+        length += double(normal[c]) * double(normal[c]);
+      }
+      const double on_plane =
+          facing < -1e-3 * std::sqrt(length) ? std::clamp(offset / facing, nearest, farthest) : depth / hits;
+      t.depth_half = fmt::float_to_half(std::min(float(on_plane), kFarDepthM));
     } else {
       t.albedo_rgb565 = 0;
       t.normal_oct[0] = t.normal_oct[1] = 128;

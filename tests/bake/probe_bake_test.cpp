@@ -3,6 +3,9 @@
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
 
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <map>
 #include <set>
 
@@ -10,9 +13,12 @@
 #include "../support/temp_dir.h"
 #include "../support/test_scenes.h"
 #include "probeforge/bake/bake.h"
+#include "probeforge/bake/mesh_import.h"
+#include "probeforge/bake/probe_capture.h"
 #include "probeforge/formats/file_io.h"
 #include "probeforge/formats/half.h"
 #include "probeforge/formats/manifest.h"
+#include "probeforge/formats/octahedral.h"
 #include "probeforge/formats/validate.h"
 
 using namespace probeforge;
@@ -316,4 +322,43 @@ TEST(ProbeBake, WaterStopsTheLightingDepthButNotTheWeightingDepth) {
     }
     EXPECT_TRUE(found);
   }
+}
+
+TEST(ProbeBake, GBufferDepthPutsATexelsHitOnTheSurfaceItSees) {
+  // A probe 0.3 m above a 40 m floor: its downward texels see the floor at every slant, out
+  // to the horizon. Readers place a texel's hit at its centre direction times the stored
+  // depth (probe_relight.h); that point is where bounce light and lamps are evaluated, so it
+  // must lie on the floor. The mean of the texel's hit distances does not put it there where
+  // the texel meets the floor at a slant (towards the horizon, off by up to 0.28 m here,
+  // below the floor, where bounce lookups read the light of whatever lies under it).
+  TempDir dir;
+  GltfDocument doc = make_gltf_document();
+  add_node(doc, "floor",
+           add_triangle_mesh(doc, "floor", {{-20, 0, -20}, {20, 0, -20}, {-20, 0, 20}, {20, 0, 20}}, {0, 2, 1, 1, 2, 3},
+                             add_material(doc, "m", {0.5f, 0.5f, 0.5f, 1})));
+  write_glb(doc, dir / "floor.glb");
+  const Scene scene = import_scene_file(dir / "floor.glb");
+  const RayScene rays(scene);
+  CaptureOptions options;
+  options.quality = capture_quality(Quality::standard);
+  const Vec3d probe{0.25, 0.3, 0.5};
+  const std::vector<ProbeToCapture> probes{{probe, {0, 0, 0}, 0.0}};
+  std::vector<CapturedProbe> out(1);
+  CaptureStats stats;
+  capture_probes(rays, scene, probes, options, out, stats);
+  int checked = 0;
+  double worst = 0;
+  for (int t = 0; t < 256; ++t) {
+    const formats::GBufferTexel& tex = out[0].gbuffer.texel[t];
+    if (tex.sky_visibility != 0) continue;  // only texels whose every ray meets the floor
+    const formats::OctDirection c = formats::octahedral_decode(formats::octahedral_coord(float(t % 16) + 0.5f, float(t / 16) + 0.5f, 16));
+    const float depth = formats::half_to_float(tex.depth_half);
+    const double y = probe[1] + double(c[1]) * depth;  // the floor is y = 0
+    // binary16 keeps 11 bits: the height is good to the depth's rounding times the slant
+    worst = std::max(worst, std::fabs(y));
+    EXPECT_LT(std::fabs(y), 1e-3 * depth + 1e-4) << "texel " << t << " depth " << depth;
+    ++checked;
+  }
+  std::printf("%d floor texels, farthest hit from the floor %.5f m\n", checked, worst);
+  EXPECT_GT(checked, 60);
 }

@@ -110,7 +110,7 @@ struct GBufferTexel {
   std::uint8_t normal_oct[2];   // octahedral-encoded mean surface normal, unorm8 of [-1, 1]
   std::uint8_t sky_visibility;  // unorm8: fraction of the texel's rays that escape
   std::uint8_t sun_visibility;  // unorm8: the hits' sun light over the mean normal's cosine (FORMAT.md)
-  std::uint16_t depth_half;     // binary16 mean radial distance of hits (water included), m
+  std::uint16_t depth_half;     // binary16 distance to the hits' mean plane along the centre, m (FORMAT.md)
 };
 static_assert(sizeof(GBufferTexel) == 8);
 
