@@ -6,7 +6,6 @@
 #include <unordered_map>
 
 #include "probeforge/bake/bounce_gather.h"
-#include <cstdlib>
 #include "probeforge/bake/environment_import.h"
 #include "probeforge/bake/error.h"
 #include "probeforge/formats/half.h"
@@ -187,7 +186,7 @@ void light_chunks(std::vector<formats::ChunkData>& chunks, const runtime::LightS
       shadowed.fetch_add(rs.texels_shadowed, std::memory_order_relaxed);
       by_factors.fetch_add(rs.lights_by_factors, std::memory_order_relaxed);
     });
-    if (!std::getenv("NOHANG") || (std::string(std::getenv("NOHANG")) == "2" && pass == bounces)) runtime::apply_hanging_probes(slots, current);
+    runtime::apply_hanging_probes(slots, current);
     if (irradiance_map && pass == bounces) runtime::apply_hanging_probes(slots, maps);  // as the SH
     std::swap(previous, current);
     stats.passes += 1;
