@@ -59,7 +59,8 @@ ProbeSlots build_probe_slots(const WorldSnapshot& world) {
       const std::array<std::int32_t, 3> key{p.lattice[0], p.lattice[1], p.lattice[2]};
       auto [it, inserted] = slot_of.try_emplace(key, std::uint32_t(out.slots.size()));
       if (inserted) {
-        out.slots.push_back({&v.gbuffers[i], i < v.depths.size() ? &v.depths[i] : nullptr,
+        out.slots.push_back({&v.gbuffers[i],
+                             i < v.depths.size() ? &v.depths[i] : nullptr,
                              {cell_m * p.lattice[0] + p.offset_m[0], cell_m * p.lattice[1] + p.offset_m[1],
                               cell_m * p.lattice[2] + p.offset_m[2]},
                              key,
@@ -127,7 +128,8 @@ void average_hanging(const ProbeSlots& slots, std::vector<T>& values, AddShare a
 void apply_hanging_probes(const ProbeSlots& slots, std::vector<Sh9Rgb>& sh) {
   average_hanging(slots, sh, [](Sh9Rgb& mean, const Sh9Rgb& source, float w) {
     for (int i = 0; i < kShCoefficients; ++i)
-      for (int k = 0; k < 3; ++k) mean.c[std::size_t(i)][std::size_t(k)] += source.c[std::size_t(i)][std::size_t(k)] * w;
+      for (int k = 0; k < 3; ++k)
+        mean.c[std::size_t(i)][std::size_t(k)] += source.c[std::size_t(i)][std::size_t(k)] * w;
   });
 }
 

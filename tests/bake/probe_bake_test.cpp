@@ -351,7 +351,8 @@ TEST(ProbeBake, GBufferDepthPutsATexelsHitOnTheSurfaceItSees) {
   for (int t = 0; t < 256; ++t) {
     const formats::GBufferTexel& tex = out[0].gbuffer.texel[t];
     if (tex.sky_visibility != 0) continue;  // only texels whose every ray meets the floor
-    const formats::OctDirection c = formats::octahedral_decode(formats::octahedral_coord(float(t % 16) + 0.5f, float(t / 16) + 0.5f, 16));
+    const formats::OctDirection c =
+        formats::octahedral_decode(formats::octahedral_coord(float(t % 16) + 0.5f, float(t / 16) + 0.5f, 16));
     const float depth = formats::half_to_float(tex.depth_half);
     const double y = probe[1] + double(c[1]) * depth;  // the floor is y = 0
     // binary16 keeps 11 bits: the height is good to the depth's rounding times the slant

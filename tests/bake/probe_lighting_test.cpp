@@ -9,10 +9,10 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <limits>
-#include <map>
 #include <cmath>
 #include <cstdio>
+#include <limits>
+#include <map>
 #include <set>
 
 #include "../support/bake_report.h"
@@ -25,13 +25,13 @@
 #include "probeforge/formats/chunk.h"
 #include "probeforge/formats/file_io.h"
 #include "probeforge/formats/half.h"
-#include "probeforge/formats/octahedral.h"
 #include "probeforge/formats/manifest.h"
+#include "probeforge/formats/octahedral.h"
 #include "probeforge/runtime/irradiance_sampler.h"
-#include "probeforge/runtime/probe_weights.h"
 #include "probeforge/runtime/octahedral_projection.h"
 #include "probeforge/runtime/probe_relight.h"
 #include "probeforge/runtime/probe_slots.h"
+#include "probeforge/runtime/probe_weights.h"
 #include "probeforge/runtime/probe_world.h"
 #include "probeforge/runtime/spherical_harmonics.h"
 
@@ -339,7 +339,8 @@ TEST(ProbeLighting, HangingProbesTakeNoLightFromCornersBehindAWall) {
         b = std::max({b, e[0], e[1], e[2]});
       }
     }
-  std::printf("brightest probe in the room: %.4f hanging, %.4f not; outside %.4f\n", brightest[1], brightest[0], out.rgb[1]);
+  std::printf("brightest probe in the room: %.4f hanging, %.4f not; outside %.4f\n", brightest[1], brightest[0],
+              out.rgb[1]);
   EXPECT_LT(brightest[0], 0.15f * out.rgb[1]);
   EXPECT_LE(brightest[1], brightest[0]);
 }
