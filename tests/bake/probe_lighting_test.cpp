@@ -281,8 +281,8 @@ TEST(ProbeLighting, HangingProbesTakeNoLightFromCornersBehindAWall) {
   // floor lies in the upper half of a row of 1 m cells, so the cells under it are 2 m, and
   // the lattice points on their top faces hang on them; being under the floor they are
   // relocated up into the room. The corners of those faces outside the walls stay where they
-  // are and see the sky: averaged in, they lit the room (at oa_bases3 and aggressor's
-  // floors, 2 - 7 times the reference). Weighted by visibility, they drop out.
+  // are and see the sky: averaged in, they lit the room (by aggressor's floors, 7 times the
+  // reference at bounce 0). Weighted by visibility, they drop out.
   TempDir dir;
   GltfDocument doc = make_gltf_document();
   std::vector<Vec3f> p;
