@@ -140,13 +140,15 @@ void apply_hanging_probes(const ProbeSlots& slots, std::vector<std::array<float,
 }
 
 ProbeWeights gi_lookup_weights(const WorldSnapshot& world, const Vec3& x, const std::array<float, 3>& n) {
-  const ProbeWeights w = probe_weights(world, x, n, {});
+  ProbeWeightSettings settings;
+  settings.surface_side_only = true;
+  const ProbeWeights w = probe_weights(world, x, n, settings);
   if (w.status != SampleStatus::visibility_fallback) return w;
   const double len = std::sqrt(double(n[0]) * n[0] + double(n[1]) * n[1] + double(n[2]) * n[2]);
   if (!(len > 0)) return w;
   for (double step : kGiLookupRetriesM) {
     const double s = step / len;
-    const ProbeWeights out = probe_weights(world, {x[0] + s * n[0], x[1] + s * n[1], x[2] + s * n[2]}, n, {});
+    const ProbeWeights out = probe_weights(world, {x[0] + s * n[0], x[1] + s * n[1], x[2] + s * n[2]}, n, settings);
     if (out.status == SampleStatus::ok) return out;
   }
   return w;

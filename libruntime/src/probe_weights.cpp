@@ -224,6 +224,9 @@ ProbeWeights probe_weights(const WorldSnapshot& world, const std::array<double, 
       const float h = (c + 1.0f) * 0.5f;
       w[k] *= dist[k] > 1e-6f ? h * h + 0.2f : 1.0f;
     }
+  if (settings.surface_side_only && has_normal)
+    for (int k = 0; k < 8; ++k)
+      if (dx[k] * normal[0] + dy[k] * normal[1] + dz[k] * normal[2] > 0.0f) w[k] = 0.0f;
   float vis[8];
   if (settings.pcf) {
     for (int k = 0; k < 8; ++k)

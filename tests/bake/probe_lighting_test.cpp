@@ -321,10 +321,11 @@ TEST(ProbeLighting, HangingProbesTakeNoLightFromCornersBehindAWall) {
   // Outside, the sky: irradiance pi for a normal facing up.
   const runtime::IrradianceSample out = runtime::sample_irradiance(*snap, {60.5, 38.5, 60.5}, {0, 1, 0}, {});
   ASSERT_GT(out.rgb[1], 1.0f);
-  // So the hanging probes in the room read no brighter than the room's other probes (which
-  // the sky reaches only through bounce lookups by the walls' corners, a few % of it: a
-  // bilinear depth tap by a floor's edge sees past it), where the outside corners' sky
-  // made them half as bright as the outside.
+  // So the hanging probes in the room read no brighter than the room's other probes (a
+  // weighted mean of them), where the outside corners' sky made them three quarters as
+  // bright as the outside. Those others the sky reaches only through bounce lookups at the
+  // room's edges, at 1% of the outside (5% while lookups also asked the probes under the
+  // floor, behind the surface: probe_slots.h).
   std::vector<bool> hangs(slots.slots.size(), false);
   for (const runtime::HangingProbe& h : slots.hanging) hangs[h.slot] = true;
   float brightest[2] = {0, 0};  // not hanging, hanging
@@ -341,8 +342,8 @@ TEST(ProbeLighting, HangingProbesTakeNoLightFromCornersBehindAWall) {
     }
   std::printf("brightest probe in the room: %.4f hanging, %.4f not; outside %.4f\n", brightest[1], brightest[0],
               out.rgb[1]);
-  EXPECT_LT(brightest[0], 0.15f * out.rgb[1]);
-  EXPECT_LE(brightest[1], brightest[0]);
+  EXPECT_LT(brightest[0], 0.02f * out.rgb[1]);
+  EXPECT_LE(brightest[1], brightest[0] * 1.0001f);  // float rounding of the mean
 }
 
 TEST(ProbeLighting, IrradianceMapAndDominantLightOnlyWhenAskedFor) {

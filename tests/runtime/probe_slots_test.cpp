@@ -71,9 +71,12 @@ TEST(ProbeSlots, GiLookupsHiddenFromEveryCornerRetryInFrontOfTheSurface) {
   }
   ASSERT_GT(asked.size(), 10000u);
 
-  int hidden = 0, rescued = 0;
+  ProbeWeightSettings surface_side;
+  surface_side.surface_side_only = true;
+  int hidden = 0, rescued = 0, behind = 0;
   for (const auto& [x, n] : asked) {
-    const ProbeWeights plain = probe_weights(*snap, x, n, {});
+    const ProbeWeights plain = probe_weights(*snap, x, n, surface_side);
+    const double len = std::sqrt(double(n[0]) * n[0] + double(n[1]) * n[1] + double(n[2]) * n[2]);
     const ProbeWeights lookup = gi_lookup_weights(*snap, x, n);
     const Rgb e = slot_irradiance(*snap, slots, slot_sh, x, n);
     ASSERT_TRUE(std::isfinite(e[0]) && std::isfinite(e[1]) && std::isfinite(e[2]));
@@ -88,15 +91,26 @@ TEST(ProbeSlots, GiLookupsHiddenFromEveryCornerRetryInFrontOfTheSurface) {
     };
     if (plain.status != SampleStatus::visibility_fallback) {
       ASSERT_TRUE(same(lookup, plain));  // everything else as probe_weights() has it
+      // Only probes on the surface's side of the biased point carry weight.
+      for (int t = 0; t < lookup.count; ++t) {
+        const ProbeTap& tap = lookup.taps[std::size_t(t)];
+        const std::array<double, 3> q = probe_position(*tap.chunk, tap.probe);
+        double side = 0;
+        for (int a = 0; a < 3; ++a)
+          side += (q[std::size_t(a)] - (x[std::size_t(a)] + 0.05 * n[std::size_t(a)] / len)) * n[std::size_t(a)];
+        if (side < -1e-4 * len) {
+          ++behind;
+          ASSERT_EQ(tap.weight, 0.0f);
+        }
+      }
       continue;
     }
     ++hidden;
     // The first retry some corner probe sees, else the fallback at x.
-    const double len = std::sqrt(double(n[0]) * n[0] + double(n[1]) * n[1] + double(n[2]) * n[2]);
     ProbeWeights expected = plain;
     for (double step : {0.1, 0.3}) {
-      const ProbeWeights w =
-          probe_weights(*snap, {x[0] + step / len * n[0], x[1] + step / len * n[1], x[2] + step / len * n[2]}, n, {});
+      const ProbeWeights w = probe_weights(
+          *snap, {x[0] + step / len * n[0], x[1] + step / len * n[1], x[2] + step / len * n[2]}, n, surface_side);
       if (w.status == SampleStatus::ok) {
         expected = w;
         break;
@@ -113,7 +127,9 @@ TEST(ProbeSlots, GiLookupsHiddenFromEveryCornerRetryInFrontOfTheSurface) {
     }
     for (int k = 0; k < 3; ++k) ASSERT_EQ(e[std::size_t(k)], std::fmax(blended[std::size_t(k)], 0.0f));
   }
-  std::printf("bounce lookups %zu: hidden from every corner %d, of them rescued %d\n", asked.size(), hidden, rescued);
+  std::printf("bounce lookups %zu: hidden from every corner %d, of them rescued %d; corner probes behind the surface %d\n",
+              asked.size(), hidden, rescued, behind);
+  EXPECT_GT(behind, 1000);  // the rule has work to do
   EXPECT_GT(hidden, 20);
   EXPECT_GT(rescued, hidden / 4);
 }

@@ -13,7 +13,7 @@
 //   blend, instead of carrying its light through; a hanging probe no corner sees keeps its
 //   own light;
 // - bounce light at a G-buffer hit: the slots' irradiance sampled with the runtime's weights
-//   (probe_weights.h), clamped at zero.
+//   (probe_weights.h) from the probes on the surface's side, clamped at zero.
 #pragma once
 
 #include <array>
@@ -57,8 +57,11 @@ void apply_hanging_probes(const ProbeSlots& slots, std::vector<Sh9Rgb>& sh);
 // The same for per-slot irradiance maps (irradiance_map.h: 256 texels x RGB).
 void apply_hanging_probes(const ProbeSlots& slots, std::vector<std::array<float, 768>>& maps);
 
-// The probe weights of a bounce lookup at a G-buffer hit x with normal n: probe_weights(),
-// except that a lookup every corner probe sees as occluded (status visibility_fallback,
+// The probe weights of a bounce lookup at a G-buffer hit x with normal n: probe_weights()
+// with surface_side_only (a probe behind the surface's plane has no say in the light that
+// reaches its front: under a single-sided floor, whose back it sees, its PCF test passes or
+// fails by the normal bias alone, and bilinear taps by the floor's edge see past it), and
+// a lookup every corner probe sees as occluded (status visibility_fallback,
 // whose trilinear fallback blends probes behind the surface) is tried again the distances of
 // kGiLookupRetriesM out along n, taking the first whose status is ok; if none is, the
 // fallback at x.

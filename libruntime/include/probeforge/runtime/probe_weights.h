@@ -35,6 +35,10 @@ enum class SamplerPath : std::uint8_t { fastest, portable, avx2, avx512 };
 struct ProbeWeightSettings {
   bool pcf = true;
   bool direction_weight = true;
+  // With a normal: no weight for a probe behind the plane through the biased point (the
+  // surface's other side), for lookups at surfaces (probe_slots.h's bounce lookups). Only
+  // probe_weights() reads it; the sampler's fused paths do not.
+  bool surface_side_only = false;
   float normal_bias_m = 0.05f;
   float depth_bias_m = 0.02f;
   // For the sampler (irradiance_sampler.h): read each probe's irradiance map
