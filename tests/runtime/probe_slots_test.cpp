@@ -97,7 +97,8 @@ TEST(ProbeSlots, GiLookupsHiddenFromEveryCornerRetryInFrontOfTheSurface) {
         const std::array<double, 3> q = probe_position(*tap.chunk, tap.probe);
         double side = 0;
         for (int a = 0; a < 3; ++a)
-          side += (q[std::size_t(a)] - (x[std::size_t(a)] + 0.05 * n[std::size_t(a)] / len)) * n[std::size_t(a)];
+          side += (q[std::size_t(a)] - (x[std::size_t(a)] + surface_side.normal_bias_m * n[std::size_t(a)])) *
+                  n[std::size_t(a)];
         if (side < -1e-4 * len) {
           ++behind;
           ASSERT_EQ(tap.weight, 0.0f);
