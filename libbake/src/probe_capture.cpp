@@ -791,30 +791,36 @@ namespace {
 // three times for corners. Returns the offset, zero when nothing is that close.
 constexpr float kSurfaceWindowM = 0.01f;
 
+// The triangle the axis segment of half-length kSurfaceWindowM through `at` meets; ~0u if
+// none.
+std::uint32_t surface_on_axis(const RayScene::Impl& rs, const Vec3f& at, int axis) {
+  RTCIntersectContext ctx;
+  rtcInitIntersectContext(&ctx);
+  RTCRayHit rh{};
+  rh.ray.org_x = at[0] - (axis == 0 ? kSurfaceWindowM : 0.0f);
+  rh.ray.org_y = at[1] - (axis == 1 ? kSurfaceWindowM : 0.0f);
+  rh.ray.org_z = at[2] - (axis == 2 ? kSurfaceWindowM : 0.0f);
+  rh.ray.dir_x = axis == 0 ? 1.0f : 0.0f;
+  rh.ray.dir_y = axis == 1 ? 1.0f : 0.0f;
+  rh.ray.dir_z = axis == 2 ? 1.0f : 0.0f;
+  rh.ray.tnear = 0;
+  rh.ray.tfar = 2 * kSurfaceWindowM;
+  rh.ray.mask = 0xFFFFFFFFu;
+  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+  tls_reach.add_ray({rh.ray.org_x, rh.ray.org_y, rh.ray.org_z}, {rh.ray.dir_x, rh.ray.dir_y, rh.ray.dir_z},
+                    rh.ray.tfar);
+  rtcIntersect1(rs.all, &ctx, &rh);
+  return rh.hit.geomID == RTC_INVALID_GEOMETRY_ID ? ~0u : rh.hit.primID;
+}
+
 Vec3d lift_off_surfaces(const RayScene::Impl& rs, const Vec3f& org, double clearance) {
   Vec3d lift{0, 0, 0};
   for (int round = 0; round < 3; ++round) {
     const Vec3f at{org[0] + float(lift[0]), org[1] + float(lift[1]), org[2] + float(lift[2])};
     bool moved = false;
     for (int axis = 0; axis < 3 && !moved; ++axis) {
-      RTCIntersectContext ctx;
-      rtcInitIntersectContext(&ctx);
-      RTCRayHit rh{};
-      rh.ray.org_x = at[0] - (axis == 0 ? kSurfaceWindowM : 0.0f);
-      rh.ray.org_y = at[1] - (axis == 1 ? kSurfaceWindowM : 0.0f);
-      rh.ray.org_z = at[2] - (axis == 2 ? kSurfaceWindowM : 0.0f);
-      rh.ray.dir_x = axis == 0 ? 1.0f : 0.0f;
-      rh.ray.dir_y = axis == 1 ? 1.0f : 0.0f;
-      rh.ray.dir_z = axis == 2 ? 1.0f : 0.0f;
-      rh.ray.tnear = 0;
-      rh.ray.tfar = 2 * kSurfaceWindowM;
-      rh.ray.mask = 0xFFFFFFFFu;
-      rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-      tls_reach.add_ray({rh.ray.org_x, rh.ray.org_y, rh.ray.org_z}, {rh.ray.dir_x, rh.ray.dir_y, rh.ray.dir_z},
-                        rh.ray.tfar);
-      rtcIntersect1(rs.all, &ctx, &rh);
-      if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) continue;
-      const std::uint32_t t = rh.hit.primID;
+      const std::uint32_t t = surface_on_axis(rs, at, axis);
+      if (t == ~0u) continue;
       Vec3d n{rs.normal[t][0], rs.normal[t][1], rs.normal[t][2]};
       if (n[0] == 0 && n[1] == 0 && n[2] == 0) continue;  // a degenerate triangle has no side to lift to
       const Vec3d& v0 = rs.scene->positions[rs.scene->triangles[t][0]];
@@ -831,6 +837,17 @@ Vec3d lift_off_surfaces(const RayScene::Impl& rs, const Vec3f& org, double clear
     if (!moved) break;
   }
   return lift;
+}
+
+// Whether a surface lies within kSurfaceWindowM of `at` (the three axis segments, as
+// lift_off_surfaces() looks). Relocation steps are multiples of a third of
+// max_relocation_m from a lifted lattice corner, so on a level built on whole metres a step
+// can land back on the very wall the lift left, where the probe again sees both of its
+// sides and passes the back-face test by the half that looks out.
+bool on_a_surface(const RayScene::Impl& rs, const Vec3f& at) {
+  for (int axis = 0; axis < 3; ++axis)
+    if (surface_on_axis(rs, at, axis) != ~0u) return true;
+  return false;
 }
 
 }  // namespace
@@ -903,6 +920,8 @@ void capture_probes(const RayScene& rays, const Scene& scene, std::span<const Pr
           const Vec3d offset{d[0] * step * p.max_relocation_m, d[1] * step * p.max_relocation_m,
                              d[2] * step * p.max_relocation_m};
           const Vec3f o2{org[0] + float(offset[0]), org[1] + float(offset[1]), org[2] + float(offset[2])};
+          stats.relocation_rays += 3;
+          if (on_a_surface(rs, o2)) continue;
           stats.relocation_rays += s.test_dirs.size();
           if (backface_fraction(rs, o2, s.test_dirs, s.test_hits) <= options.backface_threshold) {
             capture_gbuffer(rs, o2, options, Rng{seed}, s, result, stats);

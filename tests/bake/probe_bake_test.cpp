@@ -196,6 +196,52 @@ TEST(ProbeBake, ProbeOnASingleSidedFloorIsLiftedAndDoesNotSeeTheSkyBelowIt) {
   EXPECT_EQ(on_ground, 49);  // the 7 x 7 inner lattice corners of the ground
 }
 
+// Hard case: a relocation step back onto a wall. The lattice corner (0, 1, 0) lies inside a
+// closed pillar, so it is relocated; its first candidate, 0.45 / 3 m along +X, is (0.15, 1, 0),
+// which is on the single-sided wall at x = 0.15. From there half the probe's rays look out
+// past the wall (no back faces: it passes the inside test) and half into the room, so the
+// room's bounce lookups beside the wall blended in light from outside (found on aggressor,
+// whose walls sit on whole metres: 106 probes on surfaces, bounce lookups on a floor there
+// 5.4 x the reference). A candidate within the lift's 1 cm window of a surface is skipped.
+TEST(ProbeBake, RelocationNeverPutsAProbeOnASurface) {
+  TempDir dir;
+  GltfDocument doc = make_gltf_document();
+  std::vector<Vec3f> p = {{-3, 0, -2}, {0.15f, 0, -2}, {-3, 0, 2}, {0.15f, 0, 2}};  // floor, up
+  std::vector<std::uint32_t> idx = {0, 2, 1, 1, 2, 3};
+  const std::uint32_t w = std::uint32_t(p.size());
+  for (const Vec3f& v : {Vec3f{0.15f, 0, -2}, Vec3f{0.15f, 0, 2}, Vec3f{0.15f, 3, -2}, Vec3f{0.15f, 3, 2}})
+    p.push_back(v);
+  for (std::uint32_t i : {0u, 1u, 2u, 1u, 3u, 2u}) idx.push_back(w + i);  // the wall, facing -X
+  append_box(p, idx, {-0.1f, 0, -0.1f}, {0.1f, 3, 0.1f});                 // the pillar
+  add_node(doc, "room", add_triangle_mesh(doc, "room", p, idx));
+  const Baked b = bake_doc(doc, dir, {{"quality", "draft"}, {"bounds", {{"min", {-3, 0, -2}}, {"max", {1, 3, 2}}}}});
+  const Scene scene = import_scene_file(dir / "scene.glb");
+  const RayScene rays(scene);
+  ASSERT_LT(rays.normal(2)[0], -0.99f) << "the wall must face the room";
+  bool pillar_probe = false;
+  int checked = 0;
+  for (const formats::ChunkView& c : b.chunks)
+    for (const formats::Probe& pr : c.probes) {
+      const Vec3d at = probe_world(c, pr);
+      if (pr.lattice[0] == 0 && pr.lattice[1] == 1 && pr.lattice[2] == 0) {
+        pillar_probe = true;
+        EXPECT_TRUE(pr.flags & formats::kProbeRelocated);
+      }
+      for (int a = 0; a < 3; ++a) {
+        Vec3d from = at;
+        from[a] -= 0.01;
+        Vec3f d{0, 0, 0};
+        d[a] = 1;
+        const RayScene::Hit h = rays.intersect(from, d);
+        EXPECT_FALSE(h.hit && h.t < 0.02f)
+            << "probe at (" << at[0] << ", " << at[1] << ", " << at[2] << ") lies on triangle " << h.triangle;
+      }
+      ++checked;
+    }
+  EXPECT_TRUE(pillar_probe) << "the pillar's lattice corner was pruned, not relocated";
+  EXPECT_GT(checked, 20);
+}
+
 TEST(ProbeBake, BorderProbesAreIdenticalInBothChunks) {
   TempDir dir;
   GltfDocument doc = probeforge::testing::box_scene({60, 1, 1}, {70, 3, 4});
