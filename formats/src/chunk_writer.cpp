@@ -42,6 +42,8 @@ std::vector<std::byte> encode_chunk(const ChunkData& chunk) {
     sections.push_back(section_of(kSectionProbeLightLists, std::span<const ProbeLightList>(chunk.probe_light_lists)));
     sections.push_back(section_of(kSectionProbeLightFactors, std::span<const ProbeLightFactors>(chunk.probe_light_factors)));
   }
+  if (!chunk.bounce_scale.empty())
+    sections.push_back(section_of(kSectionProbeBounceScale, std::span<const ProbeBounceScale>(chunk.bounce_scale)));
   return encode_container(FileKind::chunk, chunk.info.coord, chunk.channel_mask, sections);
 }
 

@@ -396,10 +396,11 @@ BakeResult light_and_write(Prepared& prep, const BakeSettings& settings, const B
     report_progress(options, "lighting", 0, 1);
     // Bounce gathering traces the scene again (bounce_gather.h), only when asked for and
     // when there is a bounce to gather.
+    const int gather = capture_quality(settings).bounce_gather_rays_per_texel;
     std::unique_ptr<RayScene> gather_rays;
-    if (settings.bounce_gather_rays_per_texel > 0 && settings.bounces > 0) gather_rays = std::make_unique<RayScene>(scene);
+    if (gather > 0 && settings.bounces > 0) gather_rays = std::make_unique<RayScene>(scene);
     light_chunks(chunk_data, lights, settings.bounces, settings.irradiance_map, settings.dominant_light, lighting,
-                 {gather_rays.get(), settings.bounce_gather_rays_per_texel});
+                 {gather_rays.get(), gather});
   }
   passes.push_back({{"name", "lighting"},
                     {"wall_seconds", seconds_since(t)},

@@ -624,10 +624,10 @@ void capture_depth(const RayScene::Impl& rs, const Vec3f& org, const CaptureOpti
 
 CaptureQuality capture_quality(Quality q) {
   switch (q) {
-    case Quality::draft: return {4, 1, 64, 1, 64};
-    case Quality::standard: return {16, 4, 256, 4, 256};
-    case Quality::high: return {64, 16, 256, 16, 1024};
-    case Quality::reference: return {256, 64, 1024, 64, 4096};
+    case Quality::draft: return {4, 1, 64, 1, 64, 0};
+    case Quality::standard: return {16, 4, 256, 4, 256, 4};
+    case Quality::high: return {64, 16, 256, 16, 1024, 9};
+    case Quality::reference: return {256, 64, 1024, 64, 4096, 16};
   }
   return {};
 }
@@ -744,6 +744,8 @@ CaptureQuality capture_quality(const BakeSettings& settings) {
   if (settings.depth_rays_per_texel > 0) q.depth_rays_per_texel = settings.depth_rays_per_texel;
   if (settings.light_shadow_rays_per_texel > 0) q.light_shadow_rays_per_texel = settings.light_shadow_rays_per_texel;
   if (settings.lamp_photons >= 0) q.lamp_photons = settings.lamp_photons;
+  if (settings.bounce_gather_rays_per_texel >= 0)
+    q.bounce_gather_rays_per_texel = settings.bounce_gather_rays_per_texel;
   return q;
 }
 

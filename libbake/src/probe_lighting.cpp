@@ -1,5 +1,6 @@
 #include "probeforge/bake/probe_lighting.h"
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <map>
@@ -145,7 +146,7 @@ void light_chunks(std::vector<formats::ChunkData>& chunks, const runtime::LightS
     world.chunks[{chunks[c].info.coord[0], chunks[c].info.coord[1], chunks[c].info.coord[2]}] = std::move(lc);
   }
   // The same slots, hanging probes and bounce sampling the runtime relighter uses.
-  const runtime::ProbeSlots slots = runtime::build_probe_slots(world);
+  runtime::ProbeSlots slots = runtime::build_probe_slots(world);
   stats.hanging_probes = slots.hanging.size();
   const runtime::LightSet first_pass = runtime::seen_directly(lights);
   std::vector<runtime::Sh9Rgb> previous(slots.slots.size()), current(slots.slots.size());
@@ -153,53 +154,82 @@ void light_chunks(std::vector<formats::ChunkData>& chunks, const runtime::LightS
   const int gather_k = gather.rays ? int(std::lround(std::sqrt(double(std::max(0, gather.rays_per_texel))))) : 0;
   // Irradiance maps come from the last pass's texel radiances (irradiance_map.h).
   std::vector<std::array<float, 768>> maps(irradiance_map ? slots.slots.size() : 0);
-  for (int pass = 0; pass <= bounces; ++pass) {
-    const runtime::LightSet& pass_lights = pass == 0 ? first_pass : lights;
-    runtime::GiIrradiance gi;
-    if (pass > 0)
-      gi = [&](const runtime::Vec3& x, const std::array<float, 3>& n) {
-        gi_samples.fetch_add(1, std::memory_order_relaxed);
-        return runtime::slot_irradiance(world, slots, previous, x, n);
-      };
-    detail::parallel_for_each_index(slots.slots.size(), [&](std::size_t s) {
-      runtime::RelightStats rs;
+  const auto bounce_lookup = [&](const runtime::Vec3& x, const std::array<float, 3>& n) {
+    gi_samples.fetch_add(1, std::memory_order_relaxed);
+    return runtime::slot_irradiance(world, slots, previous, x, n);
+  };
+  // Passes 0 .. bounces, each probe lit by the one before (bounce factors as the slots hold
+  // them); `previous` ends with the last.
+  const auto light_passes = [&] {
+    for (int pass = 0; pass <= bounces; ++pass) {
+      const runtime::LightSet& pass_lights = pass == 0 ? first_pass : lights;
+      const runtime::GiIrradiance gi = pass > 0 ? runtime::GiIrradiance(bounce_lookup) : runtime::GiIrradiance{};
       const bool last = pass == bounces;
-      std::vector<float> radiance;
-      runtime::GiIrradiance gathered;
-      if (gi && gather_k > 0)
-        gathered = [&, probe = slots.slots[s].position](const runtime::Vec3& x, const std::array<float, 3>& n) {
-          // x is the probe plus the texel's centre direction times its mean depth.
-          const std::array<float, 3> w{float(x[0] - probe[0]), float(x[1] - probe[1]), float(x[2] - probe[2])};
-          const std::array<int, 2> t = formats::octahedral_texel(w, formats::kGBufferSide);
-          gather_rays.fetch_add(std::uint64_t(gather_k * gather_k), std::memory_order_relaxed);
-          runtime::Rgb e;
-          if (gather_bounce_irradiance(*gather.rays, probe, t[1] * formats::kGBufferSide + t[0], formats::kGBufferSide,
-                                       gather_k, gi, e))
-            return e;
-          return gi(x, n);
-        };
-      current[s] = runtime::relight_probe(*slots.slots[s].gbuffer, slots.slots[s].position, pass_lights, gathered ? gathered : gi, rs,
-                                          irradiance_map && last ? &radiance : nullptr, slots.slots[s].baked_lights);
-      if (irradiance_map && last) runtime::irradiance_map_from_radiance(radiance.data(), maps[s].data());
-      lit.fetch_add(rs.texels_lit_by_locals, std::memory_order_relaxed);
-      culled.fetch_add(rs.lights_culled, std::memory_order_relaxed);
-      shadowed.fetch_add(rs.texels_shadowed, std::memory_order_relaxed);
-      by_factors.fetch_add(rs.lights_by_factors, std::memory_order_relaxed);
+      detail::parallel_for_each_index(slots.slots.size(), [&](std::size_t s) {
+        runtime::RelightStats rs;
+        std::vector<float> radiance;
+        const runtime::ProbeSlot& slot = slots.slots[s];
+        current[s] =
+            runtime::relight_probe(*slot.gbuffer, slot.position, pass_lights, gi, rs,
+                                   irradiance_map && last ? &radiance : nullptr, slot.baked_lights, slot.bounce_scale);
+        if (irradiance_map && last) runtime::irradiance_map_from_radiance(radiance.data(), maps[s].data());
+        lit.fetch_add(rs.texels_lit_by_locals, std::memory_order_relaxed);
+        culled.fetch_add(rs.lights_culled, std::memory_order_relaxed);
+        shadowed.fetch_add(rs.texels_shadowed, std::memory_order_relaxed);
+        by_factors.fetch_add(rs.lights_by_factors, std::memory_order_relaxed);
+      });
+      runtime::apply_hanging_probes(slots, current);
+      if (irradiance_map && last) runtime::apply_hanging_probes(slots, maps);  // as the SH
+      std::swap(previous, current);
+      stats.passes += 1;
+    }
+  };
+  light_passes();
+  // Bounce factors (PROBE_BOUNCE_SCALE): with the probes lit at mean hits, each texel's
+  // gathered bounce light over its mean hit's, from the same lookups; then every pass again
+  // with them, as the relighter computes it.
+  std::vector<formats::ProbeBounceScale> scales;
+  if (gather_k > 0 && bounces > 0) {
+    scales.resize(slots.slots.size());
+    const auto luminance = [](const runtime::Rgb& e) {
+      return 0.2126 * double(e[0]) + 0.7152 * double(e[1]) + 0.0722 * double(e[2]);
+    };
+    detail::parallel_for_each_index(slots.slots.size(), [&](std::size_t s) {
+      const runtime::ProbeSlot& slot = slots.slots[s];
+      formats::ProbeBounceScale& scale = scales[s];
+      std::fill(std::begin(scale.code), std::end(scale.code), formats::kBounceScaleOne);
+      const runtime::GiIrradiance measure = [&](const runtime::Vec3& x, const std::array<float, 3>& n) {
+        // x is the probe plus the texel's centre direction times its depth.
+        const runtime::Rgb at_mean = bounce_lookup(x, n);
+        const Vec3d& probe = slot.position;
+        const std::array<float, 3> w{float(x[0] - probe[0]), float(x[1] - probe[1]), float(x[2] - probe[2])};
+        const std::array<int, 2> t = formats::octahedral_texel(w, formats::kGBufferSide);
+        gather_rays.fetch_add(std::uint64_t(gather_k * gather_k), std::memory_order_relaxed);
+        runtime::Rgb gathered;
+        const double mean_luminance = luminance(at_mean);
+        if (mean_luminance > 0 && gather_bounce_irradiance(*gather.rays, probe, t[1] * formats::kGBufferSide + t[0],
+                                                           formats::kGBufferSide, gather_k, bounce_lookup, gathered))
+          scale.code[t[1] * formats::kGBufferSide + t[0]] =
+              formats::bounce_scale_code(luminance(gathered) / mean_luminance);
+        return at_mean;
+      };
+      runtime::RelightStats rs;
+      (void)runtime::relight_probe(*slot.gbuffer, slot.position, lights, measure, rs, nullptr, slot.baked_lights);
     });
-    runtime::apply_hanging_probes(slots, current);
-    if (irradiance_map && pass == bounces) runtime::apply_hanging_probes(slots, maps);  // as the SH
-    std::swap(previous, current);
-    stats.passes += 1;
+    for (std::size_t s = 0; s < slots.slots.size(); ++s) slots.slots[s].bounce_scale = &scales[s];
+    light_passes();
   }
   for (std::size_t c = 0; c < chunks.size(); ++c) {
     const std::size_t n = chunks[c].probes.size();
     chunks[c].sh.resize(n);
     if (irradiance_map) chunks[c].irradiance.resize(n);
     if (dominant_light) chunks[c].dominant_light.resize(n);
+    if (!scales.empty()) chunks[c].bounce_scale.resize(n);
     for (std::size_t i = 0; i < n; ++i) {
       const std::uint32_t slot = slots.slot_of_probe.at(loaded[c])[i];
       const runtime::Sh9Rgb& sh = previous[slot];
       chunks[c].sh[i] = runtime::encode_sh(sh);
+      if (!scales.empty()) chunks[c].bounce_scale[i] = scales[slot];
       if (irradiance_map)
         for (int t = 0; t < 768; ++t)
           chunks[c].irradiance[i].rgb_half[t] =

@@ -212,7 +212,9 @@ BakeSettings parse_settings(const nlohmann::json& j, const std::string& source, 
     s.lamp_photons = c.integer("lamp_photons", -1, -1, 65536);
   }
   s.bounces = r.integer("bounces", s.bounces, 0, 16);
-  s.bounce_gather_rays_per_texel = r.square_integer("bounce_gather_rays_per_texel", 0, 0, 64);
+  // -1 (what a settings dump writes when unset): the quality preset's.
+  if (r.has("bounce_gather_rays_per_texel") && r.raw("bounce_gather_rays_per_texel") != -1)
+    s.bounce_gather_rays_per_texel = r.square_integer("bounce_gather_rays_per_texel", 0, 0, 64);
   s.sound = r.boolean("sound", s.sound);
   s.irradiance_map = r.boolean("irradiance_map", s.irradiance_map);
   s.dominant_light = r.boolean("dominant_light", s.dominant_light);

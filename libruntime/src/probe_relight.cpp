@@ -114,7 +114,8 @@ bool is_baked_light(const BakedLightFactors& v, const LocalLight& l, std::uint32
 }
 
 Sh9Rgb relight_probe(const fmt::ProbeGBuffer& g, const Vec3& probe, const LightSet& lights, const GiIrradiance& gi,
-                     RelightStats& stats, std::vector<float>* texel_radiance, const BakedLightFactors& baked) {
+                     RelightStats& stats, std::vector<float>* texel_radiance, const BakedLightFactors& baked,
+                     const fmt::ProbeBounceScale* bounce_scale) {
   const int n = fmt::kGBufferSide;
   // Cull local lights by the box of this probe's hit points grown by each light's range.
   Vec3 lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
@@ -227,7 +228,8 @@ Sh9Rgb relight_probe(const fmt::ProbeGBuffer& g, const Vec3& probe, const LightS
       }
       if (gi) {
         const Rgb b = gi(hit[std::size_t(t)], nrm);
-        for (int k = 0; k < 3; ++k) e[std::size_t(k)] += b[std::size_t(k)];
+        const float f = bounce_scale ? fmt::bounce_scale_factor(bounce_scale->code[t]) : 1.0f;
+        for (int k = 0; k < 3; ++k) e[std::size_t(k)] += f * b[std::size_t(k)];
       }
       const Rgb a = albedo_of(tex);
       for (int k = 0; k < 3; ++k) l[std::size_t(k)] += (1.0f - sky) * a[std::size_t(k)] / kPi * e[std::size_t(k)];

@@ -118,7 +118,8 @@ RelightUpdate ProbeRelighter::update(double dt) {
       const GiIrradiance gi = [&](const Vec3& x, const std::array<float, 3>& nrm) {
         return slot_irradiance(*seen_, slots_, previous, x, nrm);
       };
-      fresh[i][k] = relight_probe(*slot.gbuffer, slot.position, lights_, gi, stats, nullptr, slot.baked_lights);
+      fresh[i][k] = relight_probe(*slot.gbuffer, slot.position, lights_, gi, stats, nullptr, slot.baked_lights,
+                                  slot.bounce_scale);
     }
   };
   if (settings_.threads <= 1 || take < 2) {

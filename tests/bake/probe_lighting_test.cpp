@@ -400,6 +400,11 @@ TEST(ProbeLighting, FurnaceBouncesConvergeAsAGeometricSeries) {
   // A closed room (inner faces towards the room) of albedo a with a small skylight: light
   // enters once, then every bounce returns about a times the previous one (minus what leaves
   // through the skylight). So the increments E(N) - E(N - 1) shrink by a factor close to a.
+  // That holds for the room, not exactly at one point: the reference path tracer's own
+  // ratios at this point are 0.37 and 0.71 (4M paths), as the first bounces' light spreads
+  // out from under the skylight. The bound tests the bounce loop at mean hits; bounce
+  // factors (bounce_gather.h), measured once at the last pass, move these ratios to 0.51
+  // and 0.57, so they are off here.
   const float a = 0.5f;
   std::vector<double> e;
   for (int bounces = 0; bounces <= 3; ++bounces) {
@@ -417,7 +422,11 @@ TEST(ProbeLighting, FurnaceBouncesConvergeAsAGeometricSeries) {
     append_box(p, idx, {0, 0, -1}, {8, 8, 0});
     append_box(p, idx, {0, 0, 8}, {8, 8, 9});
     add_node(doc, "room", add_triangle_mesh(doc, "room", p, idx, add_material(doc, "grey", {a, a, a, 1})));
-    bake_in(doc, dir, {{"sky", {{"color", {1, 1, 1}}}}, {"bounces", bounces}, {"quality", "default"}});
+    bake_in(doc, dir,
+            {{"sky", {{"color", {1, 1, 1}}}},
+             {"bounces", bounces},
+             {"quality", "default"},
+             {"bounce_gather_rays_per_texel", 0}});
     runtime::ProbeWorld world;
     ASSERT_TRUE(world.open(dir / "out"));
     world.stream_around({4, 4, 4}, 100);

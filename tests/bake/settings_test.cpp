@@ -4,6 +4,7 @@
 
 #include "../support/temp_dir.h"
 #include "probeforge/bake/error.h"
+#include "probeforge/bake/probe_capture.h"
 
 using namespace probeforge::bake;
 using nlohmann::json;
@@ -28,8 +29,13 @@ TEST(Settings, DefaultsAreTheDocumentedOnes) {
   EXPECT_EQ(s.probes.max_depth, -1);
   EXPECT_EQ(s.probes.filler_spacing_m, 0.0);
   EXPECT_EQ(s.bounces, 2);
-  EXPECT_EQ(s.bounce_gather_rays_per_texel, 0);
+  EXPECT_EQ(s.bounce_gather_rays_per_texel, -1);  // the preset's
   EXPECT_EQ(s.quality, Quality::standard);
+  // The presets' bounce gather rays: none in a draft, 4 by default.
+  EXPECT_EQ(capture_quality(s).bounce_gather_rays_per_texel, 4);
+  for (auto [q, rays] : {std::pair{Quality::draft, 0}, std::pair{Quality::standard, 4}, std::pair{Quality::high, 9},
+                         std::pair{Quality::reference, 16}})
+    EXPECT_EQ(capture_quality(q).bounce_gather_rays_per_texel, rays);
   EXPECT_FALSE(s.sun.has_value());
   EXPECT_EQ(s.sky.kind, SkySettings::Kind::none);
   EXPECT_EQ(lattice_depth(s.probes), 6u);  // 64 m / 2^6 = 1 m
@@ -161,4 +167,9 @@ TEST(Settings, RoundTripThroughReportJson) {
   EXPECT_EQ(back.kill_volumes.size(), 1u);
   EXPECT_EQ(back.bounce_gather_rays_per_texel, 4);
   EXPECT_EQ(back.scene, s.scene);
+  // Unset (the preset's) and off survive the round trip as themselves.
+  for (int gather : {-1, 0}) {
+    s.bounce_gather_rays_per_texel = gather;
+    EXPECT_EQ(parse_settings(settings_to_json(s), "report", "/", warnings).bounce_gather_rays_per_texel, gather);
+  }
 }

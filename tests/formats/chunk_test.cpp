@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstring>
 #include <limits>
 #include <random>
@@ -399,6 +400,9 @@ TEST(ChunkFormat, ChunkDataFromAViewEncodesToTheSameBytes) {
     for (int t = 0; t < 768; ++t) map.rgb_half[t] = std::uint16_t(i * 768 + std::size_t(t));
     lit.irradiance.push_back(map);
     lit.dominant_light.push_back({{0, 1, 0}, {float(i), 2, 3}});
+    ProbeBounceScale scale{};
+    for (int t = 0; t < 256; ++t) scale.code[t] = std::uint8_t(i * 7 + std::size_t(t));
+    lit.bounce_scale.push_back(scale);
   }
   for (const ChunkData& in : {sample_chunk(), lit, probeforge::testing::sample_chunk_with_tessellation(),
                               probeforge::testing::sample_chunk_with_light_factors()}) {
@@ -417,4 +421,47 @@ TEST(ChunkFormat, ChecksumsCanBeSkippedAtLoad) {
   ChunkView v;
   EXPECT_EQ(read_chunk(file, {true}, v).code, ErrorCode::checksum_mismatch);
   EXPECT_TRUE(read_chunk(file, {false}, v).ok());
+}
+
+// PROBE_BOUNCE_SCALE: optional, one element per probe; a chunk with another count is refused
+// at load, naming the section.
+TEST(ChunkFormat, BounceScaleHasOneElementPerProbe) {
+  ChunkData c = sample_chunk();
+  ASSERT_GE(c.probes.size(), 2u);
+  c.bounce_scale.resize(c.probes.size());
+  c.bounce_scale[1].code[17] = 123;
+  ChunkView v;
+  std::vector<std::byte> file = encode_chunk(c);
+  ASSERT_TRUE(parse(file, v));
+  ASSERT_EQ(v.bounce_scale.size(), c.probes.size());
+  EXPECT_EQ(v.bounce_scale[1].code[17], 123);
+  c.bounce_scale.pop_back();
+  file = encode_chunk(c);
+  const Status s = parse(file, v);
+  EXPECT_EQ(s.code, ErrorCode::bad_section_size);
+  EXPECT_NE(s.message.find("PROBE_BOUNCE_SCALE"), std::string::npos) << s.message;
+  EXPECT_TRUE(parse(encode_chunk(sample_chunk()), v));
+  EXPECT_TRUE(v.bounce_scale.empty());
+}
+
+// The factor codes: 80 is exactly 1 (a texel the bake left alone relights bit for bit as
+// without the section), every code maps back to itself, factors rise with the code in
+// steps of 1/20 stop, and the nearest code to any factor in range is within half a step.
+TEST(ChunkFormat, BounceScaleCodesAreTwentiethsOfAStop) {
+  EXPECT_EQ(bounce_scale_factor(kBounceScaleOne), 1.0f);
+  EXPECT_EQ(bounce_scale_code(1.0), kBounceScaleOne);
+  for (int c = 0; c < 256; ++c) {
+    const std::uint8_t code = std::uint8_t(c);
+    EXPECT_EQ(bounce_scale_code(bounce_scale_factor(code)), code);
+    if (c > 0) EXPECT_NEAR(bounce_scale_factor(code) / bounce_scale_factor(std::uint8_t(c - 1)), std::exp2(0.05), 1e-5);
+  }
+  EXPECT_NEAR(bounce_scale_factor(0), 1.0 / 16, 1e-7);
+  for (double f = 1.0 / 16; f <= 430; f *= 1.0137) {
+    const double back = bounce_scale_factor(bounce_scale_code(f));
+    EXPECT_LE(std::fabs(std::log2(back / f)), 0.025 + 1e-6) << f;
+  }
+  EXPECT_EQ(bounce_scale_code(1e9), 255);
+  EXPECT_EQ(bounce_scale_code(1e-9), 0);
+  EXPECT_EQ(bounce_scale_code(0.0), kBounceScaleOne);
+  EXPECT_EQ(bounce_scale_code(std::nan("")), kBounceScaleOne);
 }

@@ -43,7 +43,7 @@ void write_room(const std::filesystem::path& glb, float lamp, const bake::Vec3f&
   bake::write_glb(doc, glb);
 }
 
-bake::BakeSettings settings_for(const TempDir& dir, const std::string& scene, bool changed) {
+bake::BakeSettings settings_for(const TempDir& dir, const std::string& scene, bool changed, int gather = 0) {
   nlohmann::json s = changed ? nlohmann::json{{"sky", {{"color", {1.0, 0.5, 0.2}}}},
                                               {"sun", {{"direction", {0.2, 0.8, 0.6}}, {"illuminance", 5.0}, {"color", {1.0, 0.8, 0.6}}}}}
                              : nlohmann::json{{"sky", {{"color", {0.5, 0.6, 1.0}}}},
@@ -51,6 +51,7 @@ bake::BakeSettings settings_for(const TempDir& dir, const std::string& scene, bo
   s["scene"] = scene;
   s["quality"] = "draft";
   s["bounces"] = 2;
+  if (gather > 0) s["bounce_gather_rays_per_texel"] = gather;
   std::vector<std::string> warnings;
   return bake::parse_settings(s, "t.json", dir.path(), warnings);
 }
@@ -118,6 +119,42 @@ TEST(ProbeRelighter, ConvergesToAFreshBakeWithTheNewLights) {
   const auto a = runtime::sample_irradiance(*world.snapshot(), {2.7, 1.3, 2.2}, {0, 1, 0});
   const auto b = runtime::sample_irradiance(*fresh.snapshot(), {2.7, 1.3, 2.2}, {0, 1, 0});
   for (int k = 0; k < 3; ++k) EXPECT_NEAR(a.rgb[std::size_t(k)], b.rgb[std::size_t(k)], 1e-3 * b.rgb[std::size_t(k)]);
+}
+
+// A bake that measured bounce factors (PROBE_BOUNCE_SCALE, from rays gathered in each texel)
+// lit its passes with them, as the relighter does: relit under the baked lights, every probe
+// comes back to the baked SH, so relighting begins without a jump. (The factors matter here:
+// the same bake without them differs by more than 1%.)
+TEST(ProbeRelighter, ReproducesABakeWithBounceFactorsUnderItsOwnLights) {
+  TempDir dir;
+  write_room(dir / "a.glb", 10.0f, {1, 1, 1});
+  const bake::BakeSettings gathered = settings_for(dir, "a.glb", false, 4);
+  bake::run_bake(gathered, bake::BakeOptions{dir / "g", {}, {}});
+  bake::run_bake(settings_for(dir, "a.glb", false), bake::BakeOptions{dir / "m", {}, {}});
+  runtime::ProbeWorld world, baked, mean_hit;
+  open_all(world, dir / "g");
+  open_all(baked, dir / "g");
+  open_all(mean_hit, dir / "m");
+  int scaled = 0;
+  for (const auto& [coord, chunk] : world.snapshot()->chunks) {
+    ASSERT_EQ(chunk->view.bounce_scale.size(), chunk->view.probes.size());
+    for (const formats::ProbeBounceScale& s : chunk->view.bounce_scale)
+      for (std::uint8_t c : s.code) scaled += c != formats::kBounceScaleOne;
+  }
+  EXPECT_GT(scaled, 100);
+  EXPECT_GT(max_relative_difference(*mean_hit.snapshot(), *baked.snapshot()), 0.01);
+  runtime::RelighterSettings rs;
+  rs.probes_per_update = 128;
+  rs.blend_seconds = 0;
+  runtime::ProbeRelighter relighter(world, rs);
+  relighter.set_lights(bake::collect_lights(bake::import_scene_file(gathered.scene), gathered));
+  int updates = 0;
+  while (relighter.min_relight_count() < 3 && updates < 1000) {
+    relighter.update(0.1);
+    ++updates;
+  }
+  EXPECT_LT(updates, 1000);
+  EXPECT_LT(max_relative_difference(*world.snapshot(), *baked.snapshot()), 1e-3);
 }
 
 TEST(ProbeRelighter, AreasOfInterestDecideWhatIsRelitFirst) {

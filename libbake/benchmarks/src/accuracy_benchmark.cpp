@@ -117,6 +117,7 @@ nlohmann::json benchmark_bake_accuracy(const BakeSettings& base, const std::stri
     BakeSettings s = base;
     s.quality = Quality::standard;
     s.gbuffer_rays_per_texel = s.depth_rays_per_texel = 0;
+    s.bounce_gather_rays_per_texel = -1;
     return s;
   };
   for (Quality q : {Quality::draft, Quality::standard, Quality::high, Quality::reference}) {
@@ -143,8 +144,9 @@ nlohmann::json benchmark_bake_accuracy(const BakeSettings& base, const std::stri
       s.irradiance_map = true;
       variants.push_back({"irradiance_map", "on", s});
     }
-    // Bounce light gathered at each texel's own hits (bounce_gather.h) instead of its mean hit.
-    for (int gather : {4, 9}) {
+    // Bounce factors measured from rays at each texel's own hits (bounce_gather.h), none or
+    // more than the default's 4.
+    for (int gather : {0, 9}) {
       BakeSettings s = at_default();
       s.bounce_gather_rays_per_texel = gather;
       variants.push_back({"bounce_gather_rays_per_texel", std::to_string(gather), s});

@@ -7,6 +7,7 @@
 // origin, so precision does not degrade 10 km from the world origin.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -44,6 +45,7 @@ enum ChunkSectionId : std::uint32_t {
   kSectionLocalLights = 16,
   kSectionProbeLightLists = 17,
   kSectionProbeLightFactors = 18,
+  kSectionProbeBounceScale = 19,  // optional: settings "bounce_gather_rays_per_texel"
 };
 
 // The name FORMAT.md uses for a section id ("CHUNK_INFO"), or nullptr when unknown.
@@ -147,6 +149,26 @@ struct ProbeIrradiance {
   std::uint16_t rgb_half[16 * 16 * 3];
 };
 static_assert(sizeof(ProbeIrradiance) == 1536);
+
+// PROBE_BOUNCE_SCALE: per probe and G-buffer texel, a factor on the bounce light read at the
+// texel's mean hit (FORMAT.md): the bake measured, with rays inside the texel, how much more
+// or less light the texel's own hits read than its mean hit, which a relighter cannot
+// trace. A code c stands for 2^((c - 80) / 20): 80 is exactly 1, steps of 1/20 stop
+// (3.5%) from 1/16 to 430.
+struct ProbeBounceScale {
+  std::uint8_t code[16 * 16];
+};
+static_assert(sizeof(ProbeBounceScale) == 256);
+inline constexpr std::uint8_t kBounceScaleOne = 80;
+inline float bounce_scale_factor(std::uint8_t code) {
+  return std::exp2(float(int(code) - int(kBounceScaleOne)) / 20.0f);
+}
+// The nearest code to a factor (non-finite or non-positive factors: 1).
+inline std::uint8_t bounce_scale_code(double factor) {
+  if (!(factor > 0) || !std::isfinite(factor)) return kBounceScaleOne;
+  const double c = std::round(double(kBounceScaleOne) + 20.0 * std::log2(factor));
+  return std::uint8_t(c < 0 ? 0 : c > 255 ? 255 : c);
+}
 
 // PROBE_DOMINANT_LIGHT: per probe, the direction the L1 band points to (unit; luminance
 // weighted) and the colour of the directional light along it that best fits all 9
@@ -286,6 +308,7 @@ struct ChunkView {
   std::span<const ProbeSh> sh;  // empty when the chunk has no PROBE_SH section
   std::span<const ProbeIrradiance> irradiance;        // empty unless baked
   std::span<const ProbeDominantLight> dominant_light;  // empty unless baked
+  std::span<const ProbeBounceScale> bounce_scale;      // empty unless baked
   std::span<const TessMaterial> tess_materials;  // all four empty unless displacement
   std::span<const TessVertex> tess_vertices;
   std::span<const TessTriangle> tess_triangles;
@@ -322,6 +345,7 @@ struct ChunkData {
   std::vector<ProbeSh> sh;  // written as PROBE_SH when non-empty (one per probe)
   std::vector<ProbeIrradiance> irradiance;        // likewise PROBE_IRRADIANCE
   std::vector<ProbeDominantLight> dominant_light;  // likewise PROBE_DOMINANT_LIGHT
+  std::vector<ProbeBounceScale> bounce_scale;      // likewise PROBE_BOUNCE_SCALE
   // Written, all four, when tess_triangles is non-empty.
   std::vector<TessMaterial> tess_materials;
   std::vector<TessVertex> tess_vertices;

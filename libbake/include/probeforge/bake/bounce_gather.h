@@ -1,5 +1,5 @@
 // Bounce light gathered at a G-buffer texel's own surface hits (settings
-// `bounce_gather_rays_per_texel`), instead of at the one mean hit its G-buffer keeps.
+// `bounce_gather_rays_per_texel`), against the one mean hit its G-buffer keeps.
 //
 // A far texel spans metres of surface (a 16 x 16 map's texel is ~13 degrees: 7 m at 30 m),
 // and the light those surfaces receive from their neighbours is heavy-tailed: a patch by a
@@ -9,8 +9,11 @@
 // their hits, and where the mean hit falls inside a wall, 0. Gathering asks for the bounce
 // light at k x k rays stratified in the texel, each at its own hit and normal, and averages.
 //
-// The runtime relighter has no scene to trace, so it keeps reading the mean hit: a bake that
-// gathers is reproduced by relighting only approximately (libruntime's probe_relighter.h).
+// The runtime relighter has no scene to trace and reads the mean hit. So the bake gathers
+// once, after lighting the probes at the mean hits: each texel's gathered over mean-hit
+// bounce light (luminance) becomes a factor on its mean hit (PROBE_BOUNCE_SCALE,
+// formats/FORMAT.md), and every pass is lit again with the factors, as the relighter lights
+// it (probe_lighting.h, libruntime's probe_relighter.h).
 #pragma once
 
 #include "probeforge/bake/probe_capture.h"

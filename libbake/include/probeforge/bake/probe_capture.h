@@ -41,10 +41,12 @@ struct CaptureQuality {
   int relocation_test_rays = 256;   // rays per candidate position when relocating
   int light_shadow_rays_per_texel = 4;  // front-face hits per texel that cast a ray to each local light
   int lamp_photons = 256;               // photons per point or spot light (lamp_photons.h); 0: none
+  int bounce_gather_rays_per_texel = 4;  // rays per texel measuring its bounce factor (bounce_gather.h); 0: none
 };
 
 // draft 4/1, default 16/4, high 64/16, reference 256/64 (G-buffer/depth rays per texel);
-// local light shadow rays per texel 1, 4, 16, 64; lamp photons 64, 256, 1024, 4096.
+// local light shadow rays per texel 1, 4, 16, 64; lamp photons 64, 256, 1024, 4096; bounce
+// gather rays per texel 0, 4, 9, 16.
 CaptureQuality capture_quality(Quality q);
 
 // The preset of settings.quality with settings.capture's explicit counts applied.

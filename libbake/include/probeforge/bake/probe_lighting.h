@@ -46,8 +46,9 @@ struct LightingStats {
 // Lights every probe of `chunks` (which must hold gbuffers) and fills each chunk's `sh`.
 // Probes shared by several chunks are lit once and stored bit for bit alike.
 // With irradiance_map / dominant_light, also fills those per-probe sections. With a scene
-// and gather_rays_per_texel > 0 (a square), bounce light is gathered at that many hits per
-// texel (bounce_gather.h) instead of at the texel's mean hit.
+// and gather_rays_per_texel > 0 (a square) and bounces > 0, each texel's bounce factor is
+// measured with that many hits (bounce_gather.h), the passes are lit again with the factors
+// and each chunk's `bounce_scale` is filled.
 struct BounceGather {
   const RayScene* rays = nullptr;
   int rays_per_texel = 0;

@@ -76,10 +76,10 @@ struct BakeSettings {
   int gbuffer_rays_per_texel = 0;
   int depth_rays_per_texel = 0;
   int bounces = 2;
-  // Bounce light read at k x k rays' own hits in each G-buffer texel (square, 1 .. 64;
-  // bounce_gather.h) instead of at the texel's mean hit; 0: the mean hit, which the runtime
-  // relighter reproduces exactly.
-  int bounce_gather_rays_per_texel = 0;
+  // Per G-buffer texel, a factor on the bounce light of its mean hit, measured with k x k
+  // rays' own hits (square, 1 .. 64; bounce_gather.h) and stored as PROBE_BOUNCE_SCALE, which
+  // the runtime relighter applies too; 0: none; -1: the quality preset's.
+  int bounce_gather_rays_per_texel = -1;
   std::optional<SunSettings> sun;
   SkySettings sky;
   bool sound = false;  // bake the data for sound occlusion queries

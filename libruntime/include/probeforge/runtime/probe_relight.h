@@ -161,10 +161,11 @@ BakedLightFactors baked_light_factors(const formats::ChunkView& chunk, std::uint
 // Whether `light` is still the bake's light `index` (position, range, kind, cone).
 bool is_baked_light(const BakedLightFactors& baked, const LocalLight& light, std::uint32_t index);
 
-// `texel_radiance` (optional) receives the 16 x 16 RGB radiances.
+// `texel_radiance` (optional) receives the 16 x 16 RGB radiances. `bounce_scale` (optional,
+// PROBE_BOUNCE_SCALE) multiplies each texel's gi() by its factor.
 Sh9Rgb relight_probe(const formats::ProbeGBuffer& gbuffer, const Vec3& probe_position, const LightSet& lights,
                      const GiIrradiance& gi, RelightStats& stats, std::vector<float>* texel_radiance = nullptr,
-                     const BakedLightFactors& baked = {});
+                     const BakedLightFactors& baked = {}, const formats::ProbeBounceScale* bounce_scale = nullptr);
 
 // Stored SH (PROBE_SH): 27 float coefficients, coefficient-major then RGB.
 formats::ProbeSh encode_sh(const Sh9Rgb& sh);

@@ -25,9 +25,10 @@
 // What relighting cannot change: the G-buffer's sun visibility is for the baked sun
 // direction, so a new sun direction needs a rebake (a new colour or irradiance does not);
 // lights are the runtime LightSet (probe_relight.h). Bounce light is read at each texel's
-// mean hit; a bake with `bounce_gather_rays_per_texel` (libbake's bounce_gather.h) read it
-// at the texel's own ray hits, which the relighter cannot trace, so relighting such a bake
-// converges to the mean-hit version of it, not to the bake.
+// mean hit, times the texel's PROBE_BOUNCE_SCALE factor where the bake measured one (with
+// `bounce_gather_rays_per_texel`, libbake's bounce_gather.h, from rays the relighter cannot
+// trace): the factors stay as the bake's lights left them, so with new lights they are an
+// estimate, and with the baked lights the relighter reproduces the bake.
 //
 // Threading: update() and the setters from one thread at a time; sampling from any thread.
 #pragma once

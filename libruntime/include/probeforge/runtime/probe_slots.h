@@ -34,6 +34,7 @@ struct ProbeSlot {
   Vec3 position{0, 0, 0};
   std::array<std::int32_t, 3> lattice{0, 0, 0};  // world lattice key
   BakedLightFactors baked_lights;                // its chunk's light factors, if baked
+  const formats::ProbeBounceScale* bounce_scale = nullptr;  // its PROBE_BOUNCE_SCALE, if baked
 };
 
 struct HangingProbe {
