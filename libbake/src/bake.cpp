@@ -425,12 +425,13 @@ BakeResult light_and_write(Prepared& prep, const BakeSettings& settings, const B
   formats::Manifest manifest;
   manifest.lattice_depth = depth;
   manifest.channel_mask = channel_mask;
-  std::uint64_t light_factor_bytes = 0;
+  std::uint64_t light_factor_bytes = 0, bounce_factor_bytes = 0;
   for (std::size_t i = 0; i < chunk_data.size(); ++i) {
     const formats::ChunkData& chunk = chunk_data[i];
     light_factor_bytes += chunk.local_lights.size() * sizeof(formats::BakedLocalLight) +
                         chunk.probe_light_lists.size() * sizeof(formats::ProbeLightList) +
                         chunk.probe_light_factors.size() * sizeof(formats::ProbeLightFactors);
+    bounce_factor_bytes += chunk.bounce_scale.size() * sizeof(formats::ProbeBounceScale);
     const std::vector<std::byte> bytes = formats::encode_chunk(chunk);
     formats::ManifestEntry entry;
     std::copy(chunk.info.coord, chunk.info.coord + 3, entry.coord);
@@ -515,13 +516,15 @@ BakeResult light_and_write(Prepared& prep, const BakeSettings& settings, const B
                  {"bytes", result.bytes_written},
                  {"channel_mask", manifest.channel_mask},
                  // What a sampler reads per probe, and what only relighting needs.
-                 {"sampling_bytes_per_probe",
-                  sizeof(formats::Probe) + sizeof(formats::ProbeDepth) + (has_any_light(lights) ? sizeof(formats::ProbeSh) : 0)},
-                 // G-buffer and, with local light shadow rays, the mean of the light factors.
+                 {"sampling_bytes_per_probe", sizeof(formats::Probe) + sizeof(formats::ProbeDepth) +
+                                                  (has_any_light(lights) ? sizeof(formats::ProbeSh) : 0)},
+                 // G-buffer and, with local light shadow rays, the mean of the light factors,
+                 // and with bounce factors theirs.
                  {"relighting_bytes_per_probe",
-                  double(sizeof(formats::ProbeGBuffer)) +
-                      double(light_factor_bytes) / double(std::max<std::size_t>(1, probe_records))},
-                 {"light_factor_bytes", light_factor_bytes}};
+                  double(sizeof(formats::ProbeGBuffer)) + double(light_factor_bytes + bounce_factor_bytes) /
+                                                              double(std::max<std::size_t>(1, probe_records))},
+                 {"light_factor_bytes", light_factor_bytes},
+                 {"bounce_factor_bytes", bounce_factor_bytes}};
   r["warnings"] = result.warnings;
   result.report = std::move(r);
   return result;
