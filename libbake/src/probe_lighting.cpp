@@ -213,8 +213,9 @@ void light_chunks(std::vector<formats::ChunkData>& chunks, const runtime::LightS
               formats::bounce_scale_code(luminance(gathered) / mean_luminance);
         return at_mean;
       };
+      // Only the texels' bounce lookups are wanted: no lights to evaluate.
       runtime::RelightStats rs;
-      (void)runtime::relight_probe(*slot.gbuffer, slot.position, lights, measure, rs, nullptr, slot.baked_lights);
+      (void)runtime::relight_probe(*slot.gbuffer, slot.position, runtime::LightSet{}, measure, rs);
     });
     for (std::size_t s = 0; s < slots.slots.size(); ++s) slots.slots[s].bounce_scale = &scales[s];
     light_passes();
