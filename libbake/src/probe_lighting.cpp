@@ -159,37 +159,38 @@ void light_chunks(std::vector<formats::ChunkData>& chunks, const runtime::LightS
     return runtime::slot_irradiance(world, slots, previous, x, n);
   };
   // Passes 0 .. bounces, each probe lit by the one before (bounce factors as the slots hold
-  // them); `previous` ends with the last.
-  const auto light_passes = [&] {
+  // them); `previous` ends with the last. Irradiance maps only from the run whose SH is kept.
+  const bool measure_factors = gather_k > 0 && bounces > 0;
+  const auto light_passes = [&](bool kept) {
+    const bool make_maps = irradiance_map && kept;
     for (int pass = 0; pass <= bounces; ++pass) {
       const runtime::LightSet& pass_lights = pass == 0 ? first_pass : lights;
       const runtime::GiIrradiance gi = pass > 0 ? runtime::GiIrradiance(bounce_lookup) : runtime::GiIrradiance{};
-      const bool last = pass == bounces;
+      const bool maps_now = make_maps && pass == bounces;
       detail::parallel_for_each_index(slots.slots.size(), [&](std::size_t s) {
         runtime::RelightStats rs;
         std::vector<float> radiance;
         const runtime::ProbeSlot& slot = slots.slots[s];
-        current[s] =
-            runtime::relight_probe(*slot.gbuffer, slot.position, pass_lights, gi, rs,
-                                   irradiance_map && last ? &radiance : nullptr, slot.baked_lights, slot.bounce_scale);
-        if (irradiance_map && last) runtime::irradiance_map_from_radiance(radiance.data(), maps[s].data());
+        current[s] = runtime::relight_probe(*slot.gbuffer, slot.position, pass_lights, gi, rs,
+                                            maps_now ? &radiance : nullptr, slot.baked_lights, slot.bounce_scale);
+        if (maps_now) runtime::irradiance_map_from_radiance(radiance.data(), maps[s].data());
         lit.fetch_add(rs.texels_lit_by_locals, std::memory_order_relaxed);
         culled.fetch_add(rs.lights_culled, std::memory_order_relaxed);
         shadowed.fetch_add(rs.texels_shadowed, std::memory_order_relaxed);
         by_factors.fetch_add(rs.lights_by_factors, std::memory_order_relaxed);
       });
       runtime::apply_hanging_probes(slots, current);
-      if (irradiance_map && last) runtime::apply_hanging_probes(slots, maps);  // as the SH
+      if (maps_now) runtime::apply_hanging_probes(slots, maps);  // as the SH
       std::swap(previous, current);
       stats.passes += 1;
     }
   };
-  light_passes();
+  light_passes(!measure_factors);
   // Bounce factors (PROBE_BOUNCE_SCALE): with the probes lit at mean hits, each texel's
   // gathered bounce light over its mean hit's, from the same lookups; then every pass again
   // with them, as the relighter computes it.
   std::vector<formats::ProbeBounceScale> scales;
-  if (gather_k > 0 && bounces > 0) {
+  if (measure_factors) {
     scales.resize(slots.slots.size());
     const auto luminance = [](const runtime::Rgb& e) {
       return 0.2126 * double(e[0]) + 0.7152 * double(e[1]) + 0.0722 * double(e[2]);
@@ -218,7 +219,7 @@ void light_chunks(std::vector<formats::ChunkData>& chunks, const runtime::LightS
       (void)runtime::relight_probe(*slot.gbuffer, slot.position, runtime::LightSet{}, measure, rs);
     });
     for (std::size_t s = 0; s < slots.slots.size(); ++s) slots.slots[s].bounce_scale = &scales[s];
-    light_passes();
+    light_passes(true);
   }
   for (std::size_t c = 0; c < chunks.size(); ++c) {
     const std::size_t n = chunks[c].probes.size();
