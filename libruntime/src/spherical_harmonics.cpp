@@ -20,26 +20,56 @@ void sh_dominant_light(const Sh9Rgb& sh, std::array<float, 3>& direction, std::a
   }
 }
 
+namespace {
+
+constexpr int kDeringGrid = 32;
+constexpr int kDeringDirections = kDeringGrid * kDeringGrid;
+
+// The irradiance basis (the band's cosine kernel times Y_lm) at each direction of the 32 x
+// 32 octahedral grid, coefficient-major, worked out once: evaluating it per call was most of
+// the de-ringing's time, and the de-ringing is in every relit probe (the bake lights each
+// probe six times or more; 5% of oa_bases3's whole bake).
+struct DeringBasis {
+  float w[kShCoefficients][kDeringDirections];
+};
+
+const DeringBasis& dering_basis() {
+  static const DeringBasis basis = [] {
+    DeringBasis b{};
+    for (int j = 0; j < kDeringGrid; ++j)
+      for (int i = 0; i < kDeringGrid; ++i) {
+        const auto d = formats::octahedral_decode(
+            formats::octahedral_coord(float(i) + 0.5f, float(j) + 0.5f, kDeringGrid));
+        float y[kShCoefficients];
+        sh_basis(d, y);
+        for (int c = 0; c < kShCoefficients; ++c) b.w[c][j * kDeringGrid + i] = kShBandKernel[kShBandOf[c]] * y[c];
+      }
+    return b;
+  }();
+  return basis;
+}
+
+}  // namespace
+
 float sh_dering(Sh9Rgb& sh) {
-  constexpr int kGrid = 32;
+  const DeringBasis& basis = dering_basis();
   float worst_t = 0;
   for (int k = 0; k < 3; ++k) {
+    // Each direction's irradiance by band: e(t) = band0 + (1 - t) band1 + (1 - t)^2 band2.
+    // (Multiplying every coefficient by a power of two scales every sum exactly, so the
+    // chosen t, and linearity in the light, are kept.)
+    float band0[kDeringDirections], band1[kDeringDirections], band2[kDeringDirections];
+    for (int d = 0; d < kDeringDirections; ++d) {
+      band0[d] = basis.w[0][d] * sh.c[0][k];
+      band1[d] = basis.w[1][d] * sh.c[1][k] + basis.w[2][d] * sh.c[2][k] + basis.w[3][d] * sh.c[3][k];
+      band2[d] = basis.w[4][d] * sh.c[4][k] + basis.w[5][d] * sh.c[5][k] + basis.w[6][d] * sh.c[6][k] +
+                 basis.w[7][d] * sh.c[7][k] + basis.w[8][d] * sh.c[8][k];
+    }
     float chosen = 1.0f;
     for (int step = 0; step <= 16; ++step) {
       const float t = float(step) / 16.0f, s1 = 1.0f - t, s2 = s1 * s1;
-      bool ok = true;
-      for (int j = 0; j < kGrid && ok; ++j)
-        for (int i = 0; i < kGrid && ok; ++i) {
-          const auto d = formats::octahedral_decode(formats::octahedral_coord(i + 0.5f, j + 0.5f, kGrid));
-          float y[kShCoefficients];
-          sh_basis(d, y);
-          float e = 0;
-          for (int c = 0; c < kShCoefficients; ++c) {
-            const int band = kShBandOf[c];
-            e += kShBandKernel[band] * sh.c[c][k] * y[c] * (band == 0 ? 1.0f : band == 1 ? s1 : s2);
-          }
-          ok = e >= 0.0f;
-        }
+      bool ok = true;  // a NaN fails, as a negative does
+      for (int d = 0; d < kDeringDirections; ++d) ok &= band0[d] + s1 * band1[d] + s2 * band2[d] >= 0.0f;
       if (ok) {
         chosen = t;
         break;

@@ -214,6 +214,58 @@ TEST(ShLighting, DeringingRemovesNegativeLobes) {
   EXPECT_EQ(sh_dering(sky), 0.0f);
 }
 
+// The window is the smallest step that clears the grid, checked against a plain evaluation
+// at each of the 32 x 32 grid's directions (the library works from a table of the basis).
+TEST(ShLighting, DeringingPicksTheSmallestWindowThatClearsTheGrid) {
+  std::mt19937 rng(21);
+  std::uniform_real_distribution<float> unit(0.0f, 1.0f);
+  // Lowest irradiance of channel k over the grid with bands 1 and 2 scaled by s1 and s1^2.
+  auto lowest_on_grid = [](const Sh9Rgb& sh, int k, float s1) {
+    double lowest = 1e30;
+    for (int j = 0; j < 32; ++j)
+      for (int i = 0; i < 32; ++i) {
+        const auto d = probeforge::formats::octahedral_decode(
+            probeforge::formats::octahedral_coord(float(i) + 0.5f, float(j) + 0.5f, 32));
+        float y[kShCoefficients];
+        sh_basis(d, y);
+        double e = 0;
+        for (int c = 0; c < kShCoefficients; ++c) {
+          const int band = kShBandOf[c];
+          e += double(kShBandKernel[band]) * sh.c[c][k] * y[c] * (band == 0 ? 1.0 : band == 1 ? s1 : double(s1) * s1);
+        }
+        lowest = std::min(lowest, e);
+      }
+    return lowest;
+  };
+  int ringing = 0;
+  for (int n = 0; n < 200; ++n) {
+    Sh9Rgb sh;
+    for (int l = 0; l <= n % 3; ++l)
+      sh_add_directional(sh, random_direction(rng), {unit(rng), unit(rng), unit(rng)});
+    for (int k = 0; k < 3; ++k) sh.c[0][k] += 0.05f * float(n % 4) * unit(rng);
+    const Sh9Rgb before = sh;
+    const float t = sh_dering(sh);
+    for (int k = 0; k < 3; ++k) {
+      // Channel k's own step, from what it did to band 1.
+      float tk = 0;
+      for (int step = 0; step <= 16; ++step) {
+        const float s1 = 1.0f - float(step) / 16.0f;
+        if (sh.c[1][k] == before.c[1][k] * s1 && sh.c[2][k] == before.c[2][k] * s1 && sh.c[3][k] == before.c[3][k] * s1) {
+          tk = float(step) / 16.0f;
+          break;
+        }
+      }
+      EXPECT_LE(tk, t);
+      EXPECT_GE(lowest_on_grid(before, k, 1.0f - tk), -1e-6) << "sample " << n << " channel " << k;
+      if (tk > 0) {
+        ++ringing;
+        EXPECT_LT(lowest_on_grid(before, k, 1.0f - (tk - 1.0f / 16.0f)), 1e-6) << "sample " << n << " channel " << k;
+      }
+    }
+  }
+  EXPECT_GT(ringing, 100);  // most of these rang: the test saw the window at work
+}
+
 TEST(ShLighting, DoublingTheLightDoublesEveryCoefficientExactly) {
   const OctahedralProjection& t = octahedral_projection(16);
   std::vector<float> a(256 * 3), b(256 * 3);
