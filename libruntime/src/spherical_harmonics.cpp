@@ -38,8 +38,8 @@ const DeringBasis& dering_basis() {
     DeringBasis b{};
     for (int j = 0; j < kDeringGrid; ++j)
       for (int i = 0; i < kDeringGrid; ++i) {
-        const auto d = formats::octahedral_decode(
-            formats::octahedral_coord(float(i) + 0.5f, float(j) + 0.5f, kDeringGrid));
+        const auto d =
+            formats::octahedral_decode(formats::octahedral_coord(float(i) + 0.5f, float(j) + 0.5f, kDeringGrid));
         float y[kShCoefficients];
         sh_basis(d, y);
         for (int c = 0; c < kShCoefficients; ++c) b.w[c][j * kDeringGrid + i] = kShBandKernel[kShBandOf[c]] * y[c];

@@ -240,8 +240,7 @@ TEST(ShLighting, DeringingPicksTheSmallestWindowThatClearsTheGrid) {
   int ringing = 0;
   for (int n = 0; n < 200; ++n) {
     Sh9Rgb sh;
-    for (int l = 0; l <= n % 3; ++l)
-      sh_add_directional(sh, random_direction(rng), {unit(rng), unit(rng), unit(rng)});
+    for (int l = 0; l <= n % 3; ++l) sh_add_directional(sh, random_direction(rng), {unit(rng), unit(rng), unit(rng)});
     for (int k = 0; k < 3; ++k) sh.c[0][k] += 0.05f * float(n % 4) * unit(rng);
     const Sh9Rgb before = sh;
     const float t = sh_dering(sh);
@@ -250,7 +249,8 @@ TEST(ShLighting, DeringingPicksTheSmallestWindowThatClearsTheGrid) {
       float tk = 0;
       for (int step = 0; step <= 16; ++step) {
         const float s1 = 1.0f - float(step) / 16.0f;
-        if (sh.c[1][k] == before.c[1][k] * s1 && sh.c[2][k] == before.c[2][k] * s1 && sh.c[3][k] == before.c[3][k] * s1) {
+        if (sh.c[1][k] == before.c[1][k] * s1 && sh.c[2][k] == before.c[2][k] * s1 &&
+            sh.c[3][k] == before.c[3][k] * s1) {
           tk = float(step) / 16.0f;
           break;
         }
