@@ -105,7 +105,13 @@ inline float local_light_factor(const LocalLight& l, const Vec3& x, const std::a
   const double dx = l.position[0] - x[0], dy = l.position[1] - x[1], dz = l.position[2] - x[2];
   const double r2 = dx * dx + dy * dy + dz * dz;
   if (!(r2 > 1e-8)) return 0;  // a light on the surface: no defined direction
-  const double r = std::sqrt(r2), inv_r = 1.0 / r;  // one division: the capture calls this per hit and lamp
+  // A surface facing clearly away from the light gets nothing, known without the root and the
+  // division (the capture calls this for every G-buffer hit and lamp, and about half of them
+  // face away). "Clearly": cos <= -1e-5, where the float cosine below cannot round to a
+  // positive value either, so the result is the same to the bit.
+  const double facing = double(n[0]) * dx + double(n[1]) * dy + double(n[2]) * dz;
+  if (facing < 0 && facing * facing >= 1e-10 * r2) return 0;
+  const double r = std::sqrt(r2), inv_r = 1.0 / r;  // one division
   const std::array<float, 3> to_light{float(dx * inv_r), float(dy * inv_r), float(dz * inv_r)};
   const float c = n[0] * to_light[0] + n[1] * to_light[1] + n[2] * to_light[2];
   if (c <= 0) return 0;
