@@ -260,6 +260,7 @@ struct Scratch {
   std::vector<std::uint32_t> texel_hits;
   std::vector<std::size_t> front;
   std::vector<Vec3f> front_points, front_normals;  // a texel's front hits, just off the surface
+  std::vector<runtime::Vec3> front_world;          // and on it, in world coordinates
   std::vector<float> front_factor;                 // and one lamp's factor at each
   std::vector<double> front_eye_density;           // G-buffer rays per square metre at each
   std::vector<std::uint8_t> lamps_connected;       // per lamp: a photon of it got a shadow ray
@@ -372,6 +373,7 @@ void trace_light_factors(const RayScene::Impl& rs, const Vec3f& org, const Captu
     s.texel_hits[std::size_t(texel)] = std::uint32_t(k_rays);
     s.front_points.resize(k_rays);
     s.front_normals.resize(k_rays);
+    s.front_world.resize(k_rays);
     s.front_eye_density.resize(k_rays);
     for (std::size_t j = 0; j < k_rays; ++j) {
       const std::size_t r = s.front[j];
@@ -385,6 +387,10 @@ void trace_light_factors(const RayScene::Impl& rs, const Vec3f& org, const Captu
           gbuffer_ray_density(rays_per_uv, s.dirs[r], std::fabs(double(dot3(s.dirs[r], nrm))), double(h.t) * double(h.t));
       s.front_points[j] = {org[0] + s.dirs[r][0] * h.t + nrm[0] * 1e-3f, org[1] + s.dirs[r][1] * h.t + nrm[1] * 1e-3f,
                            org[2] + s.dirs[r][2] * h.t + nrm[2] * 1e-3f};
+      // The hit itself, where the lamps' factors are taken (once here, not once a lamp).
+      const Vec3f& w = s.dirs[r];
+      s.front_world[j] = {rs.origin[0] + double(org[0] + w[0] * h.t), rs.origin[1] + double(org[1] + w[1] * h.t),
+                          rs.origin[2] + double(org[2] + w[2] * h.t)};
     }
     for (std::size_t l = 0; l < lights; ++l) {
       const float u = rng.uniform();  // drawn for every texel and lamp, so the stream does not depend on the hits
@@ -397,12 +403,8 @@ void trace_light_factors(const RayScene::Impl& rs, const Vec3f& org, const Captu
         // The factor at the hit itself, as the reference and the photons take it (the shadow
         // ray leaves 1 mm off it): for a lamp 3 cm above a floor the offset alone read the
         // floor's grazing light 3% dark.
-        const std::size_t r = s.front[j];
-        const Vec3f& w = s.dirs[r];
-        const float t = s.hits[r].t;
         const Vec3f& nn = s.front_normals[j];
-        const runtime::Vec3 world{rs.origin[0] + double(org[0] + w[0] * t), rs.origin[1] + double(org[1] + w[1] * t),
-                                  rs.origin[2] + double(org[2] + w[2] * t)};
+        const runtime::Vec3& world = s.front_world[j];
         float f = runtime::local_light_factor(light, world, nn);  // 0: out of range or cone, or facing away
         if (f > 0 && photons) {  // the balance heuristic against the lamp's photons
           // Without a range window or a cone the factor is cos / r^2, and so is the photon
