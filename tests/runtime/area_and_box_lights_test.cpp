@@ -1,11 +1,14 @@
 // GI-only area lights against a dense quadrature and against the exact irradiance of a
-// polygon (Lambert's formula); box lights inside and outside their box, and shadowed.
+// polygon (Lambert's formula); box lights inside and outside their box, and shadowed; the
+// point and spot lights' factor against its plain statement.
 #include "probeforge/runtime/area_light_sh.h"
 
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
+#include <random>
 #include <vector>
 
 #include "probeforge/formats/half.h"
@@ -171,4 +174,77 @@ TEST(BoxLight, RelightingLightsTheTexelsWhoseHitsAreInTheBoxAndCullsFarBoxes) {
   RelightStats far;
   relight_probe(g, {0, 1, 0}, lights, {}, far);
   EXPECT_EQ(far.lights_culled, 1u);
+}
+
+namespace {
+
+// local_light_factor() as it was before it skipped surfaces facing clearly away: the root,
+// the direction, then the cosine's sign.
+float plain_local_light_factor(const LocalLight& l, const Vec3& x, const std::array<float, 3>& n) {
+  const double dx = l.position[0] - x[0], dy = l.position[1] - x[1], dz = l.position[2] - x[2];
+  const double r2 = dx * dx + dy * dy + dz * dz;
+  if (!(r2 > 1e-8)) return 0;
+  const double r = std::sqrt(r2), inv_r = 1.0 / r;
+  const std::array<float, 3> to_light{float(dx * inv_r), float(dy * inv_r), float(dz * inv_r)};
+  const float c = n[0] * to_light[0] + n[1] * to_light[1] + n[2] * to_light[2];
+  if (c <= 0) return 0;
+  float window = 1;
+  if (l.range_m > 0) {
+    const double q = r / l.range_m;
+    const double w = std::clamp(1.0 - q * q * q * q, 0.0, 1.0);
+    window = float(w * w);
+    if (window <= 0) return 0;
+  }
+  float cone = 1;
+  if (l.spot) {
+    const float cd = -(to_light[0] * l.direction[0] + to_light[1] * l.direction[1] + to_light[2] * l.direction[2]);
+    const float denom = std::fmax(1e-3f, l.cos_inner - l.cos_outer);
+    const float s = std::clamp((cd - l.cos_outer) / denom, 0.0f, 1.0f);
+    cone = s * s;
+    if (cone <= 0) return 0;
+  }
+  return float(window * cone * c * (inv_r * inv_r));
+}
+
+}  // namespace
+
+// The shortcut for surfaces facing away returns exactly what the full computation does, at
+// grazing angles too (cosines within 1e-4 of zero, either side of its -1e-5 threshold).
+TEST(LocalLightFactor, SkippingSurfacesFacingAwayChangesNoResult) {
+  std::mt19937 rng(17);
+  std::uniform_real_distribution<double> pos(-20.0, 20.0), unit(-1.0, 1.0), tiny(-1e-4, 1e-4);
+  int grazing = 0, lit = 0;
+  for (int i = 0; i < 200000; ++i) {
+    LocalLight l;
+    l.position = {pos(rng), pos(rng), pos(rng)};
+    l.range_m = i % 3 == 0 ? float(30 + pos(rng)) : 0.0f;
+    l.spot = i % 5 == 0;
+    l.direction = {0, -1, 0};
+    l.cos_inner = 0.9f;
+    l.cos_outer = 0.5f;
+    const Vec3 x{pos(rng) + 1000.0, pos(rng), pos(rng) - 1000.0};
+    l.position[0] += 1000.0;
+    l.position[2] -= 1000.0;
+    std::array<double, 3> d{l.position[0] - x[0], l.position[1] - x[1], l.position[2] - x[2]};
+    const double len = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+    for (double& c : d) c /= len;
+    std::array<double, 3> m{unit(rng), unit(rng), unit(rng)};
+    if (i % 2 == 0) {
+      // A normal at a grazing angle: perpendicular to the light's direction, tilted by a
+      // cosine within 1e-4 of zero.
+      const double along = m[0] * d[0] + m[1] * d[1] + m[2] * d[2];
+      for (int a = 0; a < 3; ++a) m[std::size_t(a)] -= along * d[std::size_t(a)];
+      const double ml = std::sqrt(m[0] * m[0] + m[1] * m[1] + m[2] * m[2]);
+      const double c = tiny(rng), s = std::sqrt(1 - c * c);
+      for (int a = 0; a < 3; ++a) m[std::size_t(a)] = m[std::size_t(a)] / ml * s + c * d[std::size_t(a)];
+      ++grazing;
+    }
+    const double ml = std::sqrt(m[0] * m[0] + m[1] * m[1] + m[2] * m[2]);
+    const std::array<float, 3> n{float(m[0] / ml), float(m[1] / ml), float(m[2] / ml)};
+    const float got = local_light_factor(l, x, n), want = plain_local_light_factor(l, x, n);
+    ASSERT_EQ(std::memcmp(&got, &want, sizeof got), 0) << "sample " << i << ": " << got << " against " << want;
+    lit += want > 0;
+  }
+  EXPECT_GT(grazing, 90000);
+  EXPECT_GT(lit, 40000);  // lit and unlit both seen
 }
