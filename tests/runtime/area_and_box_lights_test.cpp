@@ -1,6 +1,8 @@
 // GI-only area lights against a dense quadrature and against the exact irradiance of a
 // polygon (Lambert's formula); box lights inside and outside their box, and shadowed; the
 // point and spot lights' factor against its plain statement.
+#include "probeforge/runtime/area_light_sh.h"
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -11,7 +13,6 @@
 
 #include "probeforge/formats/half.h"
 #include "probeforge/formats/octahedral.h"
-#include "probeforge/runtime/area_light_sh.h"
 #include "probeforge/runtime/probe_relight.h"
 
 using namespace probeforge;
