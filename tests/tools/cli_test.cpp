@@ -239,6 +239,40 @@ TEST(Cli, BenchRefusesToWriteItsResultsOverTheScene) {
   EXPECT_FALSE(std::filesystem::exists(dir / "level.csv"));
 }
 
+TEST(Cli, BakeBenchMeasuresTheProbesOwnErrorBesideTheFreeSpacePoints) {
+  // A box on a ground slab under a sky and a sun: the probes, read at their own positions,
+  // match the path-traced reference taken there (0.3% in the median, 4% at the 95th
+  // percentile when written); a reference read for the wrong probes is 4% / 55% off.
+  TempDir dir;
+  auto doc = probeforge::testing::box_scene({-1, 0, -1}, {1, 2, 1});
+  std::vector<probeforge::bake::Vec3f> p;
+  std::vector<std::uint32_t> idx;
+  probeforge::bake::append_box(p, idx, {-6, -0.3f, -6}, {6, 0, 6});
+  probeforge::bake::add_node(doc, "ground", probeforge::bake::add_triangle_mesh(doc, "ground", p, idx, 0));
+  probeforge::bake::write_glb(doc, dir / "scene.glb");
+  probeforge::testing::write_text(dir / "level.json", R"({"scene": "scene.glb", "sky": {"color": [0.3, 0.5, 1.0]},
+      "sun": {"direction": [0.3, 1.0, 0.4], "illuminance": 3.0}, "bounces": 1})");
+  const CliRun r = probeforge_cli("--json bench --suite bake --no-generated --default-only --reference-paths 4096 --scene " +
+                                      (dir / "level.json").string() + " --out " + (dir / "table").string(),
+                                  false);
+  if (r.exit_code == 2 && r.out.empty()) GTEST_SKIP() << "this build has no benchmarks";
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  const nlohmann::json rows = nlohmann::json::parse(r.out);
+  ASSERT_EQ(rows.size(), 1u);
+  const nlohmann::json& row = rows[0];
+  const int probes = row["probe_points"].get<int>();
+  EXPECT_GE(probes, 10) << row.dump();
+  EXPECT_EQ(probes % 2, 0) << "each probe position is read with normals +Y and +X";
+  const double probe_median = row["probe_median_relative_error"].get<double>();
+  const double probe_p95 = row["probe_p95_relative_error"].get<double>();
+  EXPECT_GT(probe_median, 0.0);
+  EXPECT_LE(probe_median, probe_p95);
+  EXPECT_LT(probe_median, 0.02) << row.dump();
+  EXPECT_LT(probe_p95, 0.06) << row.dump();
+  const std::string csv = probeforge::testing::read_text(dir / "table.csv");
+  EXPECT_NE(csv.find("probe_median_relative_error"), std::string::npos) << csv;
+}
+
 TEST(Cli, BadInputsExitOneWithAMessageAndWriteNothing) {
   TempDir dir;
   auto doc = probeforge::testing::box_scene();

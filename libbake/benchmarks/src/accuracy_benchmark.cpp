@@ -5,6 +5,7 @@
 #include <cmath>
 #include <fstream>
 #include <map>
+#include <set>
 #include <sstream>
 
 #include "probeforge/bake/bake.h"
@@ -29,8 +30,21 @@ struct Point {
   Vec3f n;
 };
 
-// Grid points inside the scene bounds that are in free space: 64 rays hit no back face and
-// nothing closer than 0.25 m.
+// In free space: 64 rays from x hit no back face and nothing closer than 0.25 m.
+bool in_free_space(const RayScene& rays, const Vec3d& x) {
+  for (int r = 0; r < 64; ++r) {
+    const double z = 1 - 2 * (r + 0.5) / 64, phi = r * 2.399963229728653;  // Fibonacci sphere
+    const double s = std::sqrt(1 - z * z);
+    const Vec3f d{float(s * std::cos(phi)), float(z), float(s * std::sin(phi))};
+    const RayScene::Hit h = rays.intersect(x, d);
+    if (!h.hit) continue;
+    const Vec3f nn = rays.normal(h.triangle);
+    if (!(h.t > 0.25f) || (nn[0] * d[0] + nn[1] * d[1] + nn[2] * d[2] > 0 && !rays.double_sided(h.triangle))) return false;
+  }
+  return true;
+}
+
+// Grid points inside the scene bounds that are in free space.
 std::vector<Point> free_space_points(const RayScene& rays, const Scene& scene, int max_points) {
   std::vector<Point> out;
   const int nx = 9, ny = 5, nz = 9;
@@ -41,20 +55,31 @@ std::vector<Point> free_space_points(const RayScene& rays, const Scene& scene, i
         const int idx[3] = {i, j, k}, n[3] = {nx, ny, nz};
         for (int a = 0; a < 3; ++a)
           x[a] = scene.bounds_min[a] + (scene.bounds_max[a] - scene.bounds_min[a]) * (idx[a] + 0.5) / n[a] + 0.0137 * (a + 1);
-        bool free = true;
-        for (int r = 0; r < 64 && free; ++r) {
-          const double z = 1 - 2 * (r + 0.5) / 64, phi = r * 2.399963229728653;  // Fibonacci sphere
-          const double s = std::sqrt(1 - z * z);
-          const Vec3f d{float(s * std::cos(phi)), float(z), float(s * std::sin(phi))};
-          const RayScene::Hit h = rays.intersect(x, d);
-          if (!h.hit) continue;
-          const Vec3f nn = rays.normal(h.triangle);
-          free = h.t > 0.25f && !(nn[0] * d[0] + nn[1] * d[1] + nn[2] * d[2] > 0 && !rays.double_sided(h.triangle));
-        }
-        if (!free) continue;
+        if (!in_free_space(rays, x)) continue;
         out.push_back({x, {0, 1, 0}});
         out.push_back({x, {1, 0, 0}});
       }
+  return out;
+}
+
+// Up to max_points probes of a baked world that are in free space, spread over the probes in
+// chunk and index order (every k-th of them, k from their count), with normals +Y and +X.
+// Sampled there, the bake's error is the probes' own: no interpolation between them.
+std::vector<Point> free_space_probe_points(const RayScene& rays, const runtime::WorldSnapshot& world, int max_points) {
+  std::vector<Vec3d> probes;
+  std::set<std::array<std::int32_t, 3>> seen;  // a probe on a chunk border is in both chunks
+  for (const auto& [key, chunk] : world.chunks)
+    for (std::uint32_t i = 0; i < chunk->view.probes.size(); ++i) {
+      const std::int32_t* l = chunk->view.probes[i].lattice;
+      if (seen.insert({l[0], l[1], l[2]}).second) probes.push_back(runtime::probe_position(*chunk, i));
+    }
+  std::vector<Point> out;
+  const std::size_t stride = std::max<std::size_t>(1, probes.size() / std::size_t(4 * std::max(1, max_points)));
+  for (std::size_t i = 0; i < probes.size() && int(out.size()) < 2 * max_points; i += stride) {
+    if (!in_free_space(rays, probes[i])) continue;
+    out.push_back({probes[i], {0, 1, 0}});
+    out.push_back({probes[i], {1, 0, 0}});
+  }
   return out;
 }
 
@@ -103,6 +128,18 @@ nlohmann::json benchmark_bake_accuracy(const BakeSettings& base, const std::stri
         if (a >= 0.01 * brightest && a > 0) differences.push_back(std::fabs(luminance(again[i]) - a) / a);
       }
       reference_noise[bounces] = {percentile(differences, 0.5), percentile(differences, 0.95)};
+    }
+    return ref;
+  };
+
+  // The same at probe positions, once the first bake has placed them.
+  std::vector<Point> probe_points;
+  std::map<int, std::vector<runtime::Rgb>> probe_reference;  // by bounces
+  auto probe_reference_for = [&](int bounces) -> const std::vector<runtime::Rgb>& {
+    auto& ref = probe_reference[bounces];
+    if (ref.empty() && !probe_points.empty()) {
+      if (options.progress) options.progress("reference at probes, bounces " + std::to_string(bounces));
+      ref = path_traced(rays, lights, probe_points, bounces, options.reference_paths, 1000000);
     }
     return ref;
   };
@@ -177,26 +214,37 @@ nlohmann::json benchmark_bake_accuracy(const BakeSettings& base, const std::stri
     const auto snap = world.snapshot();
     double brightest = 0;
     for (const runtime::Rgb& r : ref) brightest = std::max(brightest, luminance(r));
-    std::vector<double> errors;
+    runtime::ProbeWeightSettings sampling;
+    sampling.irradiance_map = var.settings.irradiance_map;  // read the maps where the bake made them
     nlohmann::json per_point = nlohmann::json::array();
     double worst = -1;
     Vec3d worst_point{0, 0, 0};
-    runtime::ProbeWeightSettings sampling;
-    sampling.irradiance_map = var.settings.irradiance_map;  // read the maps where the bake made them
-    for (std::size_t i = 0; i < points.size(); ++i) {
-      const double lr = luminance(ref[i]);
-      if (!(lr >= 0.01 * brightest) || !(lr > 0)) continue;
-      const runtime::IrradianceSample s = runtime::sample_irradiance(*snap, points[i].x, points[i].n, sampling);
-      if (s.status == runtime::SampleStatus::outside) continue;
-      const double e = std::fabs(luminance(s.rgb) - lr) / lr;
-      errors.push_back(e);
-      per_point.push_back({{"position_m", points[i].x},
-                           {"normal", points[i].n},
-                           {"reference_luminance", lr},
-                           {"baked_luminance", luminance(s.rgb)},
-                           {"relative_error", e}});
-      if (e > worst) worst = e, worst_point = points[i].x;
-    }
+    // Relative errors at the points whose reference is at least 1% of the brightest
+    // free-space point's (one absolute threshold for both sets of points).
+    auto errors_at = [&](const std::vector<Point>& at, const std::vector<runtime::Rgb>& at_ref, bool record) {
+      std::vector<double> errors;
+      for (std::size_t i = 0; i < at.size(); ++i) {
+        const double lr = luminance(at_ref[i]);
+        if (!(lr >= 0.01 * brightest) || !(lr > 0)) continue;
+        const runtime::IrradianceSample s = runtime::sample_irradiance(*snap, at[i].x, at[i].n, sampling);
+        if (s.status == runtime::SampleStatus::outside) continue;
+        const double e = std::fabs(luminance(s.rgb) - lr) / lr;
+        errors.push_back(e);
+        if (!record) continue;
+        per_point.push_back({{"position_m", at[i].x},
+                             {"normal", at[i].n},
+                             {"reference_luminance", lr},
+                             {"baked_luminance", luminance(s.rgb)},
+                             {"relative_error", e}});
+        if (e > worst) worst = e, worst_point = at[i].x;
+      }
+      return errors;
+    };
+    const std::vector<double> errors = errors_at(points, ref, true);
+    // The probes are picked from the first bake (every variant places them alike; relocation
+    // aside) and keep their reference across variants.
+    if (probe_points.empty()) probe_points = free_space_probe_points(rays, *snap, options.max_points);
+    const std::vector<double> probe_errors = errors_at(probe_points, probe_reference_for(var.settings.bounces), false);
     std::error_code ec;
     std::filesystem::remove_all(out, ec);
     rows.push_back({{"suite", "bake"},
@@ -213,6 +261,9 @@ nlohmann::json benchmark_bake_accuracy(const BakeSettings& base, const std::stri
                     {"p95_relative_error", percentile(errors, 0.95)},
                     {"worst_relative_error", std::max(0.0, worst)},
                     {"worst_point_m", worst_point},
+                    {"probe_points", probe_errors.size()},
+                    {"probe_median_relative_error", percentile(probe_errors, 0.5)},
+                    {"probe_p95_relative_error", percentile(probe_errors, 0.95)},
                     {"per_point", per_point}});
   }
   return rows;
@@ -267,12 +318,14 @@ void write_indoor_benchmark_scene(const std::filesystem::path& glb, const std::f
 std::string accuracy_csv(const nlohmann::json& rows) {
   std::ostringstream out;
   out << "scene,knob,value,bounces,bake_wall_seconds,points,median_relative_error,p95_relative_error,"
-         "worst_relative_error,reference_seed_difference_median,reference_seed_difference_p95\n";
+         "worst_relative_error,reference_seed_difference_median,reference_seed_difference_p95,probe_points,"
+         "probe_median_relative_error,probe_p95_relative_error\n";
   for (const auto& r : rows)
     out << '"' << r["scene"].get<std::string>() << "\"," << r["knob"].get<std::string>() << ','
         << r["value"].get<std::string>() << ',' << r["bounces"] << ',' << r["bake_wall_seconds"] << ',' << r["points"]
         << ',' << r["median_relative_error"] << ',' << r["p95_relative_error"] << ',' << r["worst_relative_error"] << ','
-        << r["reference_seed_difference_median"] << ',' << r["reference_seed_difference_p95"] << '\n';
+        << r["reference_seed_difference_median"] << ',' << r["reference_seed_difference_p95"] << ',' << r["probe_points"]
+        << ',' << r["probe_median_relative_error"] << ',' << r["probe_p95_relative_error"] << '\n';
   return out.str();
 }
 

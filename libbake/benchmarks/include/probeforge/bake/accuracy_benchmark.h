@@ -11,6 +11,11 @@
 // is relative, on luminance (0.2126 R + 0.7152 G + 0.0722 B), over the points whose reference
 // luminance is at least 1% of the brightest point's (dark points have no meaningful
 // relative error); each point is sampled with normals +Y and +X.
+//
+// The same errors are also measured at probe positions (free-space probes of the first
+// variant's bake, with their own reference): sampled there, a probe is read alone, so these
+// are the probes' own lighting errors, and the gap to the free-space points' is what
+// interpolating between probes adds. (oa_bases3: about the same; README.)
 #pragma once
 
 #include <filesystem>
@@ -34,7 +39,8 @@ struct AccuracyOptions {
 
 // One row per variant: {"suite": "bake", "scene", "knob", "value", "bake_wall_seconds",
 // "points", "median_relative_error", "p95_relative_error", "worst_relative_error",
-// "worst_point_m", "per_point": [{"position_m", "normal", "reference_luminance",
+// "worst_point_m", "probe_points", "probe_median_relative_error", "probe_p95_relative_error",
+// "per_point": [{"position_m", "normal", "reference_luminance",
 // "baked_luminance", "relative_error"}]}.
 nlohmann::json benchmark_bake_accuracy(const BakeSettings& base, const std::string& scene_name,
                                        const AccuracyOptions& options);
