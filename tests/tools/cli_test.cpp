@@ -252,9 +252,10 @@ TEST(Cli, BakeBenchMeasuresTheProbesOwnErrorBesideTheFreeSpacePoints) {
   probeforge::bake::write_glb(doc, dir / "scene.glb");
   probeforge::testing::write_text(dir / "level.json", R"({"scene": "scene.glb", "sky": {"color": [0.3, 0.5, 1.0]},
       "sun": {"direction": [0.3, 1.0, 0.4], "illuminance": 3.0}, "bounces": 1})");
-  const CliRun r = probeforge_cli("--json bench --suite bake --no-generated --default-only --reference-paths 4096 --scene " +
-                                      (dir / "level.json").string() + " --out " + (dir / "table").string(),
-                                  false);
+  const CliRun r =
+      probeforge_cli("--json bench --suite bake --no-generated --default-only --reference-paths 4096 --scene " +
+                         (dir / "level.json").string() + " --out " + (dir / "table").string(),
+                     false);
   if (r.exit_code == 2 && r.out.empty()) GTEST_SKIP() << "this build has no benchmarks";
   ASSERT_EQ(r.exit_code, 0) << r.out;
   const nlohmann::json rows = nlohmann::json::parse(r.out);

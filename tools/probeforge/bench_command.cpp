@@ -230,12 +230,13 @@ Runner add_bench_command(CLI::App& app, const GlobalOptions& global) {
         print_json(rows);
         return kExitOk;
       }
-      std::printf("%-28s %-24s %-9s %9s %7s %8s %8s %8s  %-17s %s\n", "scene", "knob", "value", "seconds", "points", "median",
-                  "p95", "worst", "at probes (m/p95)", "reference vs itself (median / p95)");
+      std::printf("%-28s %-24s %-9s %9s %7s %8s %8s %8s  %-17s %s\n", "scene", "knob", "value", "seconds", "points",
+                  "median", "p95", "worst", "at probes (m/p95)", "reference vs itself (median / p95)");
       for (const auto& r : rows) {
         char at_probes[32] = "-";
         if (r["probe_points"].get<int>() > 0)
-          std::snprintf(at_probes, sizeof at_probes, "%.1f%% / %.1f%%", 100 * r["probe_median_relative_error"].get<double>(),
+          std::snprintf(at_probes, sizeof at_probes, "%.1f%% / %.1f%%",
+                        100 * r["probe_median_relative_error"].get<double>(),
                         100 * r["probe_p95_relative_error"].get<double>());
         std::printf("%-28s %-24s %-9s %9.2f %7d %7.1f%% %7.1f%% %7.1f%%  %-17s %.1f%% / %.1f%%\n",
                     r["scene"].get<std::string>().substr(0, 28).c_str(), r["knob"].get<std::string>().c_str(),

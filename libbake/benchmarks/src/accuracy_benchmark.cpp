@@ -39,7 +39,8 @@ bool in_free_space(const RayScene& rays, const Vec3d& x) {
     const RayScene::Hit h = rays.intersect(x, d);
     if (!h.hit) continue;
     const Vec3f nn = rays.normal(h.triangle);
-    if (!(h.t > 0.25f) || (nn[0] * d[0] + nn[1] * d[1] + nn[2] * d[2] > 0 && !rays.double_sided(h.triangle))) return false;
+    if (!(h.t > 0.25f) || (nn[0] * d[0] + nn[1] * d[1] + nn[2] * d[2] > 0 && !rays.double_sided(h.triangle)))
+      return false;
   }
   return true;
 }
@@ -323,9 +324,9 @@ std::string accuracy_csv(const nlohmann::json& rows) {
   for (const auto& r : rows)
     out << '"' << r["scene"].get<std::string>() << "\"," << r["knob"].get<std::string>() << ','
         << r["value"].get<std::string>() << ',' << r["bounces"] << ',' << r["bake_wall_seconds"] << ',' << r["points"]
-        << ',' << r["median_relative_error"] << ',' << r["p95_relative_error"] << ',' << r["worst_relative_error"] << ','
-        << r["reference_seed_difference_median"] << ',' << r["reference_seed_difference_p95"] << ',' << r["probe_points"]
-        << ',' << r["probe_median_relative_error"] << ',' << r["probe_p95_relative_error"] << '\n';
+        << ',' << r["median_relative_error"] << ',' << r["p95_relative_error"] << ',' << r["worst_relative_error"]
+        << ',' << r["reference_seed_difference_median"] << ',' << r["reference_seed_difference_p95"] << ','
+        << r["probe_points"] << ',' << r["probe_median_relative_error"] << ',' << r["probe_p95_relative_error"] << '\n';
   return out.str();
 }
 
