@@ -175,6 +175,14 @@ void validate_chunk(const ChunkView& chunk, const std::string& file, ValidationR
     }
   }
   {
+    SectionProblems p{report, file, "PROBE_SH_BAND4"};
+    for (std::size_t i = 0; i < chunk.sh_band4.size(); ++i) {
+      bool bad = false;
+      for (float c : chunk.sh_band4[i].luminance_coeff) bad |= !std::isfinite(c);
+      if (bad) p.add("probe " + std::to_string(i), "coefficient is NaN or Inf");
+    }
+  }
+  {
     SectionProblems p{report, file, "PROBE_IRRADIANCE"};
     for (std::size_t i = 0; i < chunk.irradiance.size(); ++i) {
       bool bad = false;

@@ -399,8 +399,8 @@ BakeResult light_and_write(Prepared& prep, const BakeSettings& settings, const B
     const int gather = capture_quality(settings).bounce_gather_rays_per_texel;
     std::unique_ptr<RayScene> gather_rays;
     if (gather > 0 && settings.bounces > 0) gather_rays = std::make_unique<RayScene>(scene);
-    light_chunks(chunk_data, lights, settings.bounces, settings.irradiance_map, settings.dominant_light, lighting,
-                 {gather_rays.get(), gather});
+    light_chunks(chunk_data, lights, settings.bounces, {settings.irradiance_map, settings.dominant_light, settings.sh_band4},
+                 lighting, {gather_rays.get(), gather});
   }
   passes.push_back({{"name", "lighting"},
                     {"wall_seconds", seconds_since(t)},
@@ -516,8 +516,11 @@ BakeResult light_and_write(Prepared& prep, const BakeSettings& settings, const B
                  {"bytes", result.bytes_written},
                  {"channel_mask", manifest.channel_mask},
                  // What a sampler reads per probe, and what only relighting needs.
-                 {"sampling_bytes_per_probe", sizeof(formats::Probe) + sizeof(formats::ProbeDepth) +
-                                                  (has_any_light(lights) ? sizeof(formats::ProbeSh) : 0)},
+                 {"sampling_bytes_per_probe",
+                  sizeof(formats::Probe) + sizeof(formats::ProbeDepth) +
+                      (has_any_light(lights) ? sizeof(formats::ProbeSh) +
+                                                   (settings.sh_band4 ? sizeof(formats::ProbeShBand4) : 0)
+                                             : 0)},
                  // G-buffer and, with local light shadow rays, the mean of the light factors,
                  // and with bounce factors theirs.
                  {"relighting_bytes_per_probe",

@@ -12,6 +12,7 @@
 #include "probeforge/formats/half.h"
 #include "probeforge/formats/octahedral.h"
 #include "probeforge/runtime/irradiance_map.h"
+#include "probeforge/runtime/octahedral_projection.h"
 #include "probeforge/runtime/probe_slots.h"
 #include "probeforge/runtime/probe_weights.h"
 #include "probeforge/runtime/probe_world.h"
@@ -132,7 +133,8 @@ bool has_any_light(const runtime::LightSet& lights) {
 }
 
 void light_chunks(std::vector<formats::ChunkData>& chunks, const runtime::LightSet& lights, int bounces,
-                  bool irradiance_map, bool dominant_light, LightingStats& stats, const BounceGather& gather) {
+                  const LightingSections& sections, LightingStats& stats, const BounceGather& gather) {
+  const bool irradiance_map = sections.irradiance_map, dominant_light = sections.dominant_light;
   // The runtime's view of these chunks, for sampling bounce light with the runtime weights.
   runtime::WorldSnapshot world;
   std::vector<const runtime::LoadedChunk*> loaded;
@@ -154,6 +156,8 @@ void light_chunks(std::vector<formats::ChunkData>& chunks, const runtime::LightS
   const int gather_k = gather.rays ? int(std::lround(std::sqrt(double(std::max(0, gather.rays_per_texel))))) : 0;
   // Irradiance maps come from the last pass's texel radiances (irradiance_map.h).
   std::vector<std::array<float, 768>> maps(irradiance_map ? slots.slots.size() : 0);
+  // So does band 4 (PROBE_SH_BAND4).
+  std::vector<std::array<float, 9>> band4(sections.sh_band4 ? slots.slots.size() : 0);
   const auto bounce_lookup = [&](const runtime::Vec3& x, const std::array<float, 3>& n) {
     gi_samples.fetch_add(1, std::memory_order_relaxed);
     return runtime::slot_irradiance(world, slots, previous, x, n);
@@ -162,18 +166,22 @@ void light_chunks(std::vector<formats::ChunkData>& chunks, const runtime::LightS
   // them); `previous` ends with the last. Irradiance maps only from the run whose SH is kept.
   const bool measure_factors = gather_k > 0 && bounces > 0;
   const auto light_passes = [&](bool kept) {
-    const bool make_maps = irradiance_map && kept;
+    const bool make_maps = irradiance_map && kept, make_band4 = sections.sh_band4 && kept;
     for (int pass = 0; pass <= bounces; ++pass) {
       const runtime::LightSet& pass_lights = pass == 0 ? first_pass : lights;
       const runtime::GiIrradiance gi = pass > 0 ? runtime::GiIrradiance(bounce_lookup) : runtime::GiIrradiance{};
-      const bool maps_now = make_maps && pass == bounces;
+      const bool maps_now = make_maps && pass == bounces, band4_now = make_band4 && pass == bounces;
       detail::parallel_for_each_index(slots.slots.size(), [&](std::size_t s) {
         runtime::RelightStats rs;
         std::vector<float> radiance;
         const runtime::ProbeSlot& slot = slots.slots[s];
         current[s] = runtime::relight_probe(*slot.gbuffer, slot.position, pass_lights, gi, rs,
-                                            maps_now ? &radiance : nullptr, slot.baked_lights, slot.bounce_scale);
+                                            maps_now || band4_now ? &radiance : nullptr, slot.baked_lights, slot.bounce_scale);
         if (maps_now) runtime::irradiance_map_from_radiance(radiance.data(), maps[s].data());
+        if (band4_now) {
+          runtime::project_texels_band4(runtime::octahedral_projection(formats::kGBufferSide), radiance.data(), band4[s].data());
+          runtime::sh_band4_window(current[s], band4[s].data());
+        }
         lit.fetch_add(rs.texels_lit_by_locals, std::memory_order_relaxed);
         culled.fetch_add(rs.lights_culled, std::memory_order_relaxed);
         shadowed.fetch_add(rs.texels_shadowed, std::memory_order_relaxed);
@@ -181,6 +189,7 @@ void light_chunks(std::vector<formats::ChunkData>& chunks, const runtime::LightS
       });
       runtime::apply_hanging_probes(slots, current);
       if (maps_now) runtime::apply_hanging_probes(slots, maps);  // as the SH
+      if (band4_now) runtime::apply_hanging_probes(slots, band4);
       std::swap(previous, current);
       stats.passes += 1;
     }
@@ -227,11 +236,14 @@ void light_chunks(std::vector<formats::ChunkData>& chunks, const runtime::LightS
     if (irradiance_map) chunks[c].irradiance.resize(n);
     if (dominant_light) chunks[c].dominant_light.resize(n);
     if (!scales.empty()) chunks[c].bounce_scale.resize(n);
+    if (sections.sh_band4) chunks[c].sh_band4.resize(n);
     for (std::size_t i = 0; i < n; ++i) {
       const std::uint32_t slot = slots.slot_of_probe.at(loaded[c])[i];
       const runtime::Sh9Rgb& sh = previous[slot];
       chunks[c].sh[i] = runtime::encode_sh(sh);
       if (!scales.empty()) chunks[c].bounce_scale[i] = scales[slot];
+      if (sections.sh_band4)
+        std::copy(band4[slot].begin(), band4[slot].end(), chunks[c].sh_band4[i].luminance_coeff);
       if (irradiance_map)
         for (int t = 0; t < 768; ++t)
           chunks[c].irradiance[i].rgb_half[t] =

@@ -218,6 +218,7 @@ BakeSettings parse_settings(const nlohmann::json& j, const std::string& source, 
   s.sound = r.boolean("sound", s.sound);
   s.irradiance_map = r.boolean("irradiance_map", s.irradiance_map);
   s.dominant_light = r.boolean("dominant_light", s.dominant_light);
+  s.sh_band4 = r.boolean("sh_band4", s.sh_band4);
   if (r.has("local_light_shadows")) {
     const json& v = r.raw("local_light_shadows");
     using LS = BakeSettings::LocalShadows;
@@ -328,6 +329,7 @@ nlohmann::json settings_to_json(const BakeSettings& s) {
   j["sound"] = s.sound;
   j["irradiance_map"] = s.irradiance_map;
   j["dominant_light"] = s.dominant_light;
+  j["sh_band4"] = s.sh_band4;
   j["local_light_shadows"] = s.local_light_shadows == BakeSettings::LocalShadows::rays    ? "rays"
                              : s.local_light_shadows == BakeSettings::LocalShadows::depth ? "depth"
                                                                                           : "none";

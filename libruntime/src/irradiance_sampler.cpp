@@ -44,6 +44,16 @@ IrradianceSample sample_from_weights(const WorldSnapshot& world, const std::arra
     for (int j = 0; j < kShCoefficients; ++j)
       for (int k = 0; k < 3; ++k) blended.c[std::size_t(j)][std::size_t(k)] += tap.weight * c[j * 3 + k];
   }
+  if (settings.sh_band4 && view.sh_band4.size() == view.probes.size() && !world.relit_sh.count(w.chunk)) {
+    float band4[kShBand4Coefficients] = {};
+    for (int i = 0; i < w.count; ++i) {
+      const ProbeTap& tap = w.taps[std::size_t(i)];
+      const float* c = view.sh_band4[tap.probe].luminance_coeff;
+      for (int j = 0; j < kShBand4Coefficients; ++j) band4[j] += tap.weight * c[j];
+    }
+    out.rgb = sh_irradiance_band4(blended, band4, unit_or_up(normal));
+    return out;
+  }
   out.rgb = sh_irradiance(blended, unit_or_up(normal));
   return out;
 }
@@ -91,7 +101,7 @@ IrradianceSample sample_irradiance(const WorldSnapshot& world, const std::array<
 }
 
 SamplerPath sampler_path_used(const ProbeWeightSettings& settings) {
-  if (settings.irradiance_map) return SamplerPath::portable;  // the fused paths blend SH only
+  if (settings.irradiance_map || settings.sh_band4) return SamplerPath::portable;  // the fused paths blend L2 SH only
   const SamplerPath fastest = fastest_path();
   if (settings.path == SamplerPath::fastest) return fastest;
   // The one asked for if the processor has it, else the next slower one it has (the

@@ -66,6 +66,7 @@ const OctahedralProjection& octahedral_projection(int side) {
   t->side = side;
   t->solid_angle.resize(std::size_t(side) * std::size_t(side));
   t->basis_integral.resize(t->solid_angle.size());
+  t->band4_integral.resize(t->solid_angle.size());
   constexpr int kSub = 8;
   for (int j = 0; j < side; ++j)
     for (int i = 0; i < side; ++i) {
@@ -73,6 +74,7 @@ const OctahedralProjection& octahedral_projection(int side) {
       const double u0 = -1.0 + 2.0 * i / side, v0 = -1.0 + 2.0 * j / side, du = 2.0 / side / kSub;
       t->solid_angle[texel] = octahedral_rect_solid_angle(u0, u0 + 2.0 / side, v0, v0 + 2.0 / side);
       std::array<double, kShCoefficients> integral{};
+      std::array<double, kShBand4Coefficients> integral4{};
       for (int sj = 0; sj < kSub; ++sj)
         for (int si = 0; si < kSub; ++si) {
           const double a0 = u0 + si * du, b0 = v0 + sj * du;
@@ -92,12 +94,33 @@ const OctahedralProjection& octahedral_projection(int side) {
                                                    1.0925484305920792 * x * z,
                                                    0.5462742152960396 * (x * x - y * y)};
             for (int k = 0; k < kShCoefficients; ++k) integral[std::size_t(k)] += w * basis[k];
+            const double x2 = x * x, y2 = y * y, z2 = z * z;
+            const double band4[kShBand4Coefficients] = {2.5033429417967046 * x * y * (x2 - y2),
+                                                        1.7701307697799304 * y * z * (3 * x2 - y2),
+                                                        0.9461746957575601 * x * y * (7 * z2 - 1),
+                                                        0.6690465435572892 * y * z * (7 * z2 - 3),
+                                                        0.10578554691520431 * (35 * z2 * z2 - 30 * z2 + 3),
+                                                        0.6690465435572892 * x * z * (7 * z2 - 3),
+                                                        0.47308734787878004 * (x2 - y2) * (7 * z2 - 1),
+                                                        1.7701307697799304 * x * z * (x2 - 3 * y2),
+                                                        0.6258357354491761 * (x2 * (x2 - 3 * y2) - y2 * (3 * x2 - y2))};
+            for (int k = 0; k < kShBand4Coefficients; ++k) integral4[std::size_t(k)] += w * band4[k];
           });
         }
       // The constant band integrates exactly: rescale so it matches the exact solid angle.
       t->basis_integral[texel] = integral;
+      t->band4_integral[texel] = integral4;
       t->basis_integral[texel][0] = 0.28209479177387814 * t->solid_angle[texel];
     }
+  // Band 4 integrates to zero over the sphere; what the pieces' midpoint rule leaves (3e-4
+  // of a texel's) is given back in proportion to solid angle, so a constant radiance has no
+  // band 4, as it has no band 1 or 2.
+  std::array<double, kShBand4Coefficients> residual{};
+  for (const auto& integral : t->band4_integral)
+    for (int k = 0; k < kShBand4Coefficients; ++k) residual[std::size_t(k)] += integral[std::size_t(k)];
+  for (std::size_t texel = 0; texel < t->band4_integral.size(); ++texel)
+    for (int k = 0; k < kShBand4Coefficients; ++k)
+      t->band4_integral[texel][std::size_t(k)] -= residual[std::size_t(k)] * t->solid_angle[texel] / (4 * 3.14159265358979323846);
   slot = std::move(t);
   return *slot;
 }
@@ -112,6 +135,17 @@ Sh9Rgb project_texels(const OctahedralProjection& table, const float* radiance_r
   for (int i = 0; i < kShCoefficients; ++i)
     for (int k = 0; k < 3; ++k) sh.c[std::size_t(i)][std::size_t(k)] = float(acc[i][k]);
   return sh;
+}
+
+void project_texels_band4(const OctahedralProjection& table, const float* radiance_rgb, float band4[kShBand4Coefficients]) {
+  double acc[kShBand4Coefficients] = {};
+  const std::size_t n = table.solid_angle.size();
+  for (std::size_t t = 0; t < n; ++t) {
+    const double lum = 0.2126 * double(radiance_rgb[t * 3]) + 0.7152 * double(radiance_rgb[t * 3 + 1]) +
+                       0.0722 * double(radiance_rgb[t * 3 + 2]);
+    for (int i = 0; i < kShBand4Coefficients; ++i) acc[i] += lum * table.band4_integral[t][std::size_t(i)];
+  }
+  for (int i = 0; i < kShBand4Coefficients; ++i) band4[i] = float(acc[i]);
 }
 
 }  // namespace probeforge::runtime

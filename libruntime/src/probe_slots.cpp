@@ -140,6 +140,12 @@ void apply_hanging_probes(const ProbeSlots& slots, std::vector<std::array<float,
   });
 }
 
+void apply_hanging_probes(const ProbeSlots& slots, std::vector<std::array<float, 9>>& band4) {
+  average_hanging(slots, band4, [](std::array<float, 9>& mean, const std::array<float, 9>& source, float w) {
+    for (std::size_t i = 0; i < 9; ++i) mean[i] += source[i] * w;
+  });
+}
+
 ProbeWeights gi_lookup_weights(const WorldSnapshot& world, const Vec3& x, const std::array<float, 3>& n) {
   ProbeWeightSettings settings;
   settings.surface_side_only = true;

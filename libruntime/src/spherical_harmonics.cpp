@@ -49,7 +49,57 @@ const DeringBasis& dering_basis() {
   return basis;
 }
 
+// The same for band 4: A_4 times Y_4m at each direction of the grid.
+struct Band4Basis {
+  float w[kShBand4Coefficients][kDeringDirections];
+};
+
+const Band4Basis& band4_basis() {
+  static const Band4Basis basis = [] {
+    Band4Basis b{};
+    for (int j = 0; j < kDeringGrid; ++j)
+      for (int i = 0; i < kDeringGrid; ++i) {
+        const auto d =
+            formats::octahedral_decode(formats::octahedral_coord(float(i) + 0.5f, float(j) + 0.5f, kDeringGrid));
+        float y[kShBand4Coefficients];
+        sh_band4_basis(d, y);
+        for (int c = 0; c < kShBand4Coefficients; ++c) b.w[c][j * kDeringGrid + i] = kShBand4Kernel * y[c];
+      }
+    return b;
+  }();
+  return basis;
+}
+
 }  // namespace
+
+float sh_band4_window(const Sh9Rgb& sh, float band4[kShBand4Coefficients]) {
+  const DeringBasis& low = dering_basis();
+  const Band4Basis& high = band4_basis();
+  float l2[kDeringDirections], b4[kDeringDirections];
+  float lum[kShCoefficients];
+  for (int c = 0; c < kShCoefficients; ++c) lum[c] = 0.2126f * sh.c[c][0] + 0.7152f * sh.c[c][1] + 0.0722f * sh.c[c][2];
+  for (int d = 0; d < kDeringDirections; ++d) {
+    float e = 0, f = 0;
+    for (int c = 0; c < kShCoefficients; ++c) e += low.w[c][d] * lum[c];
+    for (int c = 0; c < kShBand4Coefficients; ++c) f += high.w[c][d] * band4[c];
+    l2[d] = e;
+    b4[d] = f;
+  }
+  float chosen = 0.0f;
+  for (int step = 16; step > 0; --step) {
+    const float s = float(step) / 16.0f;
+    bool ok = true;  // a NaN fails, as a negative does
+    // Where L2 alone reads below zero by rounding (its de-ringing is per channel), band 4
+    // must not take it lower.
+    for (int d = 0; d < kDeringDirections; ++d) ok &= l2[d] + s * b4[d] >= std::fmin(l2[d], 0.0f);
+    if (ok) {
+      chosen = s;
+      break;
+    }
+  }
+  for (int c = 0; c < kShBand4Coefficients; ++c) band4[c] *= chosen;
+  return chosen;
+}
 
 float sh_dering(Sh9Rgb& sh) {
   const DeringBasis& basis = dering_basis();

@@ -75,7 +75,7 @@ TEST(ChunkJobs, PartsFromSeparateJobsMergeIntoTheLocalBakeByteForByte) {
   ASSERT_TRUE(part) << problem;
   std::vector<probeforge::formats::ChunkData> alone{*part};
   LightingStats stats;
-  light_chunks(alone, collect_lights(scene, s), s.bounces, false, false, stats);
+  light_chunks(alone, collect_lights(scene, s), s.bounces, {}, stats);
   EXPECT_NE(probeforge::formats::encode_chunk(alone[0]), read_bytes(probeforge::testing::chunk_file(dir / "local", {0, 0, 0})));
 
   // One job with both chunks, listed in the other order, merged into its own folder: the

@@ -106,7 +106,7 @@ double max_sh_difference(const TempDir& a, const TempDir& b) {
 
 TEST(ProbeLighting, DoublingEveryLightDoublesEveryStoredCoefficientExactly) {
   TempDir a, b;
-  const nlohmann::json base = {{"bounces", 2}};
+  const nlohmann::json base = {{"bounces", 2}, {"sh_band4", true}};
   nlohmann::json sa = base, sb = base;
   sa["sky"] = {{"zenith", {0.3, 0.5, 1.0}}, {"horizon", {1.0, 0.9, 0.8}}};
   sb["sky"] = {{"zenith", {0.6, 1.0, 2.0}}, {"horizon", {2.0, 1.8, 1.6}}};
@@ -129,6 +129,12 @@ TEST(ProbeLighting, DoublingEveryLightDoublesEveryStoredCoefficientExactly) {
             << "chunk " << c << " probe " << i << " coefficient " << k;
         ++compared;
       }
+    ASSERT_EQ(va.sh_band4.size(), va.probes.size());  // band 4 too, windowed alike
+    ASSERT_EQ(vb.sh_band4.size(), vb.probes.size());
+    for (std::size_t i = 0; i < va.sh_band4.size(); ++i)
+      for (int k = 0; k < 9; ++k)
+        ASSERT_EQ(2.0f * va.sh_band4[i].luminance_coeff[k], vb.sh_band4[i].luminance_coeff[k])
+            << "chunk " << c << " probe " << i << " band 4 coefficient " << k;
   }
   EXPECT_GT(compared, 1000u);
 }
@@ -393,6 +399,54 @@ TEST(ProbeLighting, IrradianceMapAndDominantLightOnlyWhenAskedFor) {
     if (asked) {
       EXPECT_GT(checked, 0u);
     }
+  }
+}
+
+// Band 4 (settings sh_band4): written only when asked for, one element a probe, and read by
+// the sampler only when its settings ask (on the portable path), never negative. (That it
+// brings the irradiance closer to the texels' exact convolution is
+// ShBand4.BringsTheIrradianceOfTexelsCloserToTheirExactConvolution; that it doubles with
+// the light, DoublingEveryLightDoublesEveryStoredCoefficientExactly.)
+TEST(ProbeLighting, BandFourOnlyWhenAskedForAndReadOnlyWhenAsked) {
+  GltfDocument doc = make_gltf_document();
+  std::vector<Vec3f> p;
+  std::vector<std::uint32_t> idx;
+  append_box(p, idx, {-8, -0.2f, -8}, {8, 0, 8});
+  append_box(p, idx, {7.8f, 0, 7.8f}, {8, 4, 8});  // a post: the scene, and its probes, 4 m tall
+  add_node(doc, "floor", add_triangle_mesh(doc, "floor", p, idx, add_material(doc, "m", {0.7f, 0.7f, 0.7f, 1})));
+  add_light(doc, "lamp", "point", {1, 0.9f, 0.8f}, 10.0f, {0, 0.4f, 0});
+  for (bool asked : {false, true}) {
+    TempDir dir;
+    const BakeResult r = bake_in(doc, dir, {{"bounces", 1}, {"sh_band4", asked}});
+    EXPECT_EQ(r.report["output"]["sampling_bytes_per_probe"].get<std::size_t>(),
+              sizeof(formats::Probe) + sizeof(formats::ProbeDepth) + sizeof(formats::ProbeSh) +
+                  (asked ? sizeof(formats::ProbeShBand4) : 0));
+    std::size_t probes = 0, nonzero = 0;
+    for (const auto& file : chunk_files(dir)) {
+      formats::ChunkView v;
+      ASSERT_TRUE(formats::read_chunk(file, {true}, v));
+      EXPECT_EQ(v.sh_band4.size(), asked ? v.probes.size() : 0u);
+      probes += v.probes.size();
+      for (const formats::ProbeShBand4& b : v.sh_band4) nonzero += std::any_of(std::begin(b.luminance_coeff), std::end(b.luminance_coeff), [](float c) { return c != 0; });
+    }
+    if (asked) EXPECT_GT(nonzero, probes / 4);
+    runtime::ProbeWorld world;
+    ASSERT_TRUE(world.open(dir / "out"));
+    world.stream_around({0, 1, 0}, 100);
+    const auto snap = world.snapshot();
+    runtime::ProbeWeightSettings with4;
+    with4.sh_band4 = true;
+    EXPECT_EQ(runtime::sampler_path_used(with4), runtime::SamplerPath::portable);
+    int differ = 0;
+    for (double x : {-3.0, -1.0, 1.5, 3.5})
+      for (const std::array<float, 3>& n : {std::array<float, 3>{0, 1, 0}, std::array<float, 3>{1, 0, 0}, std::array<float, 3>{0, -1, 0}}) {
+        const auto a = runtime::sample_irradiance_portable(*snap, {x, 1.3, 0.7}, n);
+        const auto b = runtime::sample_irradiance(*snap, {x, 1.3, 0.7}, n, with4);
+        EXPECT_EQ(a.status, b.status);
+        for (float c : b.rgb) EXPECT_GE(c, 0.0f);
+        differ += a.rgb != b.rgb;
+      }
+    if (asked) EXPECT_GT(differ, 6); else EXPECT_EQ(differ, 0);  // without the section, the SH alone
   }
 }
 

@@ -403,6 +403,9 @@ TEST(ChunkFormat, ChunkDataFromAViewEncodesToTheSameBytes) {
     ProbeBounceScale scale{};
     for (int t = 0; t < 256; ++t) scale.code[t] = std::uint8_t(i * 7 + std::size_t(t));
     lit.bounce_scale.push_back(scale);
+    ProbeShBand4 band4{};
+    for (int k = 0; k < 9; ++k) band4.luminance_coeff[k] = float(i) - 0.125f * float(k);
+    lit.sh_band4.push_back(band4);
   }
   for (const ChunkData& in : {sample_chunk(), lit, probeforge::testing::sample_chunk_with_tessellation(),
                               probeforge::testing::sample_chunk_with_light_factors()}) {
@@ -442,6 +445,27 @@ TEST(ChunkFormat, BounceScaleHasOneElementPerProbe) {
   EXPECT_NE(s.message.find("PROBE_BOUNCE_SCALE"), std::string::npos) << s.message;
   EXPECT_TRUE(parse(encode_chunk(sample_chunk()), v));
   EXPECT_TRUE(v.bounce_scale.empty());
+}
+
+// PROBE_SH_BAND4 likewise: optional, one element per probe, refused at load otherwise.
+TEST(ChunkFormat, ShBand4HasOneElementPerProbe) {
+  ChunkData c = sample_chunk();
+  ASSERT_GE(c.probes.size(), 2u);
+  c.sh_band4.resize(c.probes.size());
+  c.sh_band4[1].luminance_coeff[7] = -2.5f;
+  ChunkView v;
+  std::vector<std::byte> file = encode_chunk(c);
+  ASSERT_TRUE(parse(file, v));
+  ASSERT_EQ(v.sh_band4.size(), c.probes.size());
+  EXPECT_EQ(v.sh_band4[1].luminance_coeff[7], -2.5f);
+  EXPECT_STREQ(chunk_section_name(kSectionProbeShBand4), "PROBE_SH_BAND4");
+  c.sh_band4.pop_back();
+  file = encode_chunk(c);
+  const Status s = parse(file, v);
+  EXPECT_EQ(s.code, ErrorCode::bad_section_size);
+  EXPECT_NE(s.message.find("PROBE_SH_BAND4"), std::string::npos) << s.message;
+  EXPECT_TRUE(parse(encode_chunk(sample_chunk()), v));
+  EXPECT_TRUE(v.sh_band4.empty());
 }
 
 // The factor codes: 80 is exactly 1 (a texel the bake left alone relights bit for bit as

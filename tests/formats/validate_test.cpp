@@ -129,6 +129,11 @@ TEST(Validate, NaNAndInfAreReported) {
   c = sample_chunk();
   c.info.bounds_max_m[2] = std::numeric_limits<float>::quiet_NaN();
   EXPECT_TRUE(mentions(validate(c), "CHUNK_INFO", "not finite"));
+  c = sample_chunk();
+  c.sh_band4.resize(c.probes.size());
+  EXPECT_FALSE(mentions(validate(c), "PROBE_SH_BAND4", "NaN or Inf"));
+  c.sh_band4[3].luminance_coeff[8] = -std::numeric_limits<float>::infinity();
+  EXPECT_TRUE(mentions(validate(c), "PROBE_SH_BAND4", "probe 3"));
 }
 
 TEST(Validate, CornerProbeMustSitOnItsCorner) {

@@ -296,3 +296,238 @@ TEST(ShLighting, DominantLightOfALoneDirectionalLightIsItself) {
   EXPECT_EQ(dir, (std::array<float, 3>{0, 1, 0}));
   for (float v : rgb) EXPECT_TRUE(std::isfinite(v));
 }
+
+// Band 4 (PROBE_SH_BAND4). Quadrature for the checks below, independent of the octahedral
+// tables: a Fibonacci sphere of N points, each of weight 4 pi / N.
+namespace {
+
+template <typename F>
+void for_each_fibonacci_point(int n, F f) {
+  for (int i = 0; i < n; ++i) {
+    const double z = 1 - 2 * (i + 0.5) / n, phi = i * 2.399963229728653, s = std::sqrt(1 - z * z);
+    f(std::array<float, 3>{float(s * std::cos(phi)), float(s * std::sin(phi)), float(z)}, 4 * kPiD / n);
+  }
+}
+
+// The delta source's irradiance with band 4: the L2 series plus A_4 (9 / 4 pi) P_4(c).
+double band4_delta(double c) { return truncated_delta(c) - 3.0 / 256.0 * (35 * c * c * c * c - 30 * c * c + 3); }
+
+}  // namespace
+
+TEST(ShBand4, BasisIsOrthonormalAndOrthogonalToTheL2Bands) {
+  double gram[kShBand4Coefficients][kShBand4Coefficients + kShCoefficients] = {};
+  for_each_fibonacci_point(400000, [&](const std::array<float, 3>& d, double w) {
+    float y4[kShBand4Coefficients], y2[kShCoefficients];
+    sh_band4_basis(d, y4);
+    sh_basis(d, y2);
+    for (int i = 0; i < kShBand4Coefficients; ++i) {
+      for (int j = 0; j < kShBand4Coefficients; ++j) gram[i][j] += w * y4[i] * y4[j];
+      for (int j = 0; j < kShCoefficients; ++j) gram[i][kShBand4Coefficients + j] += w * y4[i] * y2[j];
+    }
+  });
+  for (int i = 0; i < kShBand4Coefficients; ++i) {
+    for (int j = 0; j < kShBand4Coefficients; ++j) EXPECT_NEAR(gram[i][j], i == j ? 1.0 : 0.0, 1e-4) << i << ", " << j;
+    for (int j = 0; j < kShCoefficients; ++j) EXPECT_NEAR(gram[i][kShBand4Coefficients + j], 0.0, 1e-4) << i << ", L2 " << j;
+  }
+}
+
+TEST(ShBand4, ClampedCosineTakesBandFourToMinusPiOver24) {
+  // Radiance Y_4m gives irradiance A_4 Y_4m(n) for every normal (Funk-Hecke), A_4 = -pi/24.
+  std::mt19937 rng(11);
+  for (int trial = 0; trial < 20; ++trial) {
+    const std::array<float, 3> n = random_direction(rng);
+    float yn[kShBand4Coefficients];
+    sh_band4_basis(n, yn);
+    double e[kShBand4Coefficients] = {};
+    for_each_fibonacci_point(400000, [&](const std::array<float, 3>& d, double w) {
+      const double c = double(n[0]) * d[0] + double(n[1]) * d[1] + double(n[2]) * d[2];
+      if (c <= 0) return;
+      float y[kShBand4Coefficients];
+      sh_band4_basis(d, y);
+      for (int m = 0; m < kShBand4Coefficients; ++m) e[m] += w * c * y[m];
+    });
+    for (int m = 0; m < kShBand4Coefficients; ++m) EXPECT_NEAR(e[m], -kPiD / 24 * yn[m], 2e-4) << m;
+  }
+}
+
+TEST(ShBand4, LoneDirectionalLightReadsTheDocumentedTruncation) {
+  Sh9Rgb sh;
+  const std::array<float, 3> d{0.48f, 0.6f, 0.64f};
+  sh_add_directional(sh, d, {3.0f, 3.0f, 3.0f});
+  float band4[kShBand4Coefficients];
+  sh_band4_basis(d, band4);
+  for (float& b : band4) b *= 3.0f;
+  double worst_high = 0, worst_low = 0, worst_high_c = 0, worst_low_c = 0;
+  for (int k = 0; k <= 2000; ++k) {
+    const double c = -1 + 2.0 * k / 2000, s = std::sqrt(std::max(0.0, 1 - c * c));
+    const std::array<double, 3> perp{0.8, 0.0, -0.6};
+    const std::array<float, 3> n{float(c * d[0] + s * perp[0]), float(c * d[1] + s * perp[1]), float(c * d[2] + s * perp[2])};
+    const double e = sh_irradiance_band4(sh, band4, n)[0];
+    EXPECT_NEAR(e, std::max(0.0, 3.0 * band4_delta(c)), 2e-5 * 3.0) << c;  // clamped at zero
+    const double err = 3.0 * band4_delta(c) - 3.0 * std::max(0.0, c);
+    if (err > worst_high) worst_high = err, worst_high_c = c;
+    if (err < worst_low) worst_low = err, worst_low_c = c;
+  }
+  // The header's bounds: 0.0586 E too high at c = 0 (L2: 0.0938), 0.0313 E too low at c = -1.
+  EXPECT_NEAR(worst_high, 0.05859375 * 3.0, 1e-4);
+  EXPECT_NEAR(worst_high_c, 0.0, 0.01);
+  EXPECT_NEAR(worst_low, -0.03125 * 3.0, 1e-4);
+  EXPECT_NEAR(worst_low_c, -1.0, 0.01);
+}
+
+TEST(ShBand4, ProjectingTexelsRecoversABandFourRadiance) {
+  // Radiance 1 + Y_4m at every texel's centre: band 4 is that coefficient alone (to the
+  // map's discretization), and a constant radiance has no band 4 at all (the projection
+  // gives the midpoint rule's residual back).
+  const OctahedralProjection& t = octahedral_projection(16);
+  for (int m = 0; m < kShBand4Coefficients; ++m) {
+    std::vector<float> radiance(256 * 3);
+    for (int texel = 0; texel < 256; ++texel) {
+      const auto d = octahedral_decode(probeforge::formats::octahedral_coord(float(texel % 16) + 0.5f, float(texel / 16) + 0.5f, 16));
+      float y[kShBand4Coefficients];
+      sh_band4_basis(d, y);
+      for (int k = 0; k < 3; ++k) radiance[std::size_t(texel * 3 + k)] = 1.0f + y[m];
+    }
+    float band4[kShBand4Coefficients];
+    project_texels_band4(t, radiance.data(), band4);
+    // Texels hold one value each: at 16 x 16 that keeps 94 - 97% of a band-4 function (the
+    // G-buffer's resolution, not the projection: the same texels' exact integrals are
+    // used) and leaks under 2% into the other coefficients.
+    for (int j = 0; j < kShBand4Coefficients; ++j)
+      if (j == m) {
+        EXPECT_GT(band4[j], 0.93) << m;
+        EXPECT_LE(band4[j], 1.0) << m;
+      } else {
+        EXPECT_NEAR(band4[j], 0.0, 0.02) << m << ", " << j;
+      }
+    std::fill(radiance.begin(), radiance.end(), 2.0f);
+    project_texels_band4(t, radiance.data(), band4);
+    for (int j = 0; j < kShBand4Coefficients; ++j) EXPECT_NEAR(band4[j], 0.0, 1e-5) << j;
+  }
+}
+
+TEST(ShBand4, WindowKeepsLuminanceNonNegativeScalesOnlyWhenItMustAndDoublesExactly) {
+  // Probes of 1 - 3 directional lights over ambient, de-rung as the bake does, with their
+  // band 4: after the window, the luminance irradiance is non-negative over a grid of
+  // normals finer than the window's; the window is 1 where the full band already is; and
+  // doubling every light doubles every windowed coefficient bit for bit.
+  std::mt19937 rng(23);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  int windowed = 0, whole = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    Sh9Rgb sh;
+    float band4[kShBand4Coefficients] = {};
+    const float ambient = trial % 3 == 0 ? 0.0f : 2 * u(rng);
+    sh.c[0] = {ambient * 3.5449077f, ambient * 3.5449077f, ambient * 3.5449077f};  // radiance `ambient`: sqrt(4 pi) x it
+    const int lights = 1 + trial % 3;
+    for (int l = 0; l < lights; ++l) {
+      const std::array<float, 3> d = random_direction(rng);
+      const std::array<float, 3> e{1 + 4 * u(rng), 1 + 4 * u(rng), 1 + 4 * u(rng)};
+      sh_add_directional(sh, d, e);
+      float y[kShBand4Coefficients];
+      sh_band4_basis(d, y);
+      const float lum = 0.2126f * e[0] + 0.7152f * e[1] + 0.0722f * e[2];
+      for (int m = 0; m < kShBand4Coefficients; ++m) band4[m] += lum * y[m];
+    }
+    sh_dering(sh);
+    Sh9Rgb sh2 = sh;
+    float band4_2[kShBand4Coefficients];
+    for (int m = 0; m < kShBand4Coefficients; ++m) band4_2[m] = 2 * band4[m];
+    for (auto& c : sh2.c)
+      for (float& v : c) v *= 2;
+    // Whether the whole band keeps the grid non-negative, to tell when the window must act.
+    auto min_luminance = [&](const Sh9Rgb& s, const float* b4, int grid) {
+      double lowest = 1e30;
+      for (int j = 0; j < grid; ++j)
+        for (int i = 0; i < grid; ++i) {
+          const auto n = octahedral_decode(probeforge::formats::octahedral_coord(float(i) + 0.5f, float(j) + 0.5f, grid));
+          const auto e2 = sh_irradiance_unclamped(s, n);
+          float y[kShBand4Coefficients];
+          sh_band4_basis(n, y);
+          double extra = 0;
+          for (int m = 0; m < kShBand4Coefficients; ++m) extra += double(b4[m]) * y[m];
+          lowest = std::min(lowest, 0.2126 * e2[0] + 0.7152 * e2[1] + 0.0722 * e2[2] + -kPiD / 24 * extra);
+        }
+      return lowest;
+    };
+    const bool whole_band_fits = min_luminance(sh, band4, 32) >= 0;
+    const float s = sh_band4_window(sh, band4);
+    const float s2 = sh_band4_window(sh2, band4_2);
+    EXPECT_EQ(s, s2);
+    for (int m = 0; m < kShBand4Coefficients; ++m) EXPECT_EQ(band4_2[m], 2 * band4[m]) << trial << ", " << m;
+    if (whole_band_fits) {
+      EXPECT_EQ(s, 1.0f) << trial;
+      ++whole;
+    } else {
+      EXPECT_LT(s, 1.0f) << trial;
+      ++windowed;
+    }
+    // On the window's grid it is exact; between its directions, a little below zero at most.
+    EXPECT_GE(min_luminance(sh, band4, 32), -1e-5 * std::fabs(sh.c[0][1])) << trial;
+    EXPECT_GE(min_luminance(sh, band4, 96), -0.02 * 0.2820948 * kPiD * (0.2126 * sh.c[0][0] + 0.7152 * sh.c[0][1] + 0.0722 * sh.c[0][2]))
+        << trial;
+  }
+  EXPECT_GT(windowed, 20);  // both cases occur
+  EXPECT_GT(whole, 20);
+}
+
+TEST(ShBand4, BringsTheIrradianceOfTexelsCloserToTheirExactConvolution) {
+  // Probes that see a bright floor with hot spots below the horizon and a dim ceiling above
+  // (the case of an indoor level lit by lamps near the floor): L2 (de-rung) and L2 + band 4
+  // (windowed), projected from the texels as the bake does, against the texels' exact
+  // convolution with the clamped cosine (each texel as 4 x 4 pieces of exact solid angle).
+  const int side = 16, sub = 4;
+  const OctahedralProjection& table = octahedral_projection(side);
+  std::vector<std::array<double, 3>> piece_dir;
+  std::vector<double> piece_w;
+  std::vector<int> piece_texel;
+  for (int t = 0; t < side * side; ++t)
+    for (int b = 0; b < sub; ++b)
+      for (int a = 0; a < sub; ++a) {
+        const double u0 = -1 + 2.0 * (t % side + double(a) / sub) / side, v0 = -1 + 2.0 * (t / side + double(b) / sub) / side;
+        const double du = 2.0 / side / sub;
+        const auto d = octahedral_decode({float(u0 + du / 2), float(v0 + du / 2)});
+        piece_dir.push_back({d[0], d[1], d[2]});
+        piece_w.push_back(octahedral_rect_solid_angle(u0, u0 + du, v0, v0 + du));
+        piece_texel.push_back(t);
+      }
+  std::mt19937 rng(31);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  double l2_all = 0, band4_all = 0, l2_dim = 0, band4_dim = 0;
+  for (int probe = 0; probe < 40; ++probe) {
+    std::array<float, 3> spots[3];
+    for (auto& s : spots) {
+      s = random_direction(rng);
+      s[1] = -std::fabs(s[1]);
+    }
+    std::vector<float> radiance(std::size_t(side * side) * 3);
+    for (int t = 0; t < side * side; ++t) {
+      const auto d = octahedral_decode(probeforge::formats::octahedral_coord(float(t % side) + 0.5f, float(t / side) + 0.5f, side));
+      float L = d[1] > 0 ? 0.03f : 0.4f;
+      for (const auto& s : spots) L += d[1] > 0 ? 0.0f : 2.0f * std::pow(std::max(0.0f, d[0] * s[0] + d[1] * s[1] + d[2] * s[2]), 6.0f);
+      for (int k = 0; k < 3; ++k) radiance[std::size_t(t * 3 + k)] = L;
+    }
+    Sh9Rgb sh = project_texels(table, radiance.data());
+    sh_dering(sh);
+    float band4[kShBand4Coefficients];
+    project_texels_band4(table, radiance.data(), band4);
+    sh_band4_window(sh, band4);
+    for (int n = 0; n < 200; ++n) {
+      const auto normal = random_direction(rng);
+      double exact = 0;
+      for (std::size_t i = 0; i < piece_w.size(); ++i) {
+        const double c = normal[0] * piece_dir[i][0] + normal[1] * piece_dir[i][1] + normal[2] * piece_dir[i][2];
+        if (c > 0) exact += radiance[std::size_t(piece_texel[i] * 3)] * c * piece_w[i];
+      }
+      const double e2 = std::fabs(sh_irradiance(sh, normal)[0] - exact);
+      const double e4 = std::fabs(sh_irradiance_band4(sh, band4, normal)[0] - exact);
+      l2_all += e2;
+      band4_all += e4;
+      if (normal[1] > 0.5f) l2_dim += e2 / exact, band4_dim += e4 / exact;
+    }
+  }
+  std::printf("mean absolute error: L2 %.4f, with band 4 %.4f; facing up (relative): %.4f, %.4f\n", l2_all / 8000,
+              band4_all / 8000, l2_dim, band4_dim);
+  EXPECT_LT(band4_all, 0.3 * l2_all);  // 0.10 when written
+  EXPECT_LT(band4_dim, 0.3 * l2_dim);  // 0.13
+}

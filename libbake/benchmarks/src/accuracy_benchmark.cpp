@@ -182,6 +182,13 @@ nlohmann::json benchmark_bake_accuracy(const BakeSettings& base, const std::stri
       s.irradiance_map = true;
       variants.push_back({"irradiance_map", "on", s});
     }
+    // Band 4 of the luminance on top of the SH (settings sh_band4): what the map buys, in 36
+    // bytes a probe?
+    if (!base.sh_band4) {
+      BakeSettings s = at_default();
+      s.sh_band4 = true;
+      variants.push_back({"sh_band4", "on", s});
+    }
     // Bounce factors measured from rays at each texel's own hits (bounce_gather.h), none or
     // more than the default's 4.
     for (int gather : {0, 9}) {
@@ -217,6 +224,7 @@ nlohmann::json benchmark_bake_accuracy(const BakeSettings& base, const std::stri
     for (const runtime::Rgb& r : ref) brightest = std::max(brightest, luminance(r));
     runtime::ProbeWeightSettings sampling;
     sampling.irradiance_map = var.settings.irradiance_map;  // read the maps where the bake made them
+    sampling.sh_band4 = var.settings.sh_band4;              // and band 4
     nlohmann::json per_point = nlohmann::json::array();
     double worst = -1;
     Vec3d worst_point{0, 0, 0};

@@ -46,6 +46,7 @@ enum ChunkSectionId : std::uint32_t {
   kSectionProbeLightLists = 17,
   kSectionProbeLightFactors = 18,
   kSectionProbeBounceScale = 19,  // optional: settings "bounce_gather_rays_per_texel"
+  kSectionProbeShBand4 = 20,      // optional: settings "sh_band4"
 };
 
 // The name FORMAT.md uses for a section id ("CHUNK_INFO"), or nullptr when unknown.
@@ -179,6 +180,16 @@ struct ProbeDominantLight {
 };
 static_assert(sizeof(ProbeDominantLight) == 24);
 
+// PROBE_SH_BAND4: per probe, the l = 4 band of its radiance's luminance (0.2126 R + 0.7152 G
+// + 0.0722 B), 9 coefficients in the order m = -4 .. 4 (basis in spherical_harmonics.h),
+// windowed so that with the L2 SH the luminance irradiance stays non-negative (FORMAT.md).
+// The cosine kernel's l = 3 term is zero, so this is the next band irradiance has: it takes
+// most of the L2 truncation away from the dim side of a probe that sees a bright spot.
+struct ProbeShBand4 {
+  float luminance_coeff[9];
+};
+static_assert(sizeof(ProbeShBand4) == 36);
+
 // PRUNED_PROBES: diagnostics, not used at run time: the corners of this chunk's cells whose
 // probe the bake removed, and why (for pictures and reports).
 struct PrunedProbe {
@@ -309,6 +320,7 @@ struct ChunkView {
   std::span<const ProbeIrradiance> irradiance;        // empty unless baked
   std::span<const ProbeDominantLight> dominant_light;  // empty unless baked
   std::span<const ProbeBounceScale> bounce_scale;      // empty unless baked
+  std::span<const ProbeShBand4> sh_band4;              // empty unless baked
   std::span<const TessMaterial> tess_materials;  // all four empty unless displacement
   std::span<const TessVertex> tess_vertices;
   std::span<const TessTriangle> tess_triangles;
@@ -346,6 +358,7 @@ struct ChunkData {
   std::vector<ProbeIrradiance> irradiance;        // likewise PROBE_IRRADIANCE
   std::vector<ProbeDominantLight> dominant_light;  // likewise PROBE_DOMINANT_LIGHT
   std::vector<ProbeBounceScale> bounce_scale;      // likewise PROBE_BOUNCE_SCALE
+  std::vector<ProbeShBand4> sh_band4;              // likewise PROBE_SH_BAND4
   // Written, all four, when tess_triangles is non-empty.
   std::vector<TessMaterial> tess_materials;
   std::vector<TessVertex> tess_vertices;

@@ -43,9 +43,19 @@ struct LightingStats {
   std::size_t hanging_probes = 0;  // probes given their coarse neighbour's interpolation
 };
 
+// The optional per-probe lighting sections to fill besides PROBE_SH (settings
+// "irradiance_map", "dominant_light", "sh_band4").
+struct LightingSections {
+  bool irradiance_map = false;
+  bool dominant_light = false;
+  bool sh_band4 = false;
+};
+
 // Lights every probe of `chunks` (which must hold gbuffers) and fills each chunk's `sh`.
 // Probes shared by several chunks are lit once and stored bit for bit alike.
-// With irradiance_map / dominant_light, also fills those per-probe sections. With a scene
+// With `sections`, also fills those per-probe sections (band 4 from the last pass's texel
+// radiances, windowed against the probe's own SH, then averaged into hanging probes as the
+// SH is). With a scene
 // and gather_rays_per_texel > 0 (a square) and bounces > 0, each texel's bounce factor is
 // measured with that many hits (bounce_gather.h), the passes are lit again with the factors
 // and each chunk's `bounce_scale` is filled.
@@ -54,6 +64,6 @@ struct BounceGather {
   int rays_per_texel = 0;
 };
 void light_chunks(std::vector<formats::ChunkData>& chunks, const runtime::LightSet& lights, int bounces,
-                  bool irradiance_map, bool dominant_light, LightingStats& stats, const BounceGather& gather = {});
+                  const LightingSections& sections, LightingStats& stats, const BounceGather& gather = {});
 
 }  // namespace probeforge::bake

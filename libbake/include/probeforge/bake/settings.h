@@ -85,6 +85,7 @@ struct BakeSettings {
   bool sound = false;  // bake the data for sound occlusion queries
   bool irradiance_map = false;  // store PROBE_IRRADIANCE
   bool dominant_light = false;  // store PROBE_DOMINANT_LIGHT
+  bool sh_band4 = false;        // store PROBE_SH_BAND4 (36 bytes a probe; samplers read it on request)
   // How point, spot and box lights are shadowed at G-buffer hits: rays (bake-time shadow
   // rays for point and spot lights, stored per texel; box lights and moved lights by the
   // probe's depths), depth (the probe's depths only), none (unshadowed, as the talk did).

@@ -33,6 +33,7 @@ struct OctahedralProjection {
   int side = 0;
   std::vector<double> solid_angle;  // side * side, row by row
   std::vector<std::array<double, kShCoefficients>> basis_integral;  // per texel: integral of Y_i
+  std::vector<std::array<double, kShBand4Coefficients>> band4_integral;  // and of band 4's
 };
 
 // Computed once per size and cached; thread-safe.
@@ -40,5 +41,8 @@ const OctahedralProjection& octahedral_projection(int side);
 
 // Radiance per texel (row by row, side * side RGB) to SH radiance coefficients.
 Sh9Rgb project_texels(const OctahedralProjection& table, const float* radiance_rgb);
+
+// The band 4 coefficients of the radiance's luminance (0.2126 R + 0.7152 G + 0.0722 B).
+void project_texels_band4(const OctahedralProjection& table, const float* radiance_rgb, float band4[kShBand4Coefficients]);
 
 }  // namespace probeforge::runtime

@@ -57,6 +57,8 @@ ProbeSlots build_probe_slots(const WorldSnapshot& world);
 void apply_hanging_probes(const ProbeSlots& slots, std::vector<Sh9Rgb>& sh);
 // The same for per-slot irradiance maps (irradiance_map.h: 256 texels x RGB).
 void apply_hanging_probes(const ProbeSlots& slots, std::vector<std::array<float, 768>>& maps);
+// And for band 4 (PROBE_SH_BAND4: 9 luminance coefficients).
+void apply_hanging_probes(const ProbeSlots& slots, std::vector<std::array<float, 9>>& band4);
 
 // The probe weights of a bounce lookup at a G-buffer hit x with normal n: probe_weights()
 // with surface_side_only (a probe behind the surface's plane has no say in the light that

@@ -44,6 +44,9 @@ struct ProbeWeightSettings {
   // For the sampler (irradiance_sampler.h): read each probe's irradiance map
   // (irradiance_map.h) instead of its SH, where the chunk has maps and no relit SH.
   bool irradiance_map = false;
+  // For the sampler: add each probe's band 4 (PROBE_SH_BAND4, spherical_harmonics.h) to its
+  // SH, where the chunk has it and no relit SH (a relighter publishes L2 only).
+  bool sh_band4 = false;
   SamplerPath path = SamplerPath::fastest;  // for the sampler; probe_weights() ignores it
 };
 

@@ -72,6 +72,58 @@ inline void sh_add_directional(Sh9Rgb& sh, const std::array<float, 3>& d, const 
     for (int k = 0; k < 3; ++k) sh.c[i][k] += e[k] * y[i];
 }
 
+// Band l = 4 (PROBE_SH_BAND4, luminance only), for the irradiance beyond L2: the cosine
+// kernel's l = 3 term is zero, so l = 4 is the next one, A_4 = -pi / 24. Basis with z as the
+// polar axis as above, m = -4 .. 4 (the usual real SH; orthonormality and the kernel are
+// tested numerically):
+//   Y(-4) = 2.503343 x y (x^2 - y^2)        Y(0) = 0.105786 (35 z^4 - 30 z^2 + 3)
+//   Y(-3) = 1.770131 y z (3 x^2 - y^2)      Y(1) = 0.669046 x z (7 z^2 - 3)
+//   Y(-2) = 0.946175 x y (7 z^2 - 1)        Y(2) = 0.473087 (x^2 - y^2) (7 z^2 - 1)
+//   Y(-1) = 0.669046 y z (7 z^2 - 3)        Y(3) = 1.770131 x z (x^2 - 3 y^2)
+//                                           Y(4) = 0.625836 (x^2 (x^2 - 3 y^2) - y^2 (3 x^2 - y^2))
+// With it a single direction of irradiance E reads E (1/4 + c/2 + 5/32 (3 c^2 - 1) - 3/256
+// (35 c^4 - 30 c^2 + 3)): at most 0.0586 E too high (at c = 0; L2: 0.0938) and 0.0313 E too
+// low (at c = -1, where it goes negative and sh_band4_window() steps in; L2: 0.0396 at c =
+// -0.53) (tested).
+inline constexpr int kShBand4Coefficients = 9;
+inline constexpr float kShBand4Kernel = -kPi / 24.0f;
+
+inline void sh_band4_basis(const std::array<float, 3>& d, float out[kShBand4Coefficients]) {
+  const float x = d[0], y = d[1], z = d[2], x2 = x * x, y2 = y * y, z2 = z * z;
+  out[0] = 2.503342942f * x * y * (x2 - y2);
+  out[1] = 1.770130769f * y * z * (3.0f * x2 - y2);
+  out[2] = 0.946174696f * x * y * (7.0f * z2 - 1.0f);
+  out[3] = 0.669046544f * y * z * (7.0f * z2 - 3.0f);
+  out[4] = 0.105785547f * (35.0f * z2 * z2 - 30.0f * z2 + 3.0f);
+  out[5] = 0.669046544f * x * z * (7.0f * z2 - 3.0f);
+  out[6] = 0.473087348f * (x2 - y2) * (7.0f * z2 - 1.0f);
+  out[7] = 1.770130769f * x * z * (x2 - 3.0f * y2);
+  out[8] = 0.625835735f * (x2 * (x2 - 3.0f * y2) - y2 * (3.0f * x2 - y2));
+}
+
+// Irradiance for normal n (unit) with the luminance band 4 added: the band's luminance
+// irradiance, coloured as the constant band is, on top of the L2 irradiance; not negative.
+inline std::array<float, 3> sh_irradiance_band4(const Sh9Rgb& sh, const float band4[kShBand4Coefficients],
+                                                const std::array<float, 3>& n) {
+  std::array<float, 3> e = sh_irradiance_unclamped(sh, n);
+  float y[kShBand4Coefficients];
+  sh_band4_basis(n, y);
+  float extra = 0;
+  for (int i = 0; i < kShBand4Coefficients; ++i) extra += band4[i] * y[i];
+  extra *= kShBand4Kernel;
+  const float l0 = 0.2126f * sh.c[0][0] + 0.7152f * sh.c[0][1] + 0.0722f * sh.c[0][2];
+  if (l0 > 0)
+    for (int k = 0; k < 3; ++k) e[k] += extra * (sh.c[0][k] / l0);
+  for (float& v : e) v = std::fmax(v, 0.0f);
+  return e;
+}
+
+// Windows band 4 against the (de-rung) L2 SH: scales it by the largest s in {1, 15/16, ...,
+// 0} for which the luminance irradiance with it is non-negative on the de-ringing's 32 x 32
+// grid, as sh_dering() does for L2. Returns s. (Scaling the light by a power of two scales
+// every sum exactly: s, and linearity in the light, are kept.)
+float sh_band4_window(const Sh9Rgb& sh, float band4[kShBand4Coefficients]);
+
 // The dominant light of a probe (FORMAT.md, PROBE_DOMINANT_LIGHT): the luminance-weighted
 // L1 direction, and the least-squares colour of a directional source along it.
 void sh_dominant_light(const Sh9Rgb& sh, std::array<float, 3>& direction, std::array<float, 3>& rgb);

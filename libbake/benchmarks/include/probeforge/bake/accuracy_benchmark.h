@@ -5,10 +5,10 @@
 //
 // Knobs: the quality presets (at the settings' bounces); G-buffer rays per texel 1, 4, 16,
 // 64, 256 (at the default preset otherwise); bounces 0 .. 3; the irradiance map read instead
-// of the SH (unless the settings ask for the map already); bounce gather rays per texel 4
-// and 9; for scenes with point or spot lights, their shadows by depth or by 1, 4, 16 shadow
-// rays per texel (all at the default preset). Error
-// is relative, on luminance (0.2126 R + 0.7152 G + 0.0722 B), over the points whose reference
+// of the SH (unless the settings ask for the map already); band 4 added to the SH (likewise);
+// bounce gather rays per texel 4 and 9; for scenes with point or spot lights, their shadows
+// by depth or by 1, 4, 16 shadow rays per texel (all at the default preset). Error is
+// relative, on luminance (0.2126 R + 0.7152 G + 0.0722 B), over the points whose reference
 // luminance is at least 1% of the brightest point's (dark points have no meaningful
 // relative error); each point is sampled with normals +Y and +X.
 //
