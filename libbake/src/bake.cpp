@@ -399,8 +399,8 @@ BakeResult light_and_write(Prepared& prep, const BakeSettings& settings, const B
     const int gather = capture_quality(settings).bounce_gather_rays_per_texel;
     std::unique_ptr<RayScene> gather_rays;
     if (gather > 0 && settings.bounces > 0) gather_rays = std::make_unique<RayScene>(scene);
-    light_chunks(chunk_data, lights, settings.bounces, {settings.irradiance_map, settings.dominant_light, settings.sh_band4},
-                 lighting, {gather_rays.get(), gather});
+    const LightingSections sections{settings.irradiance_map, settings.dominant_light, settings.sh_band4};
+    light_chunks(chunk_data, lights, settings.bounces, sections, lighting, {gather_rays.get(), gather});
   }
   passes.push_back({{"name", "lighting"},
                     {"wall_seconds", seconds_since(t)},
@@ -511,16 +511,15 @@ BakeResult light_and_write(Prepared& prep, const BakeSettings& settings, const B
       r["resources"] = {{"peak_resident_bytes", std::uint64_t(usage.ru_maxrss) * 1024}};
     r["resources"]["estimated_peak_bytes"] = estimated_peak_bytes;
   }
+  const std::size_t lit_bytes = sizeof(formats::ProbeSh) + (settings.sh_band4 ? sizeof(formats::ProbeShBand4) : 0);
+  const std::size_t sampling_bytes_per_probe =
+      sizeof(formats::Probe) + sizeof(formats::ProbeDepth) + (has_any_light(lights) ? lit_bytes : 0);
   r["output"] = {{"folder", options.output_dir.string()},
                  {"chunks", result.chunks_written},
                  {"bytes", result.bytes_written},
                  {"channel_mask", manifest.channel_mask},
                  // What a sampler reads per probe, and what only relighting needs.
-                 {"sampling_bytes_per_probe",
-                  sizeof(formats::Probe) + sizeof(formats::ProbeDepth) +
-                      (has_any_light(lights) ? sizeof(formats::ProbeSh) +
-                                                   (settings.sh_band4 ? sizeof(formats::ProbeShBand4) : 0)
-                                             : 0)},
+                 {"sampling_bytes_per_probe", sampling_bytes_per_probe},
                  // G-buffer and, with local light shadow rays, the mean of the light factors,
                  // and with bounce factors theirs.
                  {"relighting_bytes_per_probe",

@@ -6,6 +6,7 @@
 #include <map>
 #include <unordered_map>
 
+#include "parallel_for.h"
 #include "probeforge/bake/bounce_gather.h"
 #include "probeforge/bake/environment_import.h"
 #include "probeforge/bake/error.h"
@@ -17,7 +18,6 @@
 #include "probeforge/runtime/probe_weights.h"
 #include "probeforge/runtime/probe_world.h"
 #include "probeforge/runtime/spherical_harmonics.h"
-#include "parallel_for.h"
 
 namespace probeforge::bake {
 
@@ -175,11 +175,13 @@ void light_chunks(std::vector<formats::ChunkData>& chunks, const runtime::LightS
         runtime::RelightStats rs;
         std::vector<float> radiance;
         const runtime::ProbeSlot& slot = slots.slots[s];
-        current[s] = runtime::relight_probe(*slot.gbuffer, slot.position, pass_lights, gi, rs,
-                                            maps_now || band4_now ? &radiance : nullptr, slot.baked_lights, slot.bounce_scale);
+        current[s] =
+            runtime::relight_probe(*slot.gbuffer, slot.position, pass_lights, gi, rs,
+                                   maps_now || band4_now ? &radiance : nullptr, slot.baked_lights, slot.bounce_scale);
         if (maps_now) runtime::irradiance_map_from_radiance(radiance.data(), maps[s].data());
         if (band4_now) {
-          runtime::project_texels_band4(runtime::octahedral_projection(formats::kGBufferSide), radiance.data(), band4[s].data());
+          runtime::project_texels_band4(runtime::octahedral_projection(formats::kGBufferSide), radiance.data(),
+                                        band4[s].data());
           runtime::sh_band4_window(current[s], band4[s].data());
         }
         lit.fetch_add(rs.texels_lit_by_locals, std::memory_order_relaxed);
@@ -242,8 +244,7 @@ void light_chunks(std::vector<formats::ChunkData>& chunks, const runtime::LightS
       const runtime::Sh9Rgb& sh = previous[slot];
       chunks[c].sh[i] = runtime::encode_sh(sh);
       if (!scales.empty()) chunks[c].bounce_scale[i] = scales[slot];
-      if (sections.sh_band4)
-        std::copy(band4[slot].begin(), band4[slot].end(), chunks[c].sh_band4[i].luminance_coeff);
+      if (sections.sh_band4) std::copy(band4[slot].begin(), band4[slot].end(), chunks[c].sh_band4[i].luminance_coeff);
       if (irradiance_map)
         for (int t = 0; t < 768; ++t)
           chunks[c].irradiance[i].rgb_half[t] =

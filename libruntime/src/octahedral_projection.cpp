@@ -120,7 +120,8 @@ const OctahedralProjection& octahedral_projection(int side) {
     for (int k = 0; k < kShBand4Coefficients; ++k) residual[std::size_t(k)] += integral[std::size_t(k)];
   for (std::size_t texel = 0; texel < t->band4_integral.size(); ++texel)
     for (int k = 0; k < kShBand4Coefficients; ++k)
-      t->band4_integral[texel][std::size_t(k)] -= residual[std::size_t(k)] * t->solid_angle[texel] / (4 * 3.14159265358979323846);
+      t->band4_integral[texel][std::size_t(k)] -=
+          residual[std::size_t(k)] * t->solid_angle[texel] / (4 * 3.14159265358979323846);
   slot = std::move(t);
   return *slot;
 }
@@ -137,7 +138,8 @@ Sh9Rgb project_texels(const OctahedralProjection& table, const float* radiance_r
   return sh;
 }
 
-void project_texels_band4(const OctahedralProjection& table, const float* radiance_rgb, float band4[kShBand4Coefficients]) {
+void project_texels_band4(const OctahedralProjection& table, const float* radiance_rgb,
+                          float band4[kShBand4Coefficients]) {
   double acc[kShBand4Coefficients] = {};
   const std::size_t n = table.solid_angle.size();
   for (std::size_t t = 0; t < n; ++t) {

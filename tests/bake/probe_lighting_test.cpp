@@ -427,7 +427,9 @@ TEST(ProbeLighting, BandFourOnlyWhenAskedForAndReadOnlyWhenAsked) {
       ASSERT_TRUE(formats::read_chunk(file, {true}, v));
       EXPECT_EQ(v.sh_band4.size(), asked ? v.probes.size() : 0u);
       probes += v.probes.size();
-      for (const formats::ProbeShBand4& b : v.sh_band4) nonzero += std::any_of(std::begin(b.luminance_coeff), std::end(b.luminance_coeff), [](float c) { return c != 0; });
+      for (const formats::ProbeShBand4& b : v.sh_band4)
+        nonzero +=
+            std::any_of(std::begin(b.luminance_coeff), std::end(b.luminance_coeff), [](float c) { return c != 0; });
     }
     if (asked) EXPECT_GT(nonzero, probes / 4);
     runtime::ProbeWorld world;
@@ -439,14 +441,18 @@ TEST(ProbeLighting, BandFourOnlyWhenAskedForAndReadOnlyWhenAsked) {
     EXPECT_EQ(runtime::sampler_path_used(with4), runtime::SamplerPath::portable);
     int differ = 0;
     for (double x : {-3.0, -1.0, 1.5, 3.5})
-      for (const std::array<float, 3>& n : {std::array<float, 3>{0, 1, 0}, std::array<float, 3>{1, 0, 0}, std::array<float, 3>{0, -1, 0}}) {
+      for (const std::array<float, 3>& n :
+           {std::array<float, 3>{0, 1, 0}, std::array<float, 3>{1, 0, 0}, std::array<float, 3>{0, -1, 0}}) {
         const auto a = runtime::sample_irradiance_portable(*snap, {x, 1.3, 0.7}, n);
         const auto b = runtime::sample_irradiance(*snap, {x, 1.3, 0.7}, n, with4);
         EXPECT_EQ(a.status, b.status);
         for (float c : b.rgb) EXPECT_GE(c, 0.0f);
         differ += a.rgb != b.rgb;
       }
-    if (asked) EXPECT_GT(differ, 6); else EXPECT_EQ(differ, 0);  // without the section, the SH alone
+    if (asked)
+      EXPECT_GT(differ, 6);
+    else
+      EXPECT_EQ(differ, 0);  // without the section, the SH alone
   }
 }
 

@@ -310,7 +310,9 @@ void for_each_fibonacci_point(int n, F f) {
 }
 
 // The delta source's irradiance with band 4: the L2 series plus A_4 (9 / 4 pi) P_4(c).
-double band4_delta(double c) { return truncated_delta(c) - 3.0 / 256.0 * (35 * c * c * c * c - 30 * c * c + 3); }
+double band4_delta(double c) {
+  return truncated_delta(c) - 3.0 / 256.0 * (35 * c * c * c * c - 30 * c * c + 3);
+}
 
 }  // namespace
 
@@ -327,7 +329,8 @@ TEST(ShBand4, BasisIsOrthonormalAndOrthogonalToTheL2Bands) {
   });
   for (int i = 0; i < kShBand4Coefficients; ++i) {
     for (int j = 0; j < kShBand4Coefficients; ++j) EXPECT_NEAR(gram[i][j], i == j ? 1.0 : 0.0, 1e-4) << i << ", " << j;
-    for (int j = 0; j < kShCoefficients; ++j) EXPECT_NEAR(gram[i][kShBand4Coefficients + j], 0.0, 1e-4) << i << ", L2 " << j;
+    for (int j = 0; j < kShCoefficients; ++j)
+      EXPECT_NEAR(gram[i][kShBand4Coefficients + j], 0.0, 1e-4) << i << ", L2 " << j;
   }
 }
 
@@ -361,7 +364,8 @@ TEST(ShBand4, LoneDirectionalLightReadsTheDocumentedTruncation) {
   for (int k = 0; k <= 2000; ++k) {
     const double c = -1 + 2.0 * k / 2000, s = std::sqrt(std::max(0.0, 1 - c * c));
     const std::array<double, 3> perp{0.8, 0.0, -0.6};
-    const std::array<float, 3> n{float(c * d[0] + s * perp[0]), float(c * d[1] + s * perp[1]), float(c * d[2] + s * perp[2])};
+    const std::array<float, 3> n{float(c * d[0] + s * perp[0]), float(c * d[1] + s * perp[1]),
+                                 float(c * d[2] + s * perp[2])};
     const double e = sh_irradiance_band4(sh, band4, n)[0];
     EXPECT_NEAR(e, std::max(0.0, 3.0 * band4_delta(c)), 2e-5 * 3.0) << c;  // clamped at zero
     const double err = 3.0 * band4_delta(c) - 3.0 * std::max(0.0, c);
@@ -383,7 +387,8 @@ TEST(ShBand4, ProjectingTexelsRecoversABandFourRadiance) {
   for (int m = 0; m < kShBand4Coefficients; ++m) {
     std::vector<float> radiance(256 * 3);
     for (int texel = 0; texel < 256; ++texel) {
-      const auto d = octahedral_decode(probeforge::formats::octahedral_coord(float(texel % 16) + 0.5f, float(texel / 16) + 0.5f, 16));
+      const auto d = octahedral_decode(
+          probeforge::formats::octahedral_coord(float(texel % 16) + 0.5f, float(texel / 16) + 0.5f, 16));
       float y[kShBand4Coefficients];
       sh_band4_basis(d, y);
       for (int k = 0; k < 3; ++k) radiance[std::size_t(texel * 3 + k)] = 1.0f + y[m];
@@ -418,7 +423,8 @@ TEST(ShBand4, WindowKeepsLuminanceNonNegativeScalesOnlyWhenItMustAndDoublesExact
     Sh9Rgb sh;
     float band4[kShBand4Coefficients] = {};
     const float ambient = trial % 3 == 0 ? 0.0f : 2 * u(rng);
-    sh.c[0] = {ambient * 3.5449077f, ambient * 3.5449077f, ambient * 3.5449077f};  // radiance `ambient`: sqrt(4 pi) x it
+    sh.c[0] = {ambient * 3.5449077f, ambient * 3.5449077f,
+               ambient * 3.5449077f};  // radiance `ambient`: sqrt(4 pi) x it
     const int lights = 1 + trial % 3;
     for (int l = 0; l < lights; ++l) {
       const std::array<float, 3> d = random_direction(rng);
@@ -440,7 +446,8 @@ TEST(ShBand4, WindowKeepsLuminanceNonNegativeScalesOnlyWhenItMustAndDoublesExact
       double lowest = 1e30;
       for (int j = 0; j < grid; ++j)
         for (int i = 0; i < grid; ++i) {
-          const auto n = octahedral_decode(probeforge::formats::octahedral_coord(float(i) + 0.5f, float(j) + 0.5f, grid));
+          const auto n =
+              octahedral_decode(probeforge::formats::octahedral_coord(float(i) + 0.5f, float(j) + 0.5f, grid));
           const auto e2 = sh_irradiance_unclamped(s, n);
           float y[kShBand4Coefficients];
           sh_band4_basis(n, y);
@@ -464,7 +471,8 @@ TEST(ShBand4, WindowKeepsLuminanceNonNegativeScalesOnlyWhenItMustAndDoublesExact
     }
     // On the window's grid it is exact; between its directions, a little below zero at most.
     EXPECT_GE(min_luminance(sh, band4, 32), -1e-5 * std::fabs(sh.c[0][1])) << trial;
-    EXPECT_GE(min_luminance(sh, band4, 96), -0.02 * 0.2820948 * kPiD * (0.2126 * sh.c[0][0] + 0.7152 * sh.c[0][1] + 0.0722 * sh.c[0][2]))
+    EXPECT_GE(min_luminance(sh, band4, 96),
+              -0.02 * 0.2820948 * kPiD * (0.2126 * sh.c[0][0] + 0.7152 * sh.c[0][1] + 0.0722 * sh.c[0][2]))
         << trial;
   }
   EXPECT_GT(windowed, 20);  // both cases occur
@@ -484,7 +492,8 @@ TEST(ShBand4, BringsTheIrradianceOfTexelsCloserToTheirExactConvolution) {
   for (int t = 0; t < side * side; ++t)
     for (int b = 0; b < sub; ++b)
       for (int a = 0; a < sub; ++a) {
-        const double u0 = -1 + 2.0 * (t % side + double(a) / sub) / side, v0 = -1 + 2.0 * (t / side + double(b) / sub) / side;
+        const double u0 = -1 + 2.0 * (t % side + double(a) / sub) / side,
+                     v0 = -1 + 2.0 * (t / side + double(b) / sub) / side;
         const double du = 2.0 / side / sub;
         const auto d = octahedral_decode({float(u0 + du / 2), float(v0 + du / 2)});
         piece_dir.push_back({d[0], d[1], d[2]});
@@ -502,9 +511,11 @@ TEST(ShBand4, BringsTheIrradianceOfTexelsCloserToTheirExactConvolution) {
     }
     std::vector<float> radiance(std::size_t(side * side) * 3);
     for (int t = 0; t < side * side; ++t) {
-      const auto d = octahedral_decode(probeforge::formats::octahedral_coord(float(t % side) + 0.5f, float(t / side) + 0.5f, side));
+      const auto d = octahedral_decode(
+          probeforge::formats::octahedral_coord(float(t % side) + 0.5f, float(t / side) + 0.5f, side));
       float L = d[1] > 0 ? 0.03f : 0.4f;
-      for (const auto& s : spots) L += d[1] > 0 ? 0.0f : 2.0f * std::pow(std::max(0.0f, d[0] * s[0] + d[1] * s[1] + d[2] * s[2]), 6.0f);
+      for (const auto& s : spots)
+        L += d[1] > 0 ? 0.0f : 2.0f * std::pow(std::max(0.0f, d[0] * s[0] + d[1] * s[1] + d[2] * s[2]), 6.0f);
       for (int k = 0; k < 3; ++k) radiance[std::size_t(t * 3 + k)] = L;
     }
     Sh9Rgb sh = project_texels(table, radiance.data());

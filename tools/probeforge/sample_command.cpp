@@ -105,8 +105,10 @@ Runner add_sample_command(CLI::App& app, const GlobalOptions& global) {
       bool any = false;
       for (const auto& [key, chunk] : snap->chunks) any = any || !chunk->view.sh_band4.empty();
       if (!any)
-        std::fprintf(stderr, "probeforge sample: warning: %s has no band 4 (bake with \"sh_band4\": true); sampling "
-                             "the SH alone\n", dir->c_str());
+        std::fprintf(stderr,
+                     "probeforge sample: warning: %s has no band 4 (bake with \"sh_band4\": true); sampling "
+                     "the SH alone\n",
+                     dir->c_str());
     }
     nlohmann::json out = nlohmann::json::array();
     for (const Point& p : points) {

@@ -32,7 +32,7 @@ enum ChunkSectionId : std::uint32_t {
   kSectionProbeGBuffer = 6,
   kSectionProbeDepth = 7,
   kSectionPrunedProbes = 8,
-  kSectionProbeSh = 9,  // optional: present when the bake lit the probes
+  kSectionProbeSh = 9,              // optional: present when the bake lit the probes
   kSectionProbeIrradiance = 10,     // optional: settings "irradiance_map"
   kSectionProbeDominantLight = 11,  // optional: settings "dominant_light"
   // Optional, all four or none (channel bit displacement): the tessellator's base meshes.

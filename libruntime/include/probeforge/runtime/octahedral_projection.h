@@ -43,6 +43,7 @@ const OctahedralProjection& octahedral_projection(int side);
 Sh9Rgb project_texels(const OctahedralProjection& table, const float* radiance_rgb);
 
 // The band 4 coefficients of the radiance's luminance (0.2126 R + 0.7152 G + 0.0722 B).
-void project_texels_band4(const OctahedralProjection& table, const float* radiance_rgb, float band4[kShBand4Coefficients]);
+void project_texels_band4(const OctahedralProjection& table, const float* radiance_rgb,
+                          float band4[kShBand4Coefficients]);
 
 }  // namespace probeforge::runtime
