@@ -101,7 +101,7 @@ IrradianceSample sample_irradiance(const WorldSnapshot& world, const std::array<
 }
 
 SamplerPath sampler_path_used(const ProbeWeightSettings& settings) {
-  if (settings.irradiance_map || settings.sh_band4) return SamplerPath::portable;  // the fused paths blend L2 SH only
+  if (settings.irradiance_map) return SamplerPath::portable;  // the fused paths blend SH only
   const SamplerPath fastest = fastest_path();
   if (settings.path == SamplerPath::fastest) return fastest;
   // The one asked for if the processor has it, else the next slower one it has (the

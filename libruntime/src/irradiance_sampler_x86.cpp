@@ -381,7 +381,7 @@ alignas(32) constexpr std::int32_t kChannelLanes[3][4][8] = {
 
 // Pass 5: blend the corners' SH, 27 floats each: floats 0 .. 23 in three vectors, then
 // 19 .. 26 (so the read stays inside the probe) with the basis zero on the five it
-// repeats; evaluate once for the normal. A pruned corner adds its weight, zero, times a
+// repeats; evaluate once for the normal, not clamped (finish() adds band 4 and clamps). A pruned corner adds its weight, zero, times a
 // valid probe's SH: cheaper than a branch.
 PROBEFORGE_AVX2 std::array<float, 3> blend(const fmt::ProbeSh* sh, const Corners& c, const Basis& basis) {
   __m256 acc0 = _mm256_setzero_ps(), acc1 = acc0, acc2 = acc0, acc3 = acc0;
@@ -408,7 +408,7 @@ PROBEFORGE_AVX2 std::array<float, 3> blend(const fmt::ProbeSh* sh, const Corners
   const __m256 rg = _mm256_hadd_ps(ch[0], ch[1]);  // r01 r23 g01 g23 | r45 r67 g45 g67
   const __m256 bb = _mm256_hadd_ps(ch[2], ch[2]);
   const __m256 sums = _mm256_hadd_ps(rg, bb);  // r0123 g0123 b0123 b0123 | r4567 g4567 ...
-  const __m128 e = _mm_max_ps(_mm_add_ps(_mm256_castps256_ps128(sums), _mm256_extractf128_ps(sums, 1)), _mm_setzero_ps());
+  const __m128 e = _mm_add_ps(_mm256_castps256_ps128(sums), _mm256_extractf128_ps(sums, 1));
   alignas(16) float rgb[4];
   _mm_store_ps(rgb, e);
   return {rgb[0], rgb[1], rgb[2]};
@@ -688,10 +688,50 @@ PROBEFORGE_AVX512 std::array<float, 3> blend_avx512(const fmt::ProbeSh* sh, cons
   const __m512 s2 = _mm512_add_ps(
       s1_lo, _mm512_castsi512_ps(_mm512_alignr_epi32(_mm512_castps_si512(s1_hi), _mm512_castps_si512(s1_lo), 6)));
   const __m128 s3 = _mm_add_ps(_mm512_castps512_ps128(s2), _mm512_extractf32x4_ps(s2, 3));
-  const __m128 e = _mm_max_ps(_mm_add_ps(s3, _mm512_extractf32x4_ps(p_hi, 2)), _mm_setzero_ps());
+  const __m128 e = _mm_add_ps(s3, _mm512_extractf32x4_ps(p_hi, 2));
   alignas(16) float rgb[4];
   _mm_store_ps(rgb, e);
   return {rgb[0], rgb[1], rgb[2]};
+}
+
+// After pass 5: band 4 where it is asked for and the chunk has it (and no relit SH), as
+// sh_irradiance_band4() adds it (9 + 3 floats from each of 8 corners), then the clamp at
+// zero both paths end with.
+PROBEFORGE_AVX2 std::array<float, 3> finish(const WorldSnapshot& world, const LoadedChunk& chunk, const fmt::ProbeSh* sh,
+                                            const Corners& c, const std::array<float, 3>& normal,
+                                            const ProbeWeightSettings& settings, std::array<float, 3> rgb) {
+  const fmt::ChunkView& view = chunk.view;
+  if (settings.sh_band4 && view.sh_band4.size() == view.probes.size() && !world.relit_sh.count(&chunk)) {
+    // Coefficients 0 .. 7 in a vector, 8 and the constant band's RGB beside it.
+    __m256 acc = _mm256_setzero_ps();
+    float band4[kShBand4Coefficients], l0[3] = {0, 0, 0}, last = 0;
+    for (int k = 0; k < 8; ++k) {
+      const float w = c.weight[k];
+      const float* b = view.sh_band4[c.probe[k]].luminance_coeff;
+      acc = _mm256_fmadd_ps(_mm256_set1_ps(w), _mm256_loadu_ps(b), acc);
+      last += w * b[8];
+      const float* s0 = sh[c.probe[k]].coeff;
+      l0[0] += w * s0[0];
+      l0[1] += w * s0[1];
+      l0[2] += w * s0[2];
+    }
+    _mm256_storeu_ps(band4, acc);
+    band4[8] = last;
+    const float len2 = normal[0] * normal[0] + normal[1] * normal[1] + normal[2] * normal[2];
+    const float len = std::sqrt(len2);
+    const std::array<float, 3> n =
+        len2 > 0 ? std::array<float, 3>{normal[0] / len, normal[1] / len, normal[2] / len} : std::array<float, 3>{0, 1, 0};
+    float y[kShBand4Coefficients];
+    sh_band4_basis(n, y);
+    float extra = 0;
+    for (int j = 0; j < kShBand4Coefficients; ++j) extra += band4[j] * y[j];
+    extra *= kShBand4Kernel;
+    const float lum0 = 0.2126f * l0[0] + 0.7152f * l0[1] + 0.0722f * l0[2];
+    if (lum0 > 0)
+      for (int ch = 0; ch < 3; ++ch) rgb[std::size_t(ch)] += extra * (l0[ch] / lum0);
+  }
+  for (float& v : rgb) v = std::fmax(v, 0.0f);
+  return rgb;
 }
 
 }  // namespace
@@ -745,7 +785,7 @@ PROBEFORGE_AVX2 void sample_irradiance_avx2(const WorldSnapshot& world, const st
       if (sh.size() != located[i].chunk->view.probes.size()) continue;  // a chunk without PROBE_SH: unlit
       Basis basis;
       basis_for(nrm[i], basis);
-      o[i].rgb = blend(sh.data(), corners[i], basis);
+      o[i].rgb = finish(world, *located[i].chunk, sh.data(), corners[i], nrm[i], settings, blend(sh.data(), corners[i], basis));
     }
   }
 }
@@ -815,7 +855,8 @@ PROBEFORGE_AVX512 void sample_irradiance_avx512(const WorldSnapshot& world, cons
       if (sh.size() != located[i].chunk->view.probes.size()) continue;  // a chunk without PROBE_SH: unlit
       Basis basis;
       basis_for(nrm[i], basis);
-      o[i].rgb = blend_avx512(sh.data(), corners[i], basis);
+      o[i].rgb =
+          finish(world, *located[i].chunk, sh.data(), corners[i], nrm[i], settings, blend_avx512(sh.data(), corners[i], basis));
     }
   }
 }

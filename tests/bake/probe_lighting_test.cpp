@@ -403,7 +403,7 @@ TEST(ProbeLighting, IrradianceMapAndDominantLightOnlyWhenAskedFor) {
 }
 
 // Band 4 (settings sh_band4): written only when asked for, one element a probe, and read by
-// the sampler only when its settings ask (on the portable path), never negative. (That it
+// the sampler only when its settings ask (on every path), never negative. (That it
 // brings the irradiance closer to the texels' exact convolution is
 // ShBand4.BringsTheIrradianceOfTexelsCloserToTheirExactConvolution; that it doubles with
 // the light, DoublingEveryLightDoublesEveryStoredCoefficientExactly.)
@@ -431,28 +431,31 @@ TEST(ProbeLighting, BandFourOnlyWhenAskedForAndReadOnlyWhenAsked) {
         nonzero +=
             std::any_of(std::begin(b.luminance_coeff), std::end(b.luminance_coeff), [](float c) { return c != 0; });
     }
-    if (asked) EXPECT_GT(nonzero, probes / 4);
+    if (asked) {
+      EXPECT_GT(nonzero, probes / 4);
+    }
     runtime::ProbeWorld world;
     ASSERT_TRUE(world.open(dir / "out"));
     world.stream_around({0, 1, 0}, 100);
     const auto snap = world.snapshot();
     runtime::ProbeWeightSettings with4;
     with4.sh_band4 = true;
-    EXPECT_EQ(runtime::sampler_path_used(with4), runtime::SamplerPath::portable);
+    EXPECT_EQ(runtime::sampler_path_used(with4), runtime::sampler_path_used({}));  // the fused paths read it too
     int differ = 0;
     for (double x : {-3.0, -1.0, 1.5, 3.5})
       for (const std::array<float, 3>& n :
            {std::array<float, 3>{0, 1, 0}, std::array<float, 3>{1, 0, 0}, std::array<float, 3>{0, -1, 0}}) {
-        const auto a = runtime::sample_irradiance_portable(*snap, {x, 1.3, 0.7}, n);
+        const auto a = runtime::sample_irradiance(*snap, {x, 1.3, 0.7}, n);
         const auto b = runtime::sample_irradiance(*snap, {x, 1.3, 0.7}, n, with4);
         EXPECT_EQ(a.status, b.status);
         for (float c : b.rgb) EXPECT_GE(c, 0.0f);
         differ += a.rgb != b.rgb;
       }
-    if (asked)
+    if (asked) {
       EXPECT_GT(differ, 6);
-    else
-      EXPECT_EQ(differ, 0);  // without the section, the SH alone
+    } else {
+      EXPECT_EQ(differ, 0);  // without the section, the SH alone, bit for bit
+    }
   }
 }
 

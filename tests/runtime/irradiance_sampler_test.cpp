@@ -22,7 +22,7 @@ using probeforge::testing::TempDir;
 namespace {
 
 // Rooms x = [59, 64) and (64, 69], split by a wall at x = 63.9 .. 64.1, a lamp in each.
-void bake_rooms(const TempDir& dir, bool irradiance_map = false) {
+void bake_rooms(const TempDir& dir, bool irradiance_map = false, bool sh_band4 = false) {
   bake::GltfDocument doc = bake::make_gltf_document();
   std::vector<bake::Vec3f> p;
   std::vector<std::uint32_t> idx;
@@ -39,7 +39,8 @@ void bake_rooms(const TempDir& dir, bool irradiance_map = false) {
   bake::write_glb(doc, dir / "scene.glb");
   std::vector<std::string> warnings;
   const nlohmann::json settings{
-      {"scene", (dir / "scene.glb").string()}, {"quality", "draft"}, {"bounces", 1}, {"irradiance_map", irradiance_map}};
+      {"scene", (dir / "scene.glb").string()}, {"quality", "draft"}, {"bounces", 1}, {"irradiance_map", irradiance_map},
+      {"sh_band4", sh_band4}};
   bake::run_bake(bake::parse_settings(settings, "test", dir.path(), warnings), bake::BakeOptions{dir / "out", {}, {}});
 }
 
@@ -48,8 +49,8 @@ struct BakedRooms {
   TempDir dir;
   ProbeWorld world;
   std::shared_ptr<const WorldSnapshot> snap;
-  explicit BakedRooms(bool irradiance_map = false) {
-    bake_rooms(dir, irradiance_map);
+  explicit BakedRooms(bool irradiance_map = false, bool sh_band4 = false) {
+    bake_rooms(dir, irradiance_map, sh_band4);
     EXPECT_TRUE(world.open(dir / "out"));
     world.stream_around({64, 2, 2}, 100);
     snap = world.snapshot();
@@ -102,13 +103,14 @@ Points test_points(const WorldSnapshot& world) {
   return pts;
 }
 
-std::vector<ProbeWeightSettings> variants(SamplerPath path = SamplerPath::fastest) {
+std::vector<ProbeWeightSettings> variants(SamplerPath path = SamplerPath::fastest, bool sh_band4 = false) {
   std::vector<ProbeWeightSettings> v;
   for (bool pcf : {true, false})
     for (bool direction : {true, false}) {
       ProbeWeightSettings s;
       s.pcf = pcf;
       s.direction_weight = direction;
+      s.sh_band4 = sh_band4;
       s.path = path;
       v.push_back(s);
     }
@@ -151,11 +153,13 @@ TEST(IrradianceSampler, BatchAndSingleCallsAgreeBitForBit) {
   }
 }
 
+namespace {
+
 // The fast path computes the same weights as probe_weights() in another order of sums and
 // with fused multiply-adds in the blend: the same status everywhere and irradiance equal to
-// float rounding.
-TEST(IrradianceSampler, FastPathAgreesWithTheProbeWeightsPath) {
-  const BakedRooms rooms;
+// float rounding. With sh_band4, on rooms baked with band 4, read with it.
+void expect_fused_paths_agree_with_the_portable_one(bool sh_band4) {
+  const BakedRooms rooms(false, sh_band4);
   const auto& snap = rooms.snap;
   const Points pts = test_points(*snap);
   float brightest = 0;
@@ -166,7 +170,7 @@ TEST(IrradianceSampler, FastPathAgreesWithTheProbeWeightsPath) {
   EXPECT_FALSE(fused_paths().empty()) << "an x86-64 processor without AVX2 and FMA: only the portable path ran";
 #endif
   for (SamplerPath path : fused_paths())
-  for (const ProbeWeightSettings& s : variants(path)) {
+  for (const ProbeWeightSettings& s : variants(path, sh_band4)) {
     SCOPED_TRACE(sampler_path_name(path));
     int counts[3] = {0, 0, 0};
     for (std::size_t i = 0; i < pts.positions.size(); ++i) {
@@ -187,6 +191,24 @@ TEST(IrradianceSampler, FastPathAgreesWithTheProbeWeightsPath) {
       EXPECT_GT(counts[int(SampleStatus::visibility_fallback)], 0);  // points inside the wall
     }
   }
+}
+
+}  // namespace
+
+TEST(IrradianceSampler, FastPathAgreesWithTheProbeWeightsPath) { expect_fused_paths_agree_with_the_portable_one(false); }
+
+// Band 4 is read by the fused paths too, to the same rounding; and it changes the result.
+TEST(IrradianceSampler, FastPathAgreesWithTheProbeWeightsPathWithBandFour) {
+  expect_fused_paths_agree_with_the_portable_one(true);
+  const BakedRooms rooms(false, true);
+  const Points pts = test_points(*rooms.snap);
+  ProbeWeightSettings with4;
+  with4.sh_band4 = true;
+  int differ = 0;
+  for (std::size_t i = 0; i < pts.positions.size(); ++i)
+    differ += sample_irradiance(*rooms.snap, pts.positions[i], pts.normals[i], with4).rgb !=
+              sample_irradiance(*rooms.snap, pts.positions[i], pts.normals[i]).rgb;
+  EXPECT_GT(differ, int(pts.positions.size()) / 2);
 }
 
 // Asking for a path picks it where the processor has it, else the next slower one it has;

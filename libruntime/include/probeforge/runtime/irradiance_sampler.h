@@ -29,7 +29,7 @@ IrradianceSample sample_irradiance_portable(const WorldSnapshot& world, const st
                                             const ProbeWeightSettings& settings = {});
 
 // The path calls with these settings run on this processor (never `fastest`). Irradiance
-// maps and band 4 are read by the portable path only.
+// maps are read by the portable path only (band 4 by every path).
 SamplerPath sampler_path_used(const ProbeWeightSettings& settings);
 const char* sampler_path_name(SamplerPath path);  // "portable", "avx2", "avx512", "fastest"
 
