@@ -25,48 +25,45 @@ namespace {
 constexpr int kDeringGrid = 32;
 constexpr int kDeringDirections = kDeringGrid * kDeringGrid;
 
-// The irradiance basis (the band's cosine kernel times Y_lm) at each direction of the 32 x
-// 32 octahedral grid, coefficient-major, worked out once: evaluating it per call was most of
-// the de-ringing's time, and the de-ringing is in every relit probe (the bake lights each
-// probe six times or more; 5% of oa_bases3's whole bake).
-struct DeringBasis {
-  float w[kShCoefficients][kDeringDirections];
+// An irradiance basis (each band's cosine kernel times its Y_lm) at each direction of the
+// 32 x 32 octahedral grid, coefficient-major, worked out once: evaluating it per call was
+// most of the de-ringing's time, and the de-ringing is in every relit probe (the bake lights
+// each probe six times or more; 5% of oa_bases3's whole bake).
+template <int N>
+struct GridBasis {
+  float w[N][kDeringDirections];
 };
 
+// `eval(d, y)` writes the N kernel-scaled basis values at direction d.
+template <int N, typename Eval>
+GridBasis<N> grid_basis(Eval eval) {
+  GridBasis<N> b{};
+  for (int j = 0; j < kDeringGrid; ++j)
+    for (int i = 0; i < kDeringGrid; ++i) {
+      const auto d = formats::octahedral_decode(formats::octahedral_coord(float(i) + 0.5f, float(j) + 0.5f, kDeringGrid));
+      float y[N];
+      eval(d, y);
+      for (int c = 0; c < N; ++c) b.w[c][j * kDeringGrid + i] = y[c];
+    }
+  return b;
+}
+
+using DeringBasis = GridBasis<kShCoefficients>;
+using Band4Basis = GridBasis<kShBand4Coefficients>;
+
 const DeringBasis& dering_basis() {
-  static const DeringBasis basis = [] {
-    DeringBasis b{};
-    for (int j = 0; j < kDeringGrid; ++j)
-      for (int i = 0; i < kDeringGrid; ++i) {
-        const auto d =
-            formats::octahedral_decode(formats::octahedral_coord(float(i) + 0.5f, float(j) + 0.5f, kDeringGrid));
-        float y[kShCoefficients];
-        sh_basis(d, y);
-        for (int c = 0; c < kShCoefficients; ++c) b.w[c][j * kDeringGrid + i] = kShBandKernel[kShBandOf[c]] * y[c];
-      }
-    return b;
-  }();
+  static const DeringBasis basis = grid_basis<kShCoefficients>([](const std::array<float, 3>& d, float* y) {
+    sh_basis(d, y);
+    for (int c = 0; c < kShCoefficients; ++c) y[c] *= kShBandKernel[kShBandOf[c]];
+  });
   return basis;
 }
 
-// The same for band 4: A_4 times Y_4m at each direction of the grid.
-struct Band4Basis {
-  float w[kShBand4Coefficients][kDeringDirections];
-};
-
 const Band4Basis& band4_basis() {
-  static const Band4Basis basis = [] {
-    Band4Basis b{};
-    for (int j = 0; j < kDeringGrid; ++j)
-      for (int i = 0; i < kDeringGrid; ++i) {
-        const auto d =
-            formats::octahedral_decode(formats::octahedral_coord(float(i) + 0.5f, float(j) + 0.5f, kDeringGrid));
-        float y[kShBand4Coefficients];
-        sh_band4_basis(d, y);
-        for (int c = 0; c < kShBand4Coefficients; ++c) b.w[c][j * kDeringGrid + i] = kShBand4Kernel * y[c];
-      }
-    return b;
-  }();
+  static const Band4Basis basis = grid_basis<kShBand4Coefficients>([](const std::array<float, 3>& d, float* y) {
+    sh_band4_basis(d, y);
+    for (int c = 0; c < kShBand4Coefficients; ++c) y[c] *= kShBand4Kernel;
+  });
   return basis;
 }
 
