@@ -44,11 +44,12 @@ IrradianceSample sample_from_weights(const WorldSnapshot& world, const std::arra
     for (int j = 0; j < kShCoefficients; ++j)
       for (int k = 0; k < 3; ++k) blended.c[std::size_t(j)][std::size_t(k)] += tap.weight * c[j * 3 + k];
   }
-  if (settings.sh_band4 && view.sh_band4.size() == view.probes.size() && !world.relit_sh.count(w.chunk)) {
+  const std::span<const fmt::ProbeShBand4> band4_rows = settings.sh_band4 ? world.chunk_band4(w.chunk) : std::span<const fmt::ProbeShBand4>{};
+  if (band4_rows.size() == view.probes.size() && !band4_rows.empty()) {
     float band4[kShBand4Coefficients] = {};
     for (int i = 0; i < w.count; ++i) {
       const ProbeTap& tap = w.taps[std::size_t(i)];
-      const float* c = view.sh_band4[tap.probe].luminance_coeff;
+      const float* c = band4_rows[tap.probe].luminance_coeff;
       for (int j = 0; j < kShBand4Coefficients; ++j) band4[j] += tap.weight * c[j];
     }
     out.rgb = sh_irradiance_band4(blended, band4, unit_or_up(normal));

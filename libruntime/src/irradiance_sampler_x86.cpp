@@ -700,14 +700,15 @@ PROBEFORGE_AVX512 std::array<float, 3> blend_avx512(const fmt::ProbeSh* sh, cons
 PROBEFORGE_AVX2 std::array<float, 3> finish(const WorldSnapshot& world, const LoadedChunk& chunk, const fmt::ProbeSh* sh,
                                             const Corners& c, const std::array<float, 3>& normal,
                                             const ProbeWeightSettings& settings, std::array<float, 3> rgb) {
-  const fmt::ChunkView& view = chunk.view;
-  if (settings.sh_band4 && view.sh_band4.size() == view.probes.size() && !world.relit_sh.count(&chunk)) {
+  const std::span<const fmt::ProbeShBand4> rows =
+      settings.sh_band4 ? world.chunk_band4(&chunk) : std::span<const fmt::ProbeShBand4>{};
+  if (!rows.empty() && rows.size() == chunk.view.probes.size()) {
     // Coefficients 0 .. 7 in a vector, 8 and the constant band's RGB beside it.
     __m256 acc = _mm256_setzero_ps();
     float band4[kShBand4Coefficients], l0[3] = {0, 0, 0}, last = 0;
     for (int k = 0; k < 8; ++k) {
       const float w = c.weight[k];
-      const float* b = view.sh_band4[c.probe[k]].luminance_coeff;
+      const float* b = rows[c.probe[k]].luminance_coeff;
       acc = _mm256_fmadd_ps(_mm256_set1_ps(w), _mm256_loadu_ps(b), acc);
       last += w * b[8];
       const float* s0 = sh[c.probe[k]].coeff;

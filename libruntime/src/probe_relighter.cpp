@@ -6,10 +6,14 @@
 #include <numeric>
 #include <thread>
 
+#include "probeforge/formats/octahedral.h"
+#include "probeforge/runtime/octahedral_projection.h"
+
 namespace probeforge::runtime {
 namespace {
 
 bool same_sh(const Sh9Rgb& a, const Sh9Rgb& b) { return std::memcmp(&a, &b, sizeof(Sh9Rgb)) == 0; }
+bool same_band4(const std::array<float, 9>& a, const std::array<float, 9>& b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 
 }  // namespace
 
@@ -47,16 +51,25 @@ void ProbeRelighter::sync_with_world() {
   std::vector<float> age(n, settings_.new_chunk_age), blend(n, 1.0f);
   std::vector<std::uint32_t> count(n, 0);
   std::vector<Sh9Rgb> from(n), to(n), shown(n);
-  std::vector<bool> filled(n, false), relightable(n, true);
+  std::vector<Band4> band4(n, Band4{}), from4(n, Band4{}), to4(n, Band4{}), shown4(n, Band4{});
+  std::vector<bool> filled(n, false), relightable(n, true), has_band4(n, false);
   for (const HangingProbe& h : slots.hanging) relightable[h.slot] = false;
   for (const auto& [coord, chunk] : now->chunks) {
     const std::vector<std::uint32_t>& of = slots.slot_of_probe.at(chunk.get());
+    const std::span<const formats::ProbeShBand4> rows = now->chunk_band4(chunk.get());
+    const bool chunk_band4 = chunk->view.sh_band4.size() == of.size() && !of.empty();
     for (std::uint32_t i = 0; i < of.size(); ++i) {
       const std::uint32_t s = of[i];
+      if (chunk_band4 && !has_band4[s]) {  // a probe shared with a chunk without it gets it too
+        has_band4[s] = true;
+        if (i < rows.size()) std::copy(std::begin(rows[i].luminance_coeff), std::end(rows[i].luminance_coeff), band4[s].begin());
+        from4[s] = to4[s] = shown4[s] = band4[s];
+      }
       if (filled[s]) continue;
       filled[s] = true;
       if (auto it = old_slot.find(slots.slots[s].lattice); it != old_slot.end()) {
         const std::uint32_t o = it->second;
+        if (has_band4_[o]) band4[s] = band4_[o], from4[s] = from4_[o], to4[s] = to4_[o], shown4[s] = shown4_[o];
         for (std::size_t k = 0; k < passes; ++k) pass_sh[k][s] = pass_sh_[k][o];
         age[s] = age_[o];
         count[s] = relight_count_[o];
@@ -76,6 +89,8 @@ void ProbeRelighter::sync_with_world() {
   relight_count_ = std::move(count);
   from_ = std::move(from), to_ = std::move(to), shown_ = std::move(shown), blend_ = std::move(blend);
   relightable_ = std::move(relightable);
+  has_band4_ = std::move(has_band4);
+  band4_ = std::move(band4), from4_ = std::move(from4), to4_ = std::move(to4), shown4_ = std::move(shown4);
 }
 
 RelightUpdate ProbeRelighter::update(double dt) {
@@ -108,18 +123,27 @@ RelightUpdate ProbeRelighter::update(double dt) {
   // 3. Relight them from the passes as they stood before this update.
   const std::size_t passes = std::size_t(settings_.bounces) + 1;
   std::vector<std::vector<Sh9Rgb>> fresh(take, std::vector<Sh9Rgb>(passes));
+  std::vector<Band4> fresh4(take, Band4{});
   const LightSet first_pass = seen_directly(lights_);
   auto relight = [&](std::size_t i) {
     const ProbeSlot& slot = slots_.slots[order[i]];
     RelightStats stats;
-    fresh[i][0] = relight_probe(*slot.gbuffer, slot.position, first_pass, {}, stats, nullptr, slot.baked_lights);
+    // The last pass's texels, where band 4 is wanted (as the bake projects it).
+    std::vector<float> radiance;
+    std::vector<float>* last_texels = has_band4_[order[i]] ? &radiance : nullptr;
+    fresh[i][0] = relight_probe(*slot.gbuffer, slot.position, first_pass, {}, stats, passes == 1 ? last_texels : nullptr,
+                                slot.baked_lights);
     for (std::size_t k = 1; k < passes; ++k) {
       const std::vector<Sh9Rgb>& previous = pass_sh_[k - 1];
       const GiIrradiance gi = [&](const Vec3& x, const std::array<float, 3>& nrm) {
         return slot_irradiance(*seen_, slots_, previous, x, nrm);
       };
-      fresh[i][k] = relight_probe(*slot.gbuffer, slot.position, lights_, gi, stats, nullptr, slot.baked_lights,
-                                  slot.bounce_scale);
+      fresh[i][k] = relight_probe(*slot.gbuffer, slot.position, lights_, gi, stats, k + 1 == passes ? last_texels : nullptr,
+                                  slot.baked_lights, slot.bounce_scale);
+    }
+    if (last_texels) {
+      project_texels_band4(octahedral_projection(formats::kGBufferSide), radiance.data(), fresh4[i].data());
+      sh_band4_window(fresh[i][passes - 1], fresh4[i].data());
     }
   };
   if (settings_.threads <= 1 || take < 2) {
@@ -134,47 +158,61 @@ RelightUpdate ProbeRelighter::update(double dt) {
   }
   for (std::size_t i = 0; i < take; ++i) {
     for (std::size_t k = 0; k < passes; ++k) pass_sh_[k][order[i]] = fresh[i][k];
+    if (has_band4_[order[i]]) band4_[order[i]] = fresh4[i];
     age_[order[i]] = 0;
     relight_count_[order[i]] += 1;
     out.relit_positions.push_back(slots_.slots[order[i]].position);
   }
   out.relit = take;
   for (std::size_t k = 0; k < passes; ++k) apply_hanging_probes(slots_, pass_sh_[k]);
+  apply_hanging_probes(slots_, band4_);
   // 4. Blend towards the last pass, and publish what moved.
   std::vector<bool> moved(n, false);
   const float step = settings_.blend_seconds > 0 ? float(dt / double(settings_.blend_seconds)) : 1.0f;
   for (std::size_t s = 0; s < n; ++s) {
     const Sh9Rgb& target = pass_sh_[passes - 1][s];
-    if (!same_sh(target, to_[s])) {
+    if (!same_sh(target, to_[s]) || !same_band4(band4_[s], to4_[s])) {
       from_[s] = shown_[s];
       to_[s] = target;
+      from4_[s] = shown4_[s];
+      to4_[s] = band4_[s];
       blend_[s] = 0;
     }
     if (blend_[s] >= 1) continue;
     blend_[s] = std::min(1.0f, blend_[s] + step);
     Sh9Rgb next;
+    Band4 next4;
     if (blend_[s] >= 1) {
       next = to_[s];
+      next4 = to4_[s];
     } else {
       for (int c = 0; c < kShCoefficients; ++c)
         for (int k = 0; k < 3; ++k)
           next.c[std::size_t(c)][std::size_t(k)] = from_[s].c[std::size_t(c)][std::size_t(k)] +
                                                   (to_[s].c[std::size_t(c)][std::size_t(k)] - from_[s].c[std::size_t(c)][std::size_t(k)]) * blend_[s];
+      for (std::size_t c = 0; c < next4.size(); ++c) next4[c] = from4_[s][c] + (to4_[s][c] - from4_[s][c]) * blend_[s];
     }
-    moved[s] = !same_sh(next, shown_[s]);
+    moved[s] = !same_sh(next, shown_[s]) || !same_band4(next4, shown4_[s]);
     shown_[s] = next;
+    shown4_[s] = next4;
     if (blend_[s] < 1) ++out.blending;
   }
   std::map<const LoadedChunk*, RelitSh> publish;
+  std::map<const LoadedChunk*, RelitBand4> publish4;
   for (const auto& [coord, chunk] : seen_->chunks) {
     const std::vector<std::uint32_t>& of = slots_.slot_of_probe.at(chunk.get());
     if (std::none_of(of.begin(), of.end(), [&](std::uint32_t s) { return bool(moved[s]); })) continue;
     auto sh = std::make_shared<std::vector<formats::ProbeSh>>(of.size());
     for (std::size_t i = 0; i < of.size(); ++i) (*sh)[i] = encode_sh(shown_[of[i]]);
     publish[chunk.get()] = std::move(sh);
+    if (chunk->view.sh_band4.size() == of.size() && !of.empty()) {
+      auto rows = std::make_shared<std::vector<formats::ProbeShBand4>>(of.size());
+      for (std::size_t i = 0; i < of.size(); ++i) std::copy(shown4_[of[i]].begin(), shown4_[of[i]].end(), (*rows)[i].luminance_coeff);
+      publish4[chunk.get()] = std::move(rows);
+    }
   }
   out.published_chunks = publish.size();
-  if (!publish.empty()) world_.publish_relit_sh(publish);
+  if (!publish.empty()) world_.publish_relit_sh(publish, publish4);
   return out;
 }
 

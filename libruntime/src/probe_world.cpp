@@ -25,27 +25,35 @@ void ProbeWorld::store_snapshot(std::shared_ptr<const WorldSnapshot> next) {
 }
 
 void ProbeWorld::publish(std::map<ChunkKey, std::shared_ptr<const LoadedChunk>> chunks,
-                         const std::map<const LoadedChunk*, RelitSh>* relit) {
+                         const std::map<const LoadedChunk*, RelitSh>* relit,
+                         const std::map<const LoadedChunk*, RelitBand4>* band4) {
   auto snap = std::make_shared<WorldSnapshot>();
   snap->lattice_depth = folder_.manifest.lattice_depth;
   snap->chunks = std::move(chunks);
-  // Relit SH carries over for chunks still resident (the same loaded buffer).
+  // Relit SH (and its band 4) carries over for chunks still resident (the same loaded
+  // buffer); newly published SH replaces both.
   const auto current = snapshot();
   for (const auto& [key, chunk] : snap->chunks) {
+    const std::size_t probes = chunk->view.probes.size();
     if (relit)
-      if (auto it = relit->find(chunk.get());
-          it != relit->end() && it->second && it->second->size() == chunk->view.probes.size()) {
+      if (auto it = relit->find(chunk.get()); it != relit->end() && it->second && it->second->size() == probes) {
         snap->relit_sh[chunk.get()] = it->second;
+        if (band4)
+          if (auto b = band4->find(chunk.get()); b != band4->end() && b->second && b->second->size() == probes)
+            snap->relit_band4[chunk.get()] = b->second;
         continue;
       }
     if (auto it = current->relit_sh.find(chunk.get()); it != current->relit_sh.end()) snap->relit_sh[chunk.get()] = it->second;
+    if (auto it = current->relit_band4.find(chunk.get()); it != current->relit_band4.end())
+      snap->relit_band4[chunk.get()] = it->second;
   }
   store_snapshot(std::move(snap));
 }
 
-void ProbeWorld::publish_relit_sh(const std::map<const LoadedChunk*, RelitSh>& relit) {
+void ProbeWorld::publish_relit_sh(const std::map<const LoadedChunk*, RelitSh>& relit,
+                                  const std::map<const LoadedChunk*, RelitBand4>& band4) {
   std::lock_guard<std::mutex> lock(mutex_);
-  publish(snapshot()->chunks, &relit);
+  publish(snapshot()->chunks, &relit, &band4);
 }
 
 Status ProbeWorld::load(const ChunkKey& coord) {

@@ -43,7 +43,8 @@ void write_room(const std::filesystem::path& glb, float lamp, const bake::Vec3f&
   bake::write_glb(doc, glb);
 }
 
-bake::BakeSettings settings_for(const TempDir& dir, const std::string& scene, bool changed, int gather = 0) {
+bake::BakeSettings settings_for(const TempDir& dir, const std::string& scene, bool changed, int gather = 0,
+                                bool sh_band4 = false) {
   nlohmann::json s = changed ? nlohmann::json{{"sky", {{"color", {1.0, 0.5, 0.2}}}},
                                               {"sun", {{"direction", {0.2, 0.8, 0.6}}, {"illuminance", 5.0}, {"color", {1.0, 0.8, 0.6}}}}}
                              : nlohmann::json{{"sky", {{"color", {0.5, 0.6, 1.0}}}},
@@ -52,17 +53,18 @@ bake::BakeSettings settings_for(const TempDir& dir, const std::string& scene, bo
   s["quality"] = "draft";
   s["bounces"] = 2;
   if (gather > 0) s["bounce_gather_rays_per_texel"] = gather;
+  if (sh_band4) s["sh_band4"] = true;
   std::vector<std::string> warnings;
   return bake::parse_settings(s, "t.json", dir.path(), warnings);
 }
 
 // Bakes lights A into dir/a and lights B (every light changed, none moved) into dir/b;
 // returns B's lights as the runtime takes them.
-runtime::LightSet bake_a_and_b(const TempDir& dir) {
+runtime::LightSet bake_a_and_b(const TempDir& dir, bool sh_band4 = false) {
   write_room(dir / "a.glb", 10.0f, {1, 1, 1});
   write_room(dir / "b.glb", 30.0f, {0.4f, 0.7f, 1.0f});
-  bake::run_bake(settings_for(dir, "a.glb", false), bake::BakeOptions{dir / "a", {}, {}});
-  const bake::BakeSettings sb = settings_for(dir, "b.glb", true);
+  bake::run_bake(settings_for(dir, "a.glb", false, 0, sh_band4), bake::BakeOptions{dir / "a", {}, {}});
+  const bake::BakeSettings sb = settings_for(dir, "b.glb", true, 0, sh_band4);
   bake::run_bake(sb, bake::BakeOptions{dir / "b", {}, {}});
   return bake::collect_lights(bake::import_scene_file(sb.scene), sb);
 }
@@ -119,6 +121,60 @@ TEST(ProbeRelighter, ConvergesToAFreshBakeWithTheNewLights) {
   const auto a = runtime::sample_irradiance(*world.snapshot(), {2.7, 1.3, 2.2}, {0, 1, 0});
   const auto b = runtime::sample_irradiance(*fresh.snapshot(), {2.7, 1.3, 2.2}, {0, 1, 0});
   for (int k = 0; k < 3; ++k) EXPECT_NEAR(a.rgb[std::size_t(k)], b.rgb[std::size_t(k)], 1e-3 * b.rgb[std::size_t(k)]);
+}
+
+// Baked with band 4 (settings sh_band4), the relighter publishes band 4 with the SH, and
+// after the change it is the fresh bake's band 4 too; the sampler reading it agrees.
+TEST(ProbeRelighter, RelightsBandFourWithTheSh) {
+  TempDir dir;
+  const runtime::LightSet b_lights = bake_a_and_b(dir, true);
+  runtime::ProbeWorld world, fresh;
+  open_all(world, dir / "a");
+  open_all(fresh, dir / "b");
+  // Largest |a - b| of band 4 over the probes, relative to each probe's constant luminance.
+  const auto band4_difference = [](const runtime::WorldSnapshot& a, const runtime::WorldSnapshot& b) {
+    double worst = 0;
+    for (const auto& [coord, chunk] : b.chunks) {
+      const runtime::LoadedChunk* other = a.find(coord);
+      EXPECT_NE(other, nullptr);
+      if (!other) continue;
+      const auto x = a.chunk_band4(other), y = b.chunk_band4(chunk.get());
+      EXPECT_EQ(x.size(), chunk->view.probes.size());
+      EXPECT_EQ(y.size(), chunk->view.probes.size());
+      for (std::size_t i = 0; i < std::min(x.size(), y.size()); ++i) {
+        const float* l0 = b.probe_sh(chunk.get(), std::uint32_t(i))->coeff;
+        const double scale = std::fabs(0.2126 * l0[0] + 0.7152 * l0[1] + 0.0722 * l0[2]) + 1e-3;
+        for (int c = 0; c < 9; ++c)
+          worst = std::max(worst, std::fabs(double(x[i].luminance_coeff[c]) - double(y[i].luminance_coeff[c])) / scale);
+      }
+    }
+    return worst;
+  };
+  EXPECT_GT(band4_difference(*world.snapshot(), *fresh.snapshot()), 0.01);
+  runtime::RelighterSettings rs;
+  rs.probes_per_update = 128;
+  rs.blend_seconds = 0.2f;
+  runtime::ProbeRelighter relighter(world, rs);
+  relighter.set_lights(b_lights);
+  int updates = 0;
+  runtime::RelightUpdate u;
+  do {
+    u = relighter.update(0.1);
+    ++updates;
+  } while ((relighter.min_relight_count() < 3 || u.blending > 0) && updates < 1000);
+  EXPECT_LT(updates, 1000);
+  EXPECT_FALSE(world.snapshot()->relit_band4.empty());
+  EXPECT_LT(max_relative_difference(*world.snapshot(), *fresh.snapshot()), 1e-3);
+  EXPECT_LT(band4_difference(*world.snapshot(), *fresh.snapshot()), 1e-3);
+  runtime::ProbeWeightSettings with4;
+  with4.sh_band4 = true;
+  for (const std::array<float, 3>& n : {std::array<float, 3>{0, 1, 0}, std::array<float, 3>{0, 0, -1}}) {
+    const auto a = runtime::sample_irradiance(*world.snapshot(), {2.7, 1.3, 2.2}, n, with4);
+    const auto b = runtime::sample_irradiance(*fresh.snapshot(), {2.7, 1.3, 2.2}, n, with4);
+    const auto l2 = runtime::sample_irradiance(*fresh.snapshot(), {2.7, 1.3, 2.2}, n);
+    EXPECT_NE(b.rgb, l2.rgb);  // band 4 is read
+    for (int k = 0; k < 3; ++k) EXPECT_NEAR(a.rgb[std::size_t(k)], b.rgb[std::size_t(k)], 1e-3 * b.rgb[std::size_t(k)]);
+  }
 }
 
 // A bake that measured bounce factors (PROBE_BOUNCE_SCALE, from rays gathered in each texel)

@@ -18,7 +18,9 @@
 // - Blending: a probe's published SH moves linearly from what was published to its new
 //   SH over blend_seconds of update() time (0: at once).
 // - Publishing: each update publishes the SH of the chunks whose probes changed through
-//   ProbeWorld::publish_relit_sh, so samplers on any thread see it with their next snapshot.
+//   ProbeWorld::publish_relit_sh, so samplers on any thread see it with their next snapshot;
+//   for chunks baked with band 4 (settings sh_band4), their band 4 with it, projected from
+//   the last pass's texels and windowed as the bake does, blended as the SH is.
 // - Streaming: chunks loaded since the last update join (their probes start at the age
 //   new_chunk_age, so with changed lights they are relit first); chunks gone are dropped.
 //
@@ -95,6 +97,11 @@ class ProbeRelighter {
   std::vector<std::uint32_t> relight_count_;
   std::vector<Sh9Rgb> from_, to_, shown_;
   std::vector<float> blend_;                     // 1 when settled
+  // Band 4 (PROBE_SH_BAND4), for probes of chunks that have it: the last pass's, and its
+  // blend alongside the SH's.
+  using Band4 = std::array<float, 9>;
+  std::vector<bool> has_band4_;
+  std::vector<Band4> band4_, from4_, to4_, shown4_;
 };
 
 }  // namespace probeforge::runtime

@@ -29,6 +29,7 @@ namespace probeforge::runtime {
 using ChunkKey = std::array<std::int32_t, 3>;
 
 using RelitSh = std::shared_ptr<const std::vector<formats::ProbeSh>>;
+using RelitBand4 = std::shared_ptr<const std::vector<formats::ProbeShBand4>>;
 
 struct WorldSnapshot {
   std::uint32_t lattice_depth = 0;
@@ -36,6 +37,8 @@ struct WorldSnapshot {
   // SH a relighter (probe_relighter.h) published for a resident chunk, one per probe; it
   // replaces the chunk's PROBE_SH. Absent: the SH as baked.
   std::map<const LoadedChunk*, RelitSh> relit_sh;
+  // Band 4 the relighter published with a chunk's relit SH (for chunks with PROBE_SH_BAND4).
+  std::map<const LoadedChunk*, RelitBand4> relit_band4;
 
   const LoadedChunk* find(const ChunkKey& key) const {
     auto it = chunks.find(key);
@@ -47,6 +50,16 @@ struct WorldSnapshot {
     if (!relit_sh.empty())
       if (auto it = relit_sh.find(chunk); it != relit_sh.end()) return *it->second;
     return chunk->view.sh;
+  }
+  // The band 4 samplers read for a chunk's probes (with ProbeWeightSettings::sh_band4): with
+  // relit SH, what the relighter published beside it (empty if nothing); else as baked
+  // (empty without PROBE_SH_BAND4).
+  std::span<const formats::ProbeShBand4> chunk_band4(const LoadedChunk* chunk) const {
+    if (!relit_sh.empty() && relit_sh.count(chunk)) {
+      auto it = relit_band4.find(chunk);
+      return it == relit_band4.end() ? std::span<const formats::ProbeShBand4>{} : *it->second;
+    }
+    return chunk->view.sh_band4;
   }
   // The SH samplers read for a probe: relit if published, else baked; null if neither.
   const formats::ProbeSh* probe_sh(const LoadedChunk* chunk, std::uint32_t probe) const {
@@ -80,12 +93,15 @@ class ProbeWorld {
   // Publishes relit SH for resident chunks (the relighter's output), keeping what was
   // published for other chunks; entries for chunks no longer resident are dropped. Relit SH
   // stays published while its chunk is resident; a chunk loaded again starts as baked.
-  void publish_relit_sh(const std::map<const LoadedChunk*, RelitSh>& relit);
+  // `band4` (optional) goes with it: a chunk's relit band 4, one element per probe.
+  void publish_relit_sh(const std::map<const LoadedChunk*, RelitSh>& relit,
+                        const std::map<const LoadedChunk*, RelitBand4>& band4 = {});
   const BakedFolder& folder() const { return folder_; }
 
  private:
   void publish(std::map<ChunkKey, std::shared_ptr<const LoadedChunk>> chunks,
-               const std::map<const LoadedChunk*, RelitSh>* relit = nullptr);
+               const std::map<const LoadedChunk*, RelitSh>* relit = nullptr,
+               const std::map<const LoadedChunk*, RelitBand4>* band4 = nullptr);
 
   BakedFolder folder_;
   LoadOptions options_;
