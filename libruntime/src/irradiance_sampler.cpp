@@ -44,7 +44,8 @@ IrradianceSample sample_from_weights(const WorldSnapshot& world, const std::arra
     for (int j = 0; j < kShCoefficients; ++j)
       for (int k = 0; k < 3; ++k) blended.c[std::size_t(j)][std::size_t(k)] += tap.weight * c[j * 3 + k];
   }
-  const std::span<const fmt::ProbeShBand4> band4_rows = settings.sh_band4 ? world.chunk_band4(w.chunk) : std::span<const fmt::ProbeShBand4>{};
+  const std::span<const fmt::ProbeShBand4> band4_rows =
+      settings.sh_band4 ? world.chunk_band4(w.chunk) : std::span<const fmt::ProbeShBand4>{};
   if (band4_rows.size() == view.probes.size() && !band4_rows.empty()) {
     float band4[kShBand4Coefficients] = {};
     for (int i = 0; i < w.count; ++i) {

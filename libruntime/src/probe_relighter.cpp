@@ -13,7 +13,9 @@ namespace probeforge::runtime {
 namespace {
 
 bool same_sh(const Sh9Rgb& a, const Sh9Rgb& b) { return std::memcmp(&a, &b, sizeof(Sh9Rgb)) == 0; }
-bool same_band4(const std::array<float, 9>& a, const std::array<float, 9>& b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+bool same_band4(const std::array<float, 9>& a, const std::array<float, 9>& b) {
+  return std::memcmp(&a, &b, sizeof a) == 0;
+}
 
 }  // namespace
 
@@ -62,7 +64,8 @@ void ProbeRelighter::sync_with_world() {
       const std::uint32_t s = of[i];
       if (chunk_band4 && !has_band4[s]) {  // a probe shared with a chunk without it gets it too
         has_band4[s] = true;
-        if (i < rows.size()) std::copy(std::begin(rows[i].luminance_coeff), std::end(rows[i].luminance_coeff), band4[s].begin());
+        if (i < rows.size())
+          std::copy(std::begin(rows[i].luminance_coeff), std::end(rows[i].luminance_coeff), band4[s].begin());
         from4[s] = to4[s] = shown4[s] = band4[s];
       }
       if (filled[s]) continue;
@@ -131,15 +134,15 @@ RelightUpdate ProbeRelighter::update(double dt) {
     // The last pass's texels, where band 4 is wanted (as the bake projects it).
     std::vector<float> radiance;
     std::vector<float>* last_texels = has_band4_[order[i]] ? &radiance : nullptr;
-    fresh[i][0] = relight_probe(*slot.gbuffer, slot.position, first_pass, {}, stats, passes == 1 ? last_texels : nullptr,
-                                slot.baked_lights);
+    fresh[i][0] = relight_probe(*slot.gbuffer, slot.position, first_pass, {}, stats,
+                                passes == 1 ? last_texels : nullptr, slot.baked_lights);
     for (std::size_t k = 1; k < passes; ++k) {
       const std::vector<Sh9Rgb>& previous = pass_sh_[k - 1];
       const GiIrradiance gi = [&](const Vec3& x, const std::array<float, 3>& nrm) {
         return slot_irradiance(*seen_, slots_, previous, x, nrm);
       };
-      fresh[i][k] = relight_probe(*slot.gbuffer, slot.position, lights_, gi, stats, k + 1 == passes ? last_texels : nullptr,
-                                  slot.baked_lights, slot.bounce_scale);
+      fresh[i][k] = relight_probe(*slot.gbuffer, slot.position, lights_, gi, stats,
+                                  k + 1 == passes ? last_texels : nullptr, slot.baked_lights, slot.bounce_scale);
     }
     if (last_texels) {
       project_texels_band4(octahedral_projection(formats::kGBufferSide), radiance.data(), fresh4[i].data());
@@ -207,7 +210,8 @@ RelightUpdate ProbeRelighter::update(double dt) {
     publish[chunk.get()] = std::move(sh);
     if (chunk->view.sh_band4.size() == of.size() && !of.empty()) {
       auto rows = std::make_shared<std::vector<formats::ProbeShBand4>>(of.size());
-      for (std::size_t i = 0; i < of.size(); ++i) std::copy(shown4_[of[i]].begin(), shown4_[of[i]].end(), (*rows)[i].luminance_coeff);
+      for (std::size_t i = 0; i < of.size(); ++i)
+        std::copy(shown4_[of[i]].begin(), shown4_[of[i]].end(), (*rows)[i].luminance_coeff);
       publish4[chunk.get()] = std::move(rows);
     }
   }
