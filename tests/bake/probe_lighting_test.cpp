@@ -438,14 +438,15 @@ TEST(ProbeLighting, BandFourOnlyWhenAskedForAndReadOnlyWhenAsked) {
     ASSERT_TRUE(world.open(dir / "out"));
     world.stream_around({0, 1, 0}, 100);
     const auto snap = world.snapshot();
-    runtime::ProbeWeightSettings with4;
-    with4.sh_band4 = true;
-    EXPECT_EQ(runtime::sampler_path_used(with4), runtime::sampler_path_used({}));  // the fused paths read it too
+    runtime::ProbeWeightSettings with4, without4;
+    without4.sh_band4 = false;
+    EXPECT_TRUE(with4.sh_band4);  // read by default where the bake wrote it
+    EXPECT_EQ(runtime::sampler_path_used(with4), runtime::sampler_path_used(without4));  // the fused paths read it too
     int differ = 0;
     for (double x : {-3.0, -1.0, 1.5, 3.5})
       for (const std::array<float, 3>& n :
            {std::array<float, 3>{0, 1, 0}, std::array<float, 3>{1, 0, 0}, std::array<float, 3>{0, -1, 0}}) {
-        const auto a = runtime::sample_irradiance(*snap, {x, 1.3, 0.7}, n);
+        const auto a = runtime::sample_irradiance(*snap, {x, 1.3, 0.7}, n, without4);
         const auto b = runtime::sample_irradiance(*snap, {x, 1.3, 0.7}, n, with4);
         EXPECT_EQ(a.status, b.status);
         for (float c : b.rgb) EXPECT_GE(c, 0.0f);

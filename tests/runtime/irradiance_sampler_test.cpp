@@ -202,12 +202,12 @@ TEST(IrradianceSampler, FastPathAgreesWithTheProbeWeightsPathWithBandFour) {
   expect_fused_paths_agree_with_the_portable_one(true);
   const BakedRooms rooms(false, true);
   const Points pts = test_points(*rooms.snap);
-  ProbeWeightSettings with4;
-  with4.sh_band4 = true;
+  ProbeWeightSettings without4;
+  without4.sh_band4 = false;
   int differ = 0;
   for (std::size_t i = 0; i < pts.positions.size(); ++i)
-    differ += sample_irradiance(*rooms.snap, pts.positions[i], pts.normals[i], with4).rgb !=
-              sample_irradiance(*rooms.snap, pts.positions[i], pts.normals[i]).rgb;
+    differ += sample_irradiance(*rooms.snap, pts.positions[i], pts.normals[i]).rgb !=
+              sample_irradiance(*rooms.snap, pts.positions[i], pts.normals[i], without4).rgb;
   EXPECT_GT(differ, int(pts.positions.size()) / 2);
 }
 

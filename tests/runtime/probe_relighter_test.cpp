@@ -166,12 +166,12 @@ TEST(ProbeRelighter, RelightsBandFourWithTheSh) {
   EXPECT_FALSE(world.snapshot()->relit_band4.empty());
   EXPECT_LT(max_relative_difference(*world.snapshot(), *fresh.snapshot()), 1e-3);
   EXPECT_LT(band4_difference(*world.snapshot(), *fresh.snapshot()), 1e-3);
-  runtime::ProbeWeightSettings with4;
-  with4.sh_band4 = true;
+  runtime::ProbeWeightSettings with4, without4;
+  without4.sh_band4 = false;
   for (const std::array<float, 3>& n : {std::array<float, 3>{0, 1, 0}, std::array<float, 3>{0, 0, -1}}) {
     const auto a = runtime::sample_irradiance(*world.snapshot(), {2.7, 1.3, 2.2}, n, with4);
     const auto b = runtime::sample_irradiance(*fresh.snapshot(), {2.7, 1.3, 2.2}, n, with4);
-    const auto l2 = runtime::sample_irradiance(*fresh.snapshot(), {2.7, 1.3, 2.2}, n);
+    const auto l2 = runtime::sample_irradiance(*fresh.snapshot(), {2.7, 1.3, 2.2}, n, without4);
     EXPECT_NE(b.rgb, l2.rgb);  // band 4 is read
     for (int k = 0; k < 3; ++k) EXPECT_NEAR(a.rgb[std::size_t(k)], b.rgb[std::size_t(k)], 1e-3 * b.rgb[std::size_t(k)]);
   }

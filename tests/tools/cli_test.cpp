@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <array>
 #include <functional>
 #include <fstream>
@@ -117,6 +118,30 @@ TEST(Cli, BakeValidateInspect) {
   EXPECT_EQ(r.exit_code, 0) << r.out;
   EXPECT_NE(r.out.find("has no irradiance maps"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find(sh.out), std::string::npos) << r.out;
+}
+
+// A bake with "sh_band4": the section is written (validate and inspect know it), sample reads
+// it by default, and --no-sh-band4 reads the SH alone.
+TEST(Cli, SampleReadsBandFourWhereTheBakeWroteIt) {
+  TempDir dir;
+  probeforge::bake::write_glb(probeforge::testing::box_scene({-1, 0, -1}, {1, 1, 1}), dir / "scene.glb");
+  probeforge::testing::write_text(dir / "level.json", R"({"scene": "scene.glb", "sky": {"color": [0.3, 0.5, 1.0]},
+      "sun": {"direction": [0.3, 1.0, 0.4], "illuminance": 3.0}, "sh_band4": true})");
+  const std::string out = (dir / "out").string();
+  CliRun r = probeforge_cli("bake -q " + (dir / "level.json").string() + " -o " + out);
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  r = probeforge_cli("validate " + out);
+  EXPECT_EQ(r.exit_code, 0) << r.out;
+  r = probeforge_cli("--json inspect " + probeforge::testing::chunk_file(out, {0, 0, 0}).string(), false);
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  EXPECT_NE(r.out.find("PROBE_SH_BAND4"), std::string::npos) << r.out;
+  probeforge::testing::write_text(dir / "points.csv", "1.6,0.5,0.2,-1,0,0\n0.3,1.6,-1.5,0,0,1\n-1.7,0.4,0.1,0,1,0\n");
+  const CliRun with = probeforge_cli("sample " + out + " --points " + (dir / "points.csv").string(), false);
+  const CliRun without = probeforge_cli("sample " + out + " --no-sh-band4 --points " + (dir / "points.csv").string(), false);
+  ASSERT_EQ(with.exit_code, 0) << with.out;
+  ASSERT_EQ(without.exit_code, 0) << without.out;
+  EXPECT_EQ(std::count(with.out.begin(), with.out.end(), '\n'), 3) << with.out;
+  EXPECT_NE(with.out, without.out);
 }
 
 TEST(Cli, CorruptChunkFailsValidationNamingTheFile) {

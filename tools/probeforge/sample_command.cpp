@@ -70,7 +70,7 @@ Runner add_sample_command(CLI::App& app, const GlobalOptions& global) {
   auto no_pcf = std::make_shared<bool>(false);
   auto no_direction = std::make_shared<bool>(false);
   auto irradiance_map = std::make_shared<bool>(false);
-  auto sh_band4 = std::make_shared<bool>(false);
+  auto no_band4 = std::make_shared<bool>(false);
   CLI::App* cmd = app.add_subcommand("sample", "Sample baked irradiance at points, through libruntime");
   cmd->footer("Prints one line per point: x,y,z,r,g,b,status (status: ok, visibility_fallback, outside),\n"
               "or with --json an array of {\"position\", \"normal\", \"irradiance_rgb\", \"status\"}.");
@@ -80,8 +80,8 @@ Runner add_sample_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_flag("--no-direction-weight", *no_direction, "Weight probes without the direction term");
   cmd->add_flag("--irradiance-map", *irradiance_map,
                 "Read the probes' irradiance maps (baked with \"irradiance_map\": true) instead of their SH");
-  cmd->add_flag("--sh-band4", *sh_band4,
-                "Add the probes' luminance band 4 (baked with \"sh_band4\": true) to their SH");
+  cmd->add_flag("--no-sh-band4", *no_band4,
+                "Read the probes' SH alone, without the band 4 a bake with \"sh_band4\": true stores");
   return [=, &global]() {
     const std::vector<Point> points = read_points(*points_path);
     runtime::ProbeWorld world;
@@ -92,7 +92,7 @@ Runner add_sample_command(CLI::App& app, const GlobalOptions& global) {
     settings.pcf = !*no_pcf;
     settings.direction_weight = !*no_direction;
     settings.irradiance_map = *irradiance_map;
-    settings.sh_band4 = *sh_band4;
+    settings.sh_band4 = !*no_band4;
     const auto snap = world.snapshot();
     if (*irradiance_map) {
       bool any = false;
@@ -100,15 +100,6 @@ Runner add_sample_command(CLI::App& app, const GlobalOptions& global) {
       if (!any)
         std::fprintf(stderr, "probeforge sample: warning: %s has no irradiance maps (bake with \"irradiance_map\": "
                              "true); sampling the SH\n", dir->c_str());
-    }
-    if (*sh_band4) {
-      bool any = false;
-      for (const auto& [key, chunk] : snap->chunks) any = any || !chunk->view.sh_band4.empty();
-      if (!any)
-        std::fprintf(stderr,
-                     "probeforge sample: warning: %s has no band 4 (bake with \"sh_band4\": true); sampling "
-                     "the SH alone\n",
-                     dir->c_str());
     }
     nlohmann::json out = nlohmann::json::array();
     for (const Point& p : points) {

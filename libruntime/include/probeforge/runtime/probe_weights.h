@@ -45,8 +45,10 @@ struct ProbeWeightSettings {
   // (irradiance_map.h) instead of its SH, where the chunk has maps and no relit SH.
   bool irradiance_map = false;
   // For the sampler: add each probe's band 4 (PROBE_SH_BAND4, spherical_harmonics.h) to its
-  // SH, where the chunk has it (WorldSnapshot::chunk_band4: relit with the relit SH).
-  bool sh_band4 = false;
+  // SH where the chunk has it (WorldSnapshot::chunk_band4: relit with the relit SH); a bake
+  // writes it only when its settings ask (sh_band4), so by default it is read where it is.
+  // false: the SH alone.
+  bool sh_band4 = true;
   SamplerPath path = SamplerPath::fastest;  // for the sampler; probe_weights() ignores it
 };
 
