@@ -381,8 +381,10 @@ alignas(32) constexpr std::int32_t kChannelLanes[3][4][8] = {
 
 // Pass 5: blend the corners' SH, 27 floats each: floats 0 .. 23 in three vectors, then
 // 19 .. 26 (so the read stays inside the probe) with the basis zero on the five it
-// repeats; evaluate once for the normal, not clamped (finish() adds band 4 and clamps). A pruned corner adds its weight, zero, times a
+// repeats; evaluate once for the normal, clamped at zero unless band 4 is still to come
+// (add_band4() adds it, then clamps). A pruned corner adds its weight, zero, times a
 // valid probe's SH: cheaper than a branch.
+template <bool Clamp>
 PROBEFORGE_AVX2 std::array<float, 3> blend(const fmt::ProbeSh* sh, const Corners& c, const Basis& basis) {
   __m256 acc0 = _mm256_setzero_ps(), acc1 = acc0, acc2 = acc0, acc3 = acc0;
   for (int k = 0; k < 8; ++k) {
@@ -408,12 +410,12 @@ PROBEFORGE_AVX2 std::array<float, 3> blend(const fmt::ProbeSh* sh, const Corners
   const __m256 rg = _mm256_hadd_ps(ch[0], ch[1]);  // r01 r23 g01 g23 | r45 r67 g45 g67
   const __m256 bb = _mm256_hadd_ps(ch[2], ch[2]);
   const __m256 sums = _mm256_hadd_ps(rg, bb);  // r0123 g0123 b0123 b0123 | r4567 g4567 ...
-  const __m128 e = _mm_add_ps(_mm256_castps256_ps128(sums), _mm256_extractf128_ps(sums, 1));
+  __m128 e = _mm_add_ps(_mm256_castps256_ps128(sums), _mm256_extractf128_ps(sums, 1));
+  if (Clamp) e = _mm_max_ps(e, _mm_setzero_ps());
   alignas(16) float rgb[4];
   _mm_store_ps(rgb, e);
   return {rgb[0], rgb[1], rgb[2]};
 }
-
 
 // ---- AVX-512: where a pass works lane by lane, two points in one vector, point a in lanes
 // 0 .. 7 and point b in lanes 8 .. 15, with the AVX2 pass's operations on each lane. The
@@ -666,6 +668,7 @@ PROBEFORGE_AVX512 void depth_test_pair(const fmt::ProbeDepth* depths_a, const fm
 // channel by shifting the 27-float row along itself: S1[f] = P[f] + P[f + 3], S2[f] = S1[f]
 // + S1[f + 6], then S2[f] + S2[f + 12] + P[f + 24] for f = 0, 1, 2 (coefficients 0 .. 7
 // pairwise, then 8).
+template <bool Clamp>
 PROBEFORGE_AVX512 std::array<float, 3> blend_avx512(const fmt::ProbeSh* sh, const Corners& c, const Basis& basis) {
   __m512 lo = _mm512_setzero_ps(), hi = lo;
   for (int k = 0; k < 8; ++k) {
@@ -688,49 +691,53 @@ PROBEFORGE_AVX512 std::array<float, 3> blend_avx512(const fmt::ProbeSh* sh, cons
   const __m512 s2 = _mm512_add_ps(
       s1_lo, _mm512_castsi512_ps(_mm512_alignr_epi32(_mm512_castps_si512(s1_hi), _mm512_castps_si512(s1_lo), 6)));
   const __m128 s3 = _mm_add_ps(_mm512_castps512_ps128(s2), _mm512_extractf32x4_ps(s2, 3));
-  const __m128 e = _mm_add_ps(s3, _mm512_extractf32x4_ps(p_hi, 2));
+  __m128 e = _mm_add_ps(s3, _mm512_extractf32x4_ps(p_hi, 2));
+  if (Clamp) e = _mm_max_ps(e, _mm_setzero_ps());
   alignas(16) float rgb[4];
   _mm_store_ps(rgb, e);
   return {rgb[0], rgb[1], rgb[2]};
 }
 
-// After pass 5: band 4 where it is asked for and the chunk has it (and no relit SH), as
-// sh_irradiance_band4() adds it (9 + 3 floats from each of 8 corners), then the clamp at
-// zero both paths end with.
-PROBEFORGE_AVX2 std::array<float, 3> finish(const WorldSnapshot& world, const LoadedChunk& chunk, const fmt::ProbeSh* sh,
-                                            const Corners& c, const std::array<float, 3>& normal,
-                                            const ProbeWeightSettings& settings, std::array<float, 3> rgb) {
-  const std::span<const fmt::ProbeShBand4> rows =
-      settings.sh_band4 ? world.chunk_band4(&chunk) : std::span<const fmt::ProbeShBand4>{};
-  if (!rows.empty() && rows.size() == chunk.view.probes.size()) {
-    // Coefficients 0 .. 7 in a vector, 8 and the constant band's RGB beside it.
-    __m256 acc = _mm256_setzero_ps();
-    float band4[kShBand4Coefficients], l0[3] = {0, 0, 0}, last = 0;
-    for (int k = 0; k < 8; ++k) {
-      const float w = c.weight[k];
-      const float* b = rows[c.probe[k]].luminance_coeff;
-      acc = _mm256_fmadd_ps(_mm256_set1_ps(w), _mm256_loadu_ps(b), acc);
-      last += w * b[8];
-      const float* s0 = sh[c.probe[k]].coeff;
-      l0[0] += w * s0[0];
-      l0[1] += w * s0[1];
-      l0[2] += w * s0[2];
-    }
-    _mm256_storeu_ps(band4, acc);
-    band4[8] = last;
-    const float len2 = normal[0] * normal[0] + normal[1] * normal[1] + normal[2] * normal[2];
-    const float len = std::sqrt(len2);
-    const std::array<float, 3> n =
-        len2 > 0 ? std::array<float, 3>{normal[0] / len, normal[1] / len, normal[2] / len} : std::array<float, 3>{0, 1, 0};
-    float y[kShBand4Coefficients];
-    sh_band4_basis(n, y);
-    float extra = 0;
-    for (int j = 0; j < kShBand4Coefficients; ++j) extra += band4[j] * y[j];
-    extra *= kShBand4Kernel;
-    const float lum0 = 0.2126f * l0[0] + 0.7152f * l0[1] + 0.0722f * l0[2];
-    if (lum0 > 0)
-      for (int ch = 0; ch < 3; ++ch) rgb[std::size_t(ch)] += extra * (l0[ch] / lum0);
+// The band 4 rows a point's blend adds (settings sh_band4, a chunk that has them), or none.
+std::span<const fmt::ProbeShBand4> band4_rows(const WorldSnapshot& world, const LoadedChunk& chunk,
+                                              const ProbeWeightSettings& settings) {
+  if (!settings.sh_band4) return {};
+  const std::span<const fmt::ProbeShBand4> rows = world.chunk_band4(&chunk);
+  return rows.size() == chunk.view.probes.size() ? rows : std::span<const fmt::ProbeShBand4>{};
+}
+
+// After pass 5, where there are band 4 rows: band 4 as sh_irradiance_band4() adds it (9 + 3
+// floats from each of 8 corners) to the unclamped L2 irradiance, then the clamp at zero.
+PROBEFORGE_AVX2 std::array<float, 3> add_band4(std::span<const fmt::ProbeShBand4> rows, const fmt::ProbeSh* sh,
+                                               const Corners& c, const std::array<float, 3>& normal,
+                                               std::array<float, 3> rgb) {
+  // Coefficients 0 .. 7 in a vector, 8 and the constant band's RGB beside it.
+  __m256 acc = _mm256_setzero_ps();
+  float band4[kShBand4Coefficients], l0[3] = {0, 0, 0}, last = 0;
+  for (int k = 0; k < 8; ++k) {
+    const float w = c.weight[k];
+    const float* b = rows[c.probe[k]].luminance_coeff;
+    acc = _mm256_fmadd_ps(_mm256_set1_ps(w), _mm256_loadu_ps(b), acc);
+    last += w * b[8];
+    const float* s0 = sh[c.probe[k]].coeff;
+    l0[0] += w * s0[0];
+    l0[1] += w * s0[1];
+    l0[2] += w * s0[2];
   }
+  _mm256_storeu_ps(band4, acc);
+  band4[8] = last;
+  const float len2 = normal[0] * normal[0] + normal[1] * normal[1] + normal[2] * normal[2];
+  const float len = std::sqrt(len2);
+  const std::array<float, 3> n = len2 > 0 ? std::array<float, 3>{normal[0] / len, normal[1] / len, normal[2] / len}
+                                          : std::array<float, 3>{0, 1, 0};
+  float y[kShBand4Coefficients];
+  sh_band4_basis(n, y);
+  float extra = 0;
+  for (int j = 0; j < kShBand4Coefficients; ++j) extra += band4[j] * y[j];
+  extra *= kShBand4Kernel;
+  const float lum0 = 0.2126f * l0[0] + 0.7152f * l0[1] + 0.0722f * l0[2];
+  if (lum0 > 0)
+    for (int ch = 0; ch < 3; ++ch) rgb[std::size_t(ch)] += extra * (l0[ch] / lum0);
   for (float& v : rgb) v = std::fmax(v, 0.0f);
   return rgb;
 }
@@ -786,7 +793,10 @@ PROBEFORGE_AVX2 void sample_irradiance_avx2(const WorldSnapshot& world, const st
       if (sh.size() != located[i].chunk->view.probes.size()) continue;  // a chunk without PROBE_SH: unlit
       Basis basis;
       basis_for(nrm[i], basis);
-      o[i].rgb = finish(world, *located[i].chunk, sh.data(), corners[i], nrm[i], settings, blend(sh.data(), corners[i], basis));
+      const std::span<const fmt::ProbeShBand4> rows = band4_rows(world, *located[i].chunk, settings);
+      o[i].rgb = rows.empty()
+                     ? blend<true>(sh.data(), corners[i], basis)
+                     : add_band4(rows, sh.data(), corners[i], nrm[i], blend<false>(sh.data(), corners[i], basis));
     }
   }
 }
@@ -856,8 +866,10 @@ PROBEFORGE_AVX512 void sample_irradiance_avx512(const WorldSnapshot& world, cons
       if (sh.size() != located[i].chunk->view.probes.size()) continue;  // a chunk without PROBE_SH: unlit
       Basis basis;
       basis_for(nrm[i], basis);
-      o[i].rgb =
-          finish(world, *located[i].chunk, sh.data(), corners[i], nrm[i], settings, blend_avx512(sh.data(), corners[i], basis));
+      const std::span<const fmt::ProbeShBand4> rows = band4_rows(world, *located[i].chunk, settings);
+      o[i].rgb = rows.empty() ? blend_avx512<true>(sh.data(), corners[i], basis)
+                              : add_band4(rows, sh.data(), corners[i], nrm[i],
+                                          blend_avx512<false>(sh.data(), corners[i], basis));
     }
   }
 }
