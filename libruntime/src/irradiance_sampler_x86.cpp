@@ -726,18 +726,21 @@ PROBEFORGE_AVX2 std::array<float, 3> add_band4(std::span<const fmt::ProbeShBand4
   }
   _mm256_storeu_ps(band4, acc);
   band4[8] = last;
+  // One division for the normal and one for the colour (the portable path divides per
+  // component: the same to float rounding).
   const float len2 = normal[0] * normal[0] + normal[1] * normal[1] + normal[2] * normal[2];
-  const float len = std::sqrt(len2);
-  const std::array<float, 3> n = len2 > 0 ? std::array<float, 3>{normal[0] / len, normal[1] / len, normal[2] / len}
+  const float inv = len2 > 0 ? 1.0f / std::sqrt(len2) : 0.0f;
+  const std::array<float, 3> n = len2 > 0 ? std::array<float, 3>{normal[0] * inv, normal[1] * inv, normal[2] * inv}
                                           : std::array<float, 3>{0, 1, 0};
   float y[kShBand4Coefficients];
   sh_band4_basis(n, y);
-  float extra = 0;
-  for (int j = 0; j < kShBand4Coefficients; ++j) extra += band4[j] * y[j];
-  extra *= kShBand4Kernel;
+  const __m256 dot = _mm256_mul_ps(_mm256_loadu_ps(band4), _mm256_loadu_ps(y));
+  const float extra = kShBand4Kernel * (sum8(dot) + band4[8] * y[8]);
   const float lum0 = 0.2126f * l0[0] + 0.7152f * l0[1] + 0.0722f * l0[2];
-  if (lum0 > 0)
-    for (int ch = 0; ch < 3; ++ch) rgb[std::size_t(ch)] += extra * (l0[ch] / lum0);
+  if (lum0 > 0) {
+    const float per_luminance = extra / lum0;
+    for (int ch = 0; ch < 3; ++ch) rgb[std::size_t(ch)] += l0[ch] * per_luminance;
+  }
   for (float& v : rgb) v = std::fmax(v, 0.0f);
   return rgb;
 }
