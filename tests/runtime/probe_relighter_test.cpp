@@ -88,6 +88,26 @@ double max_relative_difference(const runtime::WorldSnapshot& a, const runtime::W
   return worst;
 }
 
+// A relighter of `world` with `lights`, updated (0.1 s each) until every probe has been relit
+// three times (bounces 2) and nothing is blending; the last update's counts. At most 1000
+// updates.
+runtime::RelightUpdate relight_until_settled(runtime::ProbeWorld& world, const runtime::LightSet& lights,
+                                             int probes_per_update, float blend_seconds) {
+  runtime::RelighterSettings rs;
+  rs.probes_per_update = probes_per_update;
+  rs.blend_seconds = blend_seconds;
+  runtime::ProbeRelighter relighter(world, rs);
+  relighter.set_lights(lights);
+  int updates = 0;
+  runtime::RelightUpdate u;
+  do {
+    u = relighter.update(0.1);
+    ++updates;
+  } while ((relighter.min_relight_count() < 3 || u.blending > 0) && updates < 1000);
+  EXPECT_LT(updates, 1000);
+  return u;
+}
+
 void open_all(runtime::ProbeWorld& w, const std::filesystem::path& folder) {
   ASSERT_TRUE(w.open(folder));
   ASSERT_EQ(w.stream_around({3, 1.5, 2}, 1000).failed, 0u);
@@ -103,18 +123,7 @@ TEST(ProbeRelighter, ConvergesToAFreshBakeWithTheNewLights) {
   open_all(fresh, dir / "b");
   const double before = max_relative_difference(*world.snapshot(), *fresh.snapshot());
   EXPECT_GT(before, 0.1);  // the change is large
-  runtime::RelighterSettings rs;
-  rs.probes_per_update = 64;
-  rs.blend_seconds = 0.3f;
-  runtime::ProbeRelighter relighter(world, rs);
-  relighter.set_lights(b_lights);
-  int updates = 0;
-  runtime::RelightUpdate u;
-  do {
-    u = relighter.update(0.1);
-    ++updates;
-  } while ((relighter.min_relight_count() < 3 || u.blending > 0) && updates < 1000);
-  EXPECT_LT(updates, 1000);
+  const runtime::RelightUpdate u = relight_until_settled(world, b_lights, 64, 0.3f);
   EXPECT_GT(u.probes, 64u);  // several updates were needed per round
   EXPECT_LT(max_relative_difference(*world.snapshot(), *fresh.snapshot()), 1e-3);
   // And the sampler reads it: irradiance matches the fresh bake's.
@@ -151,18 +160,7 @@ TEST(ProbeRelighter, RelightsBandFourWithTheSh) {
     return worst;
   };
   EXPECT_GT(band4_difference(*world.snapshot(), *fresh.snapshot()), 0.01);
-  runtime::RelighterSettings rs;
-  rs.probes_per_update = 128;
-  rs.blend_seconds = 0.2f;
-  runtime::ProbeRelighter relighter(world, rs);
-  relighter.set_lights(b_lights);
-  int updates = 0;
-  runtime::RelightUpdate u;
-  do {
-    u = relighter.update(0.1);
-    ++updates;
-  } while ((relighter.min_relight_count() < 3 || u.blending > 0) && updates < 1000);
-  EXPECT_LT(updates, 1000);
+  relight_until_settled(world, b_lights, 128, 0.2f);
   EXPECT_FALSE(world.snapshot()->relit_band4.empty());
   EXPECT_LT(max_relative_difference(*world.snapshot(), *fresh.snapshot()), 1e-3);
   EXPECT_LT(band4_difference(*world.snapshot(), *fresh.snapshot()), 1e-3);
