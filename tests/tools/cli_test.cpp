@@ -281,7 +281,11 @@ TEST(Cli, BakeBenchMeasuresTheProbesOwnErrorBesideTheFreeSpacePoints) {
       probeforge_cli("--json bench --suite bake --no-generated --default-only --reference-paths 4096 --scene " +
                          (dir / "level.json").string() + " --out " + (dir / "table").string(),
                      false);
-  if (r.exit_code == 2 && r.out.empty()) GTEST_SKIP() << "this build has no benchmarks";
+  // A build without the benchmarks (the sanitizer builds) says so on stderr and writes nothing.
+  if (r.exit_code == 2 && r.out.empty()) {
+    EXPECT_FALSE(std::filesystem::exists(dir / "table.json"));
+    return;
+  }
   ASSERT_EQ(r.exit_code, 0) << r.out;
   const nlohmann::json rows = nlohmann::json::parse(r.out);
   ASSERT_EQ(rows.size(), 1u);

@@ -132,8 +132,7 @@ nlohmann::json run_sampler_bench(const SamplerBenchOptions& options) {
   }
   std::vector<runtime::IrradianceSample> out(positions.size());
   for (const Variant& v : variants) {
-    runtime::ProbeWeightSettings ws = v.settings();
-    ws.sh_band4 = settings.sh_band4;  // read band 4 where the settings bake it
+    const runtime::ProbeWeightSettings ws = v.settings();
     benchmark::RegisterBenchmark(v.name.c_str(), [&, v, ws](benchmark::State& state) {
       for (auto _ : state) {
         if (v.batch) {
@@ -150,8 +149,7 @@ nlohmann::json run_sampler_bench(const SamplerBenchOptions& options) {
   benchmark::RunSpecifiedBenchmarks(&collector);
   benchmark::ClearRegisteredBenchmarks();
   for (const Variant& v : variants) {
-    runtime::ProbeWeightSettings ws = v.settings();
-    ws.sh_band4 = settings.sh_band4;  // read band 4 where the settings bake it
+    const runtime::ProbeWeightSettings ws = v.settings();
     double brightest = 0;
     for (const auto& r : refs) brightest = std::max(brightest, luminance(r.irradiance));
     std::vector<double> errors;

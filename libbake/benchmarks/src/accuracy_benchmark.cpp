@@ -224,7 +224,6 @@ nlohmann::json benchmark_bake_accuracy(const BakeSettings& base, const std::stri
     for (const runtime::Rgb& r : ref) brightest = std::max(brightest, luminance(r));
     runtime::ProbeWeightSettings sampling;
     sampling.irradiance_map = var.settings.irradiance_map;  // read the maps where the bake made them
-    sampling.sh_band4 = var.settings.sh_band4;              // and band 4
     nlohmann::json per_point = nlohmann::json::array();
     double worst = -1;
     Vec3d worst_point{0, 0, 0};
