@@ -303,6 +303,43 @@ TEST(Cli, BakeBenchMeasuresTheProbesOwnErrorBesideTheFreeSpacePoints) {
   EXPECT_NE(csv.find("probe_median_relative_error"), std::string::npos) << csv;
 }
 
+TEST(Cli, BakeBenchSpreadsItsPointsOverTheWholeScene) {
+  // A 40 m corridor: six of its free-space grid points, taken as the first six in grid order,
+  // would all lie in the first of the grid's nine slabs across it (z < -15.5 m); spread over
+  // all of them, they reach along the corridor.
+  TempDir dir;
+  auto doc = probeforge::bake::make_gltf_document();
+  std::vector<probeforge::bake::Vec3f> p;
+  std::vector<std::uint32_t> idx;
+  probeforge::bake::append_box(p, idx, {-2, -0.3f, -20}, {2, 0, 20});
+  probeforge::bake::append_box(p, idx, {-2.3f, 0, -20}, {-2, 3, 20});
+  probeforge::bake::append_box(p, idx, {2, 0, -20}, {2.3f, 3, 20});
+  probeforge::bake::add_node(doc, "corridor", probeforge::bake::add_triangle_mesh(doc, "corridor", p, idx));
+  probeforge::bake::write_glb(doc, dir / "corridor.glb");
+  probeforge::testing::write_text(dir / "level.json", R"({"scene": "corridor.glb", "sky": {"color": [0.3, 0.5, 1.0]},
+      "bounces": 1})");
+  const CliRun r = probeforge_cli(
+      "--json bench --suite bake --no-generated --default-only --reference-paths 16 --points 6 --scene " +
+          (dir / "level.json").string() + " --out " + (dir / "table").string(),
+      false);
+  if (r.exit_code == 2 && r.out.empty()) {  // a build without the benchmarks
+    EXPECT_FALSE(std::filesystem::exists(dir / "table.json"));
+    return;
+  }
+  ASSERT_EQ(r.exit_code, 0) << r.out;
+  const nlohmann::json rows = nlohmann::json::parse(r.out);
+  ASSERT_EQ(rows.size(), 1u);
+  const nlohmann::json& points = rows[0]["per_point"];
+  ASSERT_EQ(points.size(), 12u) << "six positions, each with normals +Y and +X";
+  double z_min = 1e9, z_max = -1e9;
+  for (const nlohmann::json& q : points) {
+    const double z = q["position_m"][2].get<double>();
+    z_min = std::min(z_min, z), z_max = std::max(z_max, z);
+  }
+  EXPECT_LT(z_min, -10.0) << rows[0].dump();
+  EXPECT_GT(z_max, 10.0) << rows[0].dump();
+}
+
 TEST(Cli, BadInputsExitOneWithAMessageAndWriteNothing) {
   TempDir dir;
   auto doc = probeforge::testing::box_scene();

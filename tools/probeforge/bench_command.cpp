@@ -30,6 +30,7 @@ struct BenchArgs {
   int repetitions = 3;
   std::string out = "bench_bake";
   int reference_paths = 2048;
+  int points = 200;
   bool generated = true;
 };
 
@@ -71,6 +72,11 @@ Runner add_bench_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_option("--reference-paths", args->reference_paths, "bake and sampler suites: paths per reference point")
       ->check(CLI::Range(16, 1 << 20))
       ->capture_default_str();
+  cmd->add_option("--points", args->points,
+                  "bake and sampler suites: free-space positions to measure at, spread evenly over the free\n"
+                  "points of a 9 x 5 x 9 grid over the scene bounds, each read with normals +Y and +X")
+      ->check(CLI::Range(1, 405))
+      ->capture_default_str();
   cmd->add_flag("!--no-generated", args->generated, "Skip the generated scene");
   cmd->add_flag("--default-only", args->default_only, "bake suite: only the default preset (one bake a scene)");
   cmd->add_option("--scene", args->scenes, "Scene files to measure (repeatable)");
@@ -90,6 +96,7 @@ Runner add_bench_command(CLI::App& app, const GlobalOptions& global) {
       SamplerBenchOptions o;
       o.settings = args->scenes.empty() ? std::string("examples/room.json") : args->scenes.front();
       o.reference_paths = std::min(args->reference_paths, 1 << 14);
+      o.points = args->points;
       o.quiet = global.quiet;
       const nlohmann::json rows = run_sampler_bench(o);
       if (global.json) {
@@ -204,6 +211,7 @@ Runner add_bench_command(CLI::App& app, const GlobalOptions& global) {
       std::filesystem::create_directories(work);
       bake::AccuracyOptions options;
       options.reference_paths = args->reference_paths;
+      options.max_points = args->points;
       options.default_only = args->default_only;
       options.work_dir = work;
       options.progress = [&](const std::string& what) {

@@ -100,7 +100,8 @@ nlohmann::json run_sampler_bench(const SamplerBenchOptions& options) {
   }
   // Error of each weighting against the path-traced reference.
   if (!options.quiet) std::fprintf(stderr, "bench sampler: reference (%d paths a point)\n", options.reference_paths);
-  const std::vector<bake::ReferencePoint> refs = bake::reference_points(settings, options.reference_paths);
+  const std::vector<bake::ReferencePoint> refs =
+      bake::reference_points(settings, options.reference_paths, options.points);
   std::map<std::string, double> rates;
   struct Variant {
     std::string name;

@@ -10,6 +10,7 @@ namespace probeforge::cli {
 struct SamplerBenchOptions {
   std::string settings;      // a settings JSON or a scene file
   int reference_paths = 1024;
+  int points = 200;          // free-space positions of the accuracy columns (accuracy_benchmark.h)
   double min_seconds = 0.3;  // Google Benchmark's minimum time per variant
   bool quiet = false;
 };

@@ -45,27 +45,36 @@ bool in_free_space(const RayScene& rays, const Vec3d& x) {
   return true;
 }
 
-// Grid points inside the scene bounds that are in free space.
+// Up to max_points of the free-space points of a 9 x 5 x 9 grid over the scene bounds, spread
+// evenly over all of them in grid order (each of the first n would cover the first slabs
+// only: on oa_bases3 the first 40 of 234 lie in two of its nine z-layers, one end of the
+// level).
 std::vector<Point> free_space_points(const RayScene& rays, const Scene& scene, int max_points) {
-  std::vector<Point> out;
+  std::vector<Vec3d> free;
   const int nx = 9, ny = 5, nz = 9;
-  for (int k = 0; k < nz && int(out.size()) < 2 * max_points; ++k)
-    for (int j = 0; j < ny && int(out.size()) < 2 * max_points; ++j)
-      for (int i = 0; i < nx && int(out.size()) < 2 * max_points; ++i) {
+  for (int k = 0; k < nz; ++k)
+    for (int j = 0; j < ny; ++j)
+      for (int i = 0; i < nx; ++i) {
         Vec3d x;
         const int idx[3] = {i, j, k}, n[3] = {nx, ny, nz};
         for (int a = 0; a < 3; ++a)
           x[a] = scene.bounds_min[a] + (scene.bounds_max[a] - scene.bounds_min[a]) * (idx[a] + 0.5) / n[a] + 0.0137 * (a + 1);
-        if (!in_free_space(rays, x)) continue;
-        out.push_back({x, {0, 1, 0}});
-        out.push_back({x, {1, 0, 0}});
+        if (in_free_space(rays, x)) free.push_back(x);
       }
+  const std::size_t count = std::min(free.size(), std::size_t(std::max(0, max_points)));
+  std::vector<Point> out;
+  for (std::size_t p = 0; p < count; ++p) {
+    const Vec3d& x = free[(2 * p + 1) * free.size() / (2 * count)];  // the middle of each of count equal runs
+    out.push_back({x, {0, 1, 0}});
+    out.push_back({x, {1, 0, 0}});
+  }
   return out;
 }
 
 // Up to max_points probes of a baked world that are in free space, spread over the probes in
-// chunk and index order (every k-th of them, k from their count), with normals +Y and +X.
-// Sampled there, the bake's error is the probes' own: no interpolation between them.
+// chunk and index order (4 x max_points candidates evenly over all of them, then max_points of
+// the free ones evenly over those), with normals +Y and +X. Sampled there, the bake's error
+// is the probes' own: no interpolation between them.
 std::vector<Point> free_space_probe_points(const RayScene& rays, const runtime::WorldSnapshot& world, int max_points) {
   std::vector<Vec3d> probes;
   std::set<std::array<std::int32_t, 3>> seen;  // a probe on a chunk border is in both chunks
@@ -74,12 +83,19 @@ std::vector<Point> free_space_probe_points(const RayScene& rays, const runtime::
       const std::int32_t* l = chunk->view.probes[i].lattice;
       if (seen.insert({l[0], l[1], l[2]}).second) probes.push_back(runtime::probe_position(*chunk, i));
     }
+  const std::size_t want = std::size_t(std::max(0, max_points));
+  const std::size_t candidates = std::min(probes.size(), 4 * want);
+  std::vector<Vec3d> free;
+  for (std::size_t c = 0; c < candidates; ++c) {
+    const Vec3d& x = probes[(2 * c + 1) * probes.size() / (2 * candidates)];
+    if (in_free_space(rays, x)) free.push_back(x);
+  }
+  const std::size_t count = std::min(free.size(), want);
   std::vector<Point> out;
-  const std::size_t stride = std::max<std::size_t>(1, probes.size() / std::size_t(4 * std::max(1, max_points)));
-  for (std::size_t i = 0; i < probes.size() && int(out.size()) < 2 * max_points; i += stride) {
-    if (!in_free_space(rays, probes[i])) continue;
-    out.push_back({probes[i], {0, 1, 0}});
-    out.push_back({probes[i], {1, 0, 0}});
+  for (std::size_t p = 0; p < count; ++p) {
+    const Vec3d& x = free[(2 * p + 1) * free.size() / (2 * count)];
+    out.push_back({x, {0, 1, 0}});
+    out.push_back({x, {1, 0, 0}});
   }
   return out;
 }
@@ -251,7 +267,7 @@ nlohmann::json benchmark_bake_accuracy(const BakeSettings& base, const std::stri
     const std::vector<double> errors = errors_at(points, ref, true);
     // The probes are picked from the first bake (every variant places them alike; relocation
     // aside) and keep their reference across variants.
-    if (probe_points.empty()) probe_points = free_space_probe_points(rays, *snap, options.max_points);
+    if (probe_points.empty()) probe_points = free_space_probe_points(rays, *snap, options.max_probe_points);
     const std::vector<double> probe_errors = errors_at(probe_points, probe_reference_for(var.settings.bounces), false);
     std::error_code ec;
     std::filesystem::remove_all(out, ec);

@@ -31,7 +31,8 @@ namespace probeforge::bake {
 
 struct AccuracyOptions {
   int reference_paths = 2048;
-  int max_points = 40;
+  int max_points = 200;            // free-space positions, spread over the scene's 9 x 5 x 9 grid
+  int max_probe_points = 40;       // free-space probes for the at-probe columns
   std::filesystem::path work_dir;  // bakes go into work_dir/<variant>; removed afterwards
   bool default_only = false;       // just the default preset (one bake; a quick check of a scene)
   std::function<void(const std::string&)> progress;
@@ -45,14 +46,15 @@ struct AccuracyOptions {
 nlohmann::json benchmark_bake_accuracy(const BakeSettings& base, const std::string& scene_name,
                                        const AccuracyOptions& options);
 
-// The table's measuring points for a scene: free-space grid points (normals +Y and +X) with
-// their path-traced irradiance at the settings' bounces.
+// The table's measuring points for a scene: up to max_points free-space points of a 9 x 5 x 9
+// grid over the scene bounds, spread evenly over all of them (normals +Y and +X), with their
+// path-traced irradiance at the settings' bounces.
 struct ReferencePoint {
   Vec3d position;
   Vec3f normal;
   runtime::Rgb irradiance;
 };
-std::vector<ReferencePoint> reference_points(const BakeSettings& settings, int paths, int max_points = 40);
+std::vector<ReferencePoint> reference_points(const BakeSettings& settings, int paths, int max_points = 200);
 
 // The q-quantile (0 .. 1) of v by linear interpolation between order statistics; 0 if empty.
 double percentile(std::vector<double> v, double q);
