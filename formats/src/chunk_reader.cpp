@@ -124,6 +124,7 @@ const char* chunk_section_name(std::uint32_t id) {
     case kSectionProbeLightFactors: return "PROBE_LIGHT_FACTORS";
     case kSectionProbeBounceScale: return "PROBE_BOUNCE_SCALE";
     case kSectionProbeShBand4: return "PROBE_SH_BAND4";
+    case kSectionProbeSunLight: return "PROBE_SUN_LIGHT";
   }
   return nullptr;
 }
@@ -198,10 +199,14 @@ Status read_chunk(std::span<const std::byte> file, const ChunkReadOptions& optio
   if (c.find(kSectionProbeShBand4)) {
     if (Status s = typed_section(c, kSectionProbeShBand4, out.sh_band4); !s) return s;
   }
+  if (c.find(kSectionProbeSunLight)) {
+    if (Status s = typed_section(c, kSectionProbeSunLight, out.sun_light); !s) return s;
+  }
   for (auto [count, id] : {std::pair{out.irradiance.size(), kSectionProbeIrradiance},
                            std::pair{out.dominant_light.size(), kSectionProbeDominantLight},
                            std::pair{out.bounce_scale.size(), kSectionProbeBounceScale},
-                           std::pair{out.sh_band4.size(), kSectionProbeShBand4}})
+                           std::pair{out.sh_band4.size(), kSectionProbeShBand4},
+                           std::pair{out.sun_light.size(), kSectionProbeSunLight}})
     if (count != 0 && count != out.probes.size())
       return Status::fail(ErrorCode::bad_section_size, label(id) + ": " + std::to_string(count) + " elements for " +
                                                            std::to_string(out.probes.size()) + " probes");
@@ -292,6 +297,7 @@ ChunkData chunk_data_from_view(const ChunkView& view) {
   d.dominant_light = copy_of(view.dominant_light);
   d.bounce_scale = copy_of(view.bounce_scale);
   d.sh_band4 = copy_of(view.sh_band4);
+  d.sun_light = copy_of(view.sun_light);
   d.tess_materials = copy_of(view.tess_materials);
   d.tess_vertices = copy_of(view.tess_vertices);
   d.tess_triangles = copy_of(view.tess_triangles);

@@ -46,6 +46,8 @@ std::vector<std::byte> encode_chunk(const ChunkData& chunk) {
     sections.push_back(section_of(kSectionProbeBounceScale, std::span<const ProbeBounceScale>(chunk.bounce_scale)));
   if (!chunk.sh_band4.empty())
     sections.push_back(section_of(kSectionProbeShBand4, std::span<const ProbeShBand4>(chunk.sh_band4)));
+  if (!chunk.sun_light.empty())
+    sections.push_back(section_of(kSectionProbeSunLight, std::span<const ProbeSunLight>(chunk.sun_light)));
   return encode_container(FileKind::chunk, chunk.info.coord, chunk.channel_mask, sections);
 }
 

@@ -268,6 +268,7 @@ Captured capture_chunks(Prepared& prep, const BakeSettings& settings, const Bake
     o.offset = captured[i].offset;
     o.gbuffer = &captured[i].gbuffer;
     o.depth = &captured[i].depth;
+    if (capture_options.sun_direction) o.sun_light = &captured[i].sun_light;
     if (!capture_options.local_lights.empty()) o.light_factors = &captured[i].light_factors;
   }
   const double capture_ray_seconds = std::max(capture_seconds - bvh_seconds, 1e-9);
@@ -303,7 +304,8 @@ Captured capture_chunks(Prepared& prep, const BakeSettings& settings, const Bake
   std::vector<formats::ChunkData> chunk_data =
       assemble_chunks(octree, lattice, outcomes, coords, lo, hi, channel_mask, assembly, capture_options.local_lights);
   // The chunks hold their own copies now: free the captures before lighting allocates.
-  for (ProbeOutcome& o : outcomes) o.gbuffer = nullptr, o.depth = nullptr, o.light_factors = nullptr;
+  for (ProbeOutcome& o : outcomes)
+    o.gbuffer = nullptr, o.depth = nullptr, o.sun_light = nullptr, o.light_factors = nullptr;
   // What each chunk's capture reached: the chunk itself (its cells and base meshes come from
   // the geometry there) and every ray of its probes.
   {
@@ -425,13 +427,14 @@ BakeResult light_and_write(Prepared& prep, const BakeSettings& settings, const B
   formats::Manifest manifest;
   manifest.lattice_depth = depth;
   manifest.channel_mask = channel_mask;
-  std::uint64_t light_factor_bytes = 0, bounce_factor_bytes = 0;
+  std::uint64_t light_factor_bytes = 0, bounce_factor_bytes = 0, sun_light_bytes = 0;
   for (std::size_t i = 0; i < chunk_data.size(); ++i) {
     const formats::ChunkData& chunk = chunk_data[i];
     light_factor_bytes += chunk.local_lights.size() * sizeof(formats::BakedLocalLight) +
                         chunk.probe_light_lists.size() * sizeof(formats::ProbeLightList) +
                         chunk.probe_light_factors.size() * sizeof(formats::ProbeLightFactors);
     bounce_factor_bytes += chunk.bounce_scale.size() * sizeof(formats::ProbeBounceScale);
+    sun_light_bytes += chunk.sun_light.size() * sizeof(formats::ProbeSunLight);
     const std::vector<std::byte> bytes = formats::encode_chunk(chunk);
     formats::ManifestEntry entry;
     std::copy(chunk.info.coord, chunk.info.coord + 3, entry.coord);
@@ -521,12 +524,13 @@ BakeResult light_and_write(Prepared& prep, const BakeSettings& settings, const B
                  // What a sampler reads per probe, and what only relighting needs.
                  {"sampling_bytes_per_probe", sampling_bytes_per_probe},
                  // G-buffer and, with local light shadow rays, the mean of the light factors,
-                 // and with bounce factors theirs.
-                 {"relighting_bytes_per_probe",
-                  double(sizeof(formats::ProbeGBuffer)) + double(light_factor_bytes + bounce_factor_bytes) /
-                                                              double(std::max<std::size_t>(1, probe_records))},
+                 // with bounce factors theirs, and with a sun its texels' sun light.
+                 {"relighting_bytes_per_probe", double(sizeof(formats::ProbeGBuffer)) +
+                                                    double(light_factor_bytes + bounce_factor_bytes + sun_light_bytes) /
+                                                        double(std::max<std::size_t>(1, probe_records))},
                  {"light_factor_bytes", light_factor_bytes},
-                 {"bounce_factor_bytes", bounce_factor_bytes}};
+                 {"bounce_factor_bytes", bounce_factor_bytes},
+                 {"sun_light_bytes", sun_light_bytes}};
   r["warnings"] = result.warnings;
   result.report = std::move(r);
   return result;

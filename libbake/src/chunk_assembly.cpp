@@ -55,6 +55,9 @@ std::vector<formats::ChunkData> assemble_chunks(const Octree& octree, const Prob
     chunk.probes.reserve(used.size());
     chunk.gbuffers.reserve(used.size());
     chunk.depths.reserve(used.size());
+    const bool sun_light =
+        std::any_of(used.begin(), used.end(), [&](std::uint32_t g) { return probes[g].sun_light != nullptr; });
+    if (sun_light) chunk.sun_light.reserve(used.size());
     const bool factors = !lights.empty() && std::any_of(used.begin(), used.end(), [&](std::uint32_t g) {
       return probes[g].light_factors != nullptr;
     });
@@ -88,6 +91,7 @@ std::vector<formats::ChunkData> assemble_chunks(const Octree& octree, const Prob
       chunk.probes.push_back(p);
       chunk.gbuffers.push_back(*o.gbuffer);
       chunk.depths.push_back(*o.depth);
+      if (sun_light) chunk.sun_light.push_back(o.sun_light ? *o.sun_light : formats::ProbeSunLight{});
     }
     const std::int64_t chunk_min[3] = {std::int64_t(coord[0]) << D, std::int64_t(coord[1]) << D,
                                        std::int64_t(coord[2]) << D};

@@ -563,6 +563,12 @@ void capture_gbuffer(const RayScene::Impl& rs, const Vec3f& org, const CaptureOp
       const float mean_cosine = dot3(fmt::gbuffer_texel_normal(t), sun);
       t.sun_visibility = mean_cosine > 1e-3f ? unorm8(std::min(1.0f, float(sun_light / hits) / mean_cosine))
                                              : unorm8(float(sun_lit) / float(hits));
+      // That visibility loses light twice where a texel spans surfaces at several angles
+      // (the floor and wall of a sunlit corner): above 1 it is clamped, and where the mean
+      // normal faces away it lights nothing. On aggressor the probes of a building lit
+      // through its windows read 0.67 of their sun-lit surfaces' light so. PROBE_SUN_LIGHT
+      // keeps the hits' own mean, which relighters use where a chunk has it.
+      out.sun_light.code[texel] = fmt::sun_light_code(sun_light / hits);
       // Readers place the texel's hit at its centre direction times the depth. The mean
       // distance put there lies off the surface where the texel meets it at a slant (the
       // mean of distances is not the distance to the mean point): behind a wall the probe
@@ -586,6 +592,7 @@ void capture_gbuffer(const RayScene::Impl& rs, const Vec3f& org, const CaptureOp
       t.albedo_rgb565 = 0;
       t.normal_oct[0] = t.normal_oct[1] = 128;
       t.sun_visibility = 0;
+      out.sun_light.code[texel] = 0;
       t.depth_half = fmt::kHalfMax;
     }
   }

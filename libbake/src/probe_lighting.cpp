@@ -175,9 +175,9 @@ void light_chunks(std::vector<formats::ChunkData>& chunks, const runtime::LightS
         runtime::RelightStats rs;
         std::vector<float> radiance;
         const runtime::ProbeSlot& slot = slots.slots[s];
-        current[s] =
-            runtime::relight_probe(*slot.gbuffer, slot.position, pass_lights, gi, rs,
-                                   maps_now || band4_now ? &radiance : nullptr, slot.baked_lights, slot.bounce_scale);
+        current[s] = runtime::relight_probe(*slot.gbuffer, slot.position, pass_lights, gi, rs,
+                                            maps_now || band4_now ? &radiance : nullptr, slot.baked_lights,
+                                            slot.bounce_scale, slot.sun_light);
         if (maps_now) runtime::irradiance_map_from_radiance(radiance.data(), maps[s].data());
         if (band4_now) {
           runtime::project_texels_band4(runtime::octahedral_projection(formats::kGBufferSide), radiance.data(),

@@ -115,7 +115,7 @@ bool is_baked_light(const BakedLightFactors& v, const LocalLight& l, std::uint32
 
 Sh9Rgb relight_probe(const fmt::ProbeGBuffer& g, const Vec3& probe, const LightSet& lights, const GiIrradiance& gi,
                      RelightStats& stats, std::vector<float>* texel_radiance, const BakedLightFactors& baked,
-                     const fmt::ProbeBounceScale* bounce_scale) {
+                     const fmt::ProbeBounceScale* bounce_scale, const fmt::ProbeSunLight* sun_light) {
   const int n = fmt::kGBufferSide;
   // Cull local lights by the box of this probe's hit points grown by each light's range.
   Vec3 lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
@@ -201,7 +201,13 @@ Sh9Rgb relight_probe(const fmt::ProbeGBuffer& g, const Vec3& probe, const LightS
         stats.texels_shadowed += pointwise.size() - reaching.size();
         lit_by = &reaching;
       }
-      Rgb e = direct_irradiance(lights, hit[std::size_t(t)], nrm, float(tex.sun_visibility) / 255.0f, *lit_by);
+      // With PROBE_SUN_LIGHT the sun is the hits' own mean; direct_irradiance() gets none.
+      Rgb e = direct_irradiance(lights, hit[std::size_t(t)], nrm, sun_light ? 0.0f : float(tex.sun_visibility) / 255.0f,
+                                *lit_by);
+      if (sun_light && lights.sun.enabled) {
+        const float f = fmt::sun_light_fraction(sun_light->code[t]);
+        for (int c = 0; c < 3; ++c) e[std::size_t(c)] += lights.sun.irradiance[std::size_t(c)] * f;
+      }
       for (std::size_t k = 0; k < factored.size(); ++k) {
         const float f = factored[k] ? fmt::light_factor(*factored[k], t) : 0.0f;
         if (!(f > 0)) {

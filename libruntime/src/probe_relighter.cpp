@@ -141,8 +141,9 @@ RelightUpdate ProbeRelighter::update(double dt) {
       const GiIrradiance gi = [&](const Vec3& x, const std::array<float, 3>& nrm) {
         return slot_irradiance(*seen_, slots_, previous, x, nrm);
       };
-      fresh[i][k] = relight_probe(*slot.gbuffer, slot.position, lights_, gi, stats,
-                                  k + 1 == passes ? last_texels : nullptr, slot.baked_lights, slot.bounce_scale);
+      fresh[i][k] =
+          relight_probe(*slot.gbuffer, slot.position, lights_, gi, stats, k + 1 == passes ? last_texels : nullptr,
+                        slot.baked_lights, slot.bounce_scale, slot.sun_light);
     }
     if (last_texels) {
       project_texels_band4(octahedral_projection(formats::kGBufferSide), radiance.data(), fresh4[i].data());

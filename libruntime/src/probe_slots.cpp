@@ -65,7 +65,8 @@ ProbeSlots build_probe_slots(const WorldSnapshot& world) {
                               cell_m * p.lattice[2] + p.offset_m[2]},
                              key,
                              baked_light_factors(v, std::uint32_t(i)),
-                             i < v.bounce_scale.size() ? &v.bounce_scale[i] : nullptr});
+                             i < v.bounce_scale.size() ? &v.bounce_scale[i] : nullptr,
+                             i < v.sun_light.size() ? &v.sun_light[i] : nullptr});
         any_chunk_of.emplace(key, chunk.get());
       }
       of.push_back(it->second);

@@ -901,3 +901,64 @@ TEST(ProbeLighting, BounceGatherReadsTheLightOfFarSurfacesAtTheirOwnHits) {
   EXPECT_LT(gathered, 0.5 * mean_hit);
   EXPECT_LT(gathered, 0.15);
 }
+
+// A roof ridge 8 m below the points, its two faces at 45 degrees, the sun low (15 degrees)
+// on one side: a G-buffer texel across the crest spans a lit face and a face turned away,
+// and its mean normal points up, at a cosine of 0.26 to the sun where the lit face's is 0.87.
+// Lit through that mean normal (the G-buffer's sun_visibility, clamped at 1) the texel got
+// 0.26 where its hits' own mean is 0.43; PROBE_SUN_LIGHT keeps the mean. Bounces 1, read
+// through the irradiance maps (no L2 truncation) at probes of a uniform lattice (no
+// interpolation, no hanging probes), the high preset (64 rays a texel: a crest texel's
+// share of each face is its rays'), against the path-traced reference.
+TEST(ProbeLighting, SunLightOfATexelAcrossARidgeIsItsHitsOwnMean) {
+  GltfDocument doc = make_gltf_document();
+  std::vector<Vec3f> p;
+  std::vector<std::uint32_t> idx;
+  auto quad = [&](Vec3f a, Vec3f b, Vec3f c, Vec3f d, Vec3f outward) {
+    const Vec3f u{b[0] - a[0], b[1] - a[1], b[2] - a[2]}, v{c[0] - a[0], c[1] - a[1], c[2] - a[2]};
+    const Vec3f n{u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]};
+    const bool flip = n[0] * outward[0] + n[1] * outward[1] + n[2] * outward[2] < 0;
+    const std::uint32_t base = std::uint32_t(p.size());
+    for (const Vec3f& q : {a, b, c, d}) p.push_back(q);
+    const std::uint32_t keep[6] = {0, 1, 2, 0, 2, 3}, flipped[6] = {0, 2, 1, 0, 3, 2};
+    for (int k = 0; k < 6; ++k) idx.push_back(base + (flip ? flipped : keep)[k]);
+  };
+  // The crest at x = 1.3 m, off the probes' lattice: a probe right above a crest sees each
+  // face in texels of its own (the octahedral map's texel edges run along that plane).
+  quad({1.8f, 0, -10}, {1.3f, 0.5f, -10}, {1.3f, 0.5f, 10}, {1.8f, 0, 10}, {1, 1, 0});   // lit face
+  quad({0.8f, 0, -10}, {1.3f, 0.5f, -10}, {1.3f, 0.5f, 10}, {0.8f, 0, 10}, {-1, 1, 0});  // turned away
+  add_node(doc, "ridge", add_triangle_mesh(doc, "ridge", p, idx, add_material(doc, "m", {0.8f, 0.8f, 0.8f, 1})));
+  const nlohmann::json sun = {{"sun", {{"direction", {0.966, 0.259, 0.0}}, {"illuminance", 3.0}}}};
+  PointsWithNormals points;
+  for (double x : {-2.0, 0.0, 2.0, 4.0})  // at probes of a uniform 2 m lattice: read alone
+    for (double z : {-4.0, 0.0, 4.0}) points.push_back({{x, 8.0, z}, Vec3f{0, -1, 0}});
+  const std::vector<double> reference = reference_at(doc, points, 1, 16384, sun);
+  TempDir dir;
+  nlohmann::json settings = sun;
+  settings["bounces"] = 1;
+  settings["quality"] = "high";
+  settings["irradiance_map"] = true;
+  settings["bounds"] = {{"min", {-10, -1, -10}}, {"max", {10, 9, 10}}};
+  settings["probes"] = {{"min_spacing", 2.0}, {"filler_spacing", 2.0}};
+  bake_in(doc, dir, settings);
+  runtime::ProbeWorld world;
+  ASSERT_TRUE(world.open(dir / "out"));
+  world.stream_around({0, 4, 0}, 100);
+  const auto snap = world.snapshot();
+  for (const auto& [key, chunk] : snap->chunks) EXPECT_EQ(chunk->view.sun_light.size(), chunk->view.probes.size());
+  runtime::ProbeWeightSettings maps;
+  maps.irradiance_map = true;
+  std::vector<double> ratios;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const auto& [x, n] = points[i];
+    ratios.push_back(runtime::sample_irradiance(*snap, x, {n[0], n[1], n[2]}, maps).rgb[0] / reference[i]);
+  }
+  std::sort(ratios.begin(), ratios.end());
+  std::printf("baked over reference: %.3f .. %.3f, median %.3f\n", ratios.front(), ratios.back(),
+              ratios[ratios.size() / 2]);
+  // Lit through the mean normal instead: 0.18 .. 1.03, median 0.80 (tried).
+  EXPECT_GT(ratios[ratios.size() / 2], 0.93);
+  EXPECT_LT(ratios[ratios.size() / 2], 1.07);
+  EXPECT_GT(ratios.front(), 0.8);
+  EXPECT_LT(ratios.back(), 1.2);
+}

@@ -406,6 +406,9 @@ TEST(ChunkFormat, ChunkDataFromAViewEncodesToTheSameBytes) {
     ProbeShBand4 band4{};
     for (int k = 0; k < 9; ++k) band4.luminance_coeff[k] = float(i) - 0.125f * float(k);
     lit.sh_band4.push_back(band4);
+    ProbeSunLight sun{};
+    for (int t = 0; t < 256; ++t) sun.code[t] = std::uint8_t(i * 5 + std::size_t(t) * 3);
+    lit.sun_light.push_back(sun);
   }
   for (const ChunkData& in : {sample_chunk(), lit, probeforge::testing::sample_chunk_with_tessellation(),
                               probeforge::testing::sample_chunk_with_light_factors()}) {
@@ -426,46 +429,68 @@ TEST(ChunkFormat, ChecksumsCanBeSkippedAtLoad) {
   EXPECT_TRUE(read_chunk(file, {false}, v).ok());
 }
 
-// PROBE_BOUNCE_SCALE: optional, one element per probe; a chunk with another count is refused
-// at load, naming the section.
-TEST(ChunkFormat, BounceScaleHasOneElementPerProbe) {
+// An optional per-probe section (PROBE_BOUNCE_SCALE, PROBE_SH_BAND4, PROBE_SUN_LIGHT): one
+// element per probe read back as written, absent when not written, and a chunk with another
+// count refused at load, naming the section.
+template <typename T>
+void expect_one_element_per_probe(std::vector<T> ChunkData::*written, std::span<const T> ChunkView::*read,
+                                  ChunkSectionId id, const char* name, void (*mark)(T&), bool (*marked)(const T&)) {
   ChunkData c = sample_chunk();
   ASSERT_GE(c.probes.size(), 2u);
-  c.bounce_scale.resize(c.probes.size());
-  c.bounce_scale[1].code[17] = 123;
+  (c.*written).resize(c.probes.size());
+  mark((c.*written)[1]);
   ChunkView v;
   std::vector<std::byte> file = encode_chunk(c);
   ASSERT_TRUE(parse(file, v));
-  ASSERT_EQ(v.bounce_scale.size(), c.probes.size());
-  EXPECT_EQ(v.bounce_scale[1].code[17], 123);
-  c.bounce_scale.pop_back();
+  ASSERT_EQ((v.*read).size(), c.probes.size());
+  EXPECT_TRUE(marked((v.*read)[1]));
+  EXPECT_FALSE(marked((v.*read)[0]));
+  EXPECT_STREQ(chunk_section_name(id), name);
+  (c.*written).pop_back();
   file = encode_chunk(c);
   const Status s = parse(file, v);
   EXPECT_EQ(s.code, ErrorCode::bad_section_size);
-  EXPECT_NE(s.message.find("PROBE_BOUNCE_SCALE"), std::string::npos) << s.message;
+  EXPECT_NE(s.message.find(name), std::string::npos) << s.message;
   EXPECT_TRUE(parse(encode_chunk(sample_chunk()), v));
-  EXPECT_TRUE(v.bounce_scale.empty());
+  EXPECT_TRUE((v.*read).empty());
 }
 
-// PROBE_SH_BAND4 likewise: optional, one element per probe, refused at load otherwise.
+TEST(ChunkFormat, BounceScaleHasOneElementPerProbe) {
+  expect_one_element_per_probe<ProbeBounceScale>(
+      &ChunkData::bounce_scale, &ChunkView::bounce_scale, kSectionProbeBounceScale, "PROBE_BOUNCE_SCALE",
+      [](ProbeBounceScale& e) { e.code[17] = 123; }, [](const ProbeBounceScale& e) { return e.code[17] == 123; });
+}
+
 TEST(ChunkFormat, ShBand4HasOneElementPerProbe) {
-  ChunkData c = sample_chunk();
-  ASSERT_GE(c.probes.size(), 2u);
-  c.sh_band4.resize(c.probes.size());
-  c.sh_band4[1].luminance_coeff[7] = -2.5f;
-  ChunkView v;
-  std::vector<std::byte> file = encode_chunk(c);
-  ASSERT_TRUE(parse(file, v));
-  ASSERT_EQ(v.sh_band4.size(), c.probes.size());
-  EXPECT_EQ(v.sh_band4[1].luminance_coeff[7], -2.5f);
-  EXPECT_STREQ(chunk_section_name(kSectionProbeShBand4), "PROBE_SH_BAND4");
-  c.sh_band4.pop_back();
-  file = encode_chunk(c);
-  const Status s = parse(file, v);
-  EXPECT_EQ(s.code, ErrorCode::bad_section_size);
-  EXPECT_NE(s.message.find("PROBE_SH_BAND4"), std::string::npos) << s.message;
-  EXPECT_TRUE(parse(encode_chunk(sample_chunk()), v));
-  EXPECT_TRUE(v.sh_band4.empty());
+  expect_one_element_per_probe<ProbeShBand4>(
+      &ChunkData::sh_band4, &ChunkView::sh_band4, kSectionProbeShBand4, "PROBE_SH_BAND4",
+      [](ProbeShBand4& e) { e.luminance_coeff[7] = -2.5f; },
+      [](const ProbeShBand4& e) { return e.luminance_coeff[7] == -2.5f; });
+}
+
+TEST(ChunkFormat, SunLightHasOneElementPerProbe) {
+  expect_one_element_per_probe<ProbeSunLight>(
+      &ChunkData::sun_light, &ChunkView::sun_light, kSectionProbeSunLight, "PROBE_SUN_LIGHT",
+      [](ProbeSunLight& e) { e.code[200] = 77; }, [](const ProbeSunLight& e) { return e.code[200] == 77; });
+}
+
+// Sun light codes: c stands for (c / 255)^2, so 0 and 1 are exact, every code maps back to
+// itself, and the nearest code to any fraction is within half a step of the square root.
+TEST(ChunkFormat, SunLightCodesAreSquareRootSteps) {
+  EXPECT_EQ(sun_light_fraction(0), 0.0f);
+  EXPECT_EQ(sun_light_fraction(255), 1.0f);
+  for (int c = 0; c < 256; ++c) {
+    const std::uint8_t code = std::uint8_t(c);
+    EXPECT_EQ(sun_light_code(sun_light_fraction(code)), code);
+    if (c > 0) EXPECT_GT(sun_light_fraction(code), sun_light_fraction(std::uint8_t(c - 1)));
+  }
+  for (double f = 1e-5; f <= 1; f *= 1.031) {
+    const double back = sun_light_fraction(sun_light_code(f));
+    EXPECT_LE(std::fabs(std::sqrt(back) - std::sqrt(f)), 0.5 / 255 + 1e-7) << f;
+  }
+  EXPECT_EQ(sun_light_code(2.0), 255);
+  EXPECT_EQ(sun_light_code(-1.0), 0);
+  EXPECT_EQ(sun_light_code(std::nan("")), 0);
 }
 
 // The factor codes: 80 is exactly 1 (a texel the bake left alone relights bit for bit as

@@ -7,6 +7,7 @@
 // origin, so precision does not degrade 10 km from the world origin.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <span>
@@ -47,6 +48,7 @@ enum ChunkSectionId : std::uint32_t {
   kSectionProbeLightFactors = 18,
   kSectionProbeBounceScale = 19,  // optional: settings "bounce_gather_rays_per_texel"
   kSectionProbeShBand4 = 20,      // optional: settings "sh_band4"
+  kSectionProbeSunLight = 21,     // optional: with the sun channel
 };
 
 // The name FORMAT.md uses for a section id ("CHUNK_INFO"), or nullptr when unknown.
@@ -169,6 +171,28 @@ inline std::uint8_t bounce_scale_code(double factor) {
   if (!(factor > 0) || !std::isfinite(factor)) return kBounceScaleOne;
   const double c = std::round(double(kBounceScaleOne) + 20.0 * std::log2(factor));
   return std::uint8_t(c < 0 ? 0 : c > 255 ? 255 : c);
+}
+
+// PROBE_SUN_LIGHT: per probe and G-buffer texel, the baked sun's light on the texel's hits
+// as a fraction of the sun's irradiance: the mean over the hits of visible x max(0, n .
+// to_sun) (FORMAT.md). The relighter lights a texel by sun x this where a chunk has it: the
+// G-buffer's sun_visibility goes through the mean normal's cosine, which is not the hits'
+// mean where a texel spans surfaces at several angles, and is 0 where the mean normal faces
+// away from the sun. A code c stands for (c / 255)^2: square-root steps, so a dim texel keeps
+// a few per cent (0.39 at c = 160, a 1.3% step; 0.01 at c = 26, 8%).
+struct ProbeSunLight {
+  std::uint8_t code[16 * 16];
+};
+static_assert(sizeof(ProbeSunLight) == 256);
+inline float sun_light_fraction(std::uint8_t code) {
+  const float r = float(code) / 255.0f;
+  return r * r;
+}
+// The nearest code to a fraction, in the square-root domain (out of [0, 1] or NaN: clamped, NaN 0).
+inline std::uint8_t sun_light_code(double fraction) {
+  if (!(fraction > 0)) return 0;
+  const double c = std::round(255.0 * std::sqrt(std::min(fraction, 1.0)));
+  return std::uint8_t(c);
 }
 
 // PROBE_DOMINANT_LIGHT: per probe, the direction the L1 band points to (unit; luminance
@@ -321,6 +345,7 @@ struct ChunkView {
   std::span<const ProbeDominantLight> dominant_light;  // empty unless baked
   std::span<const ProbeBounceScale> bounce_scale;      // empty unless baked
   std::span<const ProbeShBand4> sh_band4;              // empty unless baked
+  std::span<const ProbeSunLight> sun_light;            // empty unless baked with the sun
   std::span<const TessMaterial> tess_materials;  // all four empty unless displacement
   std::span<const TessVertex> tess_vertices;
   std::span<const TessTriangle> tess_triangles;
@@ -359,6 +384,7 @@ struct ChunkData {
   std::vector<ProbeDominantLight> dominant_light;  // likewise PROBE_DOMINANT_LIGHT
   std::vector<ProbeBounceScale> bounce_scale;      // likewise PROBE_BOUNCE_SCALE
   std::vector<ProbeShBand4> sh_band4;              // likewise PROBE_SH_BAND4
+  std::vector<ProbeSunLight> sun_light;            // likewise PROBE_SUN_LIGHT
   // Written, all four, when tess_triangles is non-empty.
   std::vector<TessMaterial> tess_materials;
   std::vector<TessVertex> tess_vertices;

@@ -25,6 +25,7 @@ struct ProbeOutcome {
   Vec3d offset{0, 0, 0};
   const formats::ProbeGBuffer* gbuffer = nullptr;  // when kept
   const formats::ProbeDepth* depth = nullptr;
+  const formats::ProbeSunLight* sun_light = nullptr;  // when kept and the bake has a sun
   // When the bake cast local light shadow rays: the probe's factors (may be empty), lights
   // numbered as in `lights` of assemble_chunks.
   const std::vector<formats::ProbeLightFactors>* light_factors = nullptr;

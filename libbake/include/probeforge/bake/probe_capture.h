@@ -102,6 +102,9 @@ struct ProbeToCapture {
 struct CapturedProbe {
   formats::ProbeGBuffer gbuffer{};
   formats::ProbeDepth depth{};
+  // With a sun (CaptureOptions::sun_direction): each texel's sun light, the mean over its
+  // hits of visible x max(0, n . to_sun) (formats' PROBE_SUN_LIGHT); zeros without.
+  formats::ProbeSunLight sun_light{};
   // Per light of CaptureOptions::local_lights that reaches some texel (ascending), each
   // texel's factor (formats' "Local light factors"): the mean over its front-face hits of
   // runtime::local_light_factor() at the hit times visibility, estimated from

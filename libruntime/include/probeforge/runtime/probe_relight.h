@@ -168,10 +168,13 @@ BakedLightFactors baked_light_factors(const formats::ChunkView& chunk, std::uint
 bool is_baked_light(const BakedLightFactors& baked, const LocalLight& light, std::uint32_t index);
 
 // `texel_radiance` (optional) receives the 16 x 16 RGB radiances. `bounce_scale` (optional,
-// PROBE_BOUNCE_SCALE) multiplies each texel's gi() by its factor.
+// PROBE_BOUNCE_SCALE) multiplies each texel's gi() by its factor. `sun_light` (optional,
+// PROBE_SUN_LIGHT) lights each texel by sun x its fraction instead of the G-buffer's
+// sun_visibility x max(0, n_mean . to_sun); both are for the baked sun's direction.
 Sh9Rgb relight_probe(const formats::ProbeGBuffer& gbuffer, const Vec3& probe_position, const LightSet& lights,
                      const GiIrradiance& gi, RelightStats& stats, std::vector<float>* texel_radiance = nullptr,
-                     const BakedLightFactors& baked = {}, const formats::ProbeBounceScale* bounce_scale = nullptr);
+                     const BakedLightFactors& baked = {}, const formats::ProbeBounceScale* bounce_scale = nullptr,
+                     const formats::ProbeSunLight* sun_light = nullptr);
 
 // Stored SH (PROBE_SH): 27 float coefficients, coefficient-major then RGB.
 formats::ProbeSh encode_sh(const Sh9Rgb& sh);

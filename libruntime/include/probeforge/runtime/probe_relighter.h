@@ -24,7 +24,8 @@
 // - Streaming: chunks loaded since the last update join (their probes start at the age
 //   new_chunk_age, so with changed lights they are relit first); chunks gone are dropped.
 //
-// What relighting cannot change: the G-buffer's sun visibility is for the baked sun
+// What relighting cannot change: the G-buffer's sun visibility and PROBE_SUN_LIGHT (each
+// texel's sun light, which the relighter uses where a chunk has it) are for the baked sun
 // direction, so a new sun direction needs a rebake (a new colour or irradiance does not);
 // lights are the runtime LightSet (probe_relight.h). Bounce light is read at each texel's
 // mean hit, times the texel's PROBE_BOUNCE_SCALE factor where the bake measured one (with

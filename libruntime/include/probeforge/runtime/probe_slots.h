@@ -35,6 +35,7 @@ struct ProbeSlot {
   std::array<std::int32_t, 3> lattice{0, 0, 0};  // world lattice key
   BakedLightFactors baked_lights;                // its chunk's light factors, if baked
   const formats::ProbeBounceScale* bounce_scale = nullptr;  // its PROBE_BOUNCE_SCALE, if baked
+  const formats::ProbeSunLight* sun_light = nullptr;        // its PROBE_SUN_LIGHT, if baked
 };
 
 struct HangingProbe {
