@@ -52,10 +52,17 @@ std::string hex64(std::uint64_t v) {
 
 }  // namespace
 
+// What the capture writes for the same inputs, revised whenever that changes (2: PROBE_SUN_LIGHT
+// joined the parts), so that a folder baked before keeps none of its captures: reused, they
+// would lack what a fresh bake writes. The version string and the format version stay the
+// same across such changes.
+constexpr std::uint32_t kCaptureRevision = 2;
+
 std::uint64_t bake_input_hash(const Scene& scene, const BakeSettings& settings) {
   Hasher h;
   h.text(kVersionString);
   h.value(formats::kFormatVersion);
+  h.value(kCaptureRevision);
   h.value(std::uint64_t(scene.materials.size()));
   for (const Material& m : scene.materials) {
     h.text(m.name);  // settings name water materials
