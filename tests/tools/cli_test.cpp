@@ -331,6 +331,8 @@ TEST(Cli, BakeBenchSpreadsItsPointsOverTheWholeScene) {
   ASSERT_EQ(rows.size(), 1u);
   const nlohmann::json& points = rows[0]["per_point"];
   ASSERT_EQ(points.size(), 12u) << "six positions, each with normals +Y and +X";
+  EXPECT_LE(rows[0]["points"].get<int>(), 12);
+  EXPECT_EQ(rows[0]["points_total"].get<int>(), 12);
   double z_min = 1e9, z_max = -1e9;
   for (const nlohmann::json& q : points) {
     const double z = q["position_m"][2].get<double>();

@@ -238,7 +238,7 @@ Runner add_bench_command(CLI::App& app, const GlobalOptions& global) {
         print_json(rows);
         return kExitOk;
       }
-      std::printf("%-28s %-24s %-9s %9s %7s %8s %8s %8s  %-17s %s\n", "scene", "knob", "value", "seconds", "points",
+      std::printf("%-28s %-24s %-9s %9s %9s %8s %8s %8s  %-17s %s\n", "scene", "knob", "value", "seconds", "points",
                   "median", "p95", "worst", "at probes (m/p95)", "reference vs itself (median / p95)");
       for (const auto& r : rows) {
         char at_probes[32] = "-";
@@ -246,9 +246,12 @@ Runner add_bench_command(CLI::App& app, const GlobalOptions& global) {
           std::snprintf(at_probes, sizeof at_probes, "%.1f%% / %.1f%%",
                         100 * r["probe_median_relative_error"].get<double>(),
                         100 * r["probe_p95_relative_error"].get<double>());
-        std::printf("%-28s %-24s %-9s %9.2f %7d %7.1f%% %7.1f%% %7.1f%%  %-17s %.1f%% / %.1f%%\n",
+        // Points measured (the threshold keeps those at least 1% of the brightest) of those sampled.
+        char points[24];
+        std::snprintf(points, sizeof points, "%d/%d", r["points"].get<int>(), r["points_total"].get<int>());
+        std::printf("%-28s %-24s %-9s %9.2f %9s %7.1f%% %7.1f%% %7.1f%%  %-17s %.1f%% / %.1f%%\n",
                     r["scene"].get<std::string>().substr(0, 28).c_str(), r["knob"].get<std::string>().c_str(),
-                    r["value"].get<std::string>().c_str(), r["bake_wall_seconds"].get<double>(), r["points"].get<int>(),
+                    r["value"].get<std::string>().c_str(), r["bake_wall_seconds"].get<double>(), points,
                     100 * r["median_relative_error"].get<double>(), 100 * r["p95_relative_error"].get<double>(),
                     100 * r["worst_relative_error"].get<double>(), at_probes,
                     100 * r["reference_seed_difference_median"].get<double>(),

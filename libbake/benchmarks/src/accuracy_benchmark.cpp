@@ -278,6 +278,7 @@ nlohmann::json benchmark_bake_accuracy(const BakeSettings& base, const std::stri
                     {"bounces", var.settings.bounces},
                     {"bake_wall_seconds", seconds},
                     {"points", errors.size()},
+                    {"points_total", points.size()},
                     {"reference_paths", options.reference_paths},
                     {"reference_seed_difference_median", reference_noise[var.settings.bounces].first},
                     {"reference_seed_difference_p95", reference_noise[var.settings.bounces].second},
@@ -341,15 +342,16 @@ void write_indoor_benchmark_scene(const std::filesystem::path& glb, const std::f
 
 std::string accuracy_csv(const nlohmann::json& rows) {
   std::ostringstream out;
-  out << "scene,knob,value,bounces,bake_wall_seconds,points,median_relative_error,p95_relative_error,"
+  out << "scene,knob,value,bounces,bake_wall_seconds,points,points_total,median_relative_error,p95_relative_error,"
          "worst_relative_error,reference_seed_difference_median,reference_seed_difference_p95,probe_points,"
          "probe_median_relative_error,probe_p95_relative_error\n";
   for (const auto& r : rows)
     out << '"' << r["scene"].get<std::string>() << "\"," << r["knob"].get<std::string>() << ','
         << r["value"].get<std::string>() << ',' << r["bounces"] << ',' << r["bake_wall_seconds"] << ',' << r["points"]
-        << ',' << r["median_relative_error"] << ',' << r["p95_relative_error"] << ',' << r["worst_relative_error"]
-        << ',' << r["reference_seed_difference_median"] << ',' << r["reference_seed_difference_p95"] << ','
-        << r["probe_points"] << ',' << r["probe_median_relative_error"] << ',' << r["probe_p95_relative_error"] << '\n';
+        << ',' << r["points_total"] << ',' << r["median_relative_error"] << ',' << r["p95_relative_error"] << ','
+        << r["worst_relative_error"] << ',' << r["reference_seed_difference_median"] << ','
+        << r["reference_seed_difference_p95"] << ',' << r["probe_points"] << ',' << r["probe_median_relative_error"]
+        << ',' << r["probe_p95_relative_error"] << '\n';
   return out.str();
 }
 

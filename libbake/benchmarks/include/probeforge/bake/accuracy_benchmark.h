@@ -39,7 +39,8 @@ struct AccuracyOptions {
 };
 
 // One row per variant: {"suite": "bake", "scene", "knob", "value", "bake_wall_seconds",
-// "points", "median_relative_error", "p95_relative_error", "worst_relative_error",
+// "points" (the point-and-normal pairs measured: those the threshold keeps), "points_total"
+// (all pairs sampled), "median_relative_error", "p95_relative_error", "worst_relative_error",
 // "worst_point_m", "probe_points", "probe_median_relative_error", "probe_p95_relative_error",
 // "per_point": [{"position_m", "normal", "reference_luminance",
 // "baked_luminance", "relative_error"}]}.
