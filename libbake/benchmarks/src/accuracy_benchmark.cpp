@@ -45,6 +45,24 @@ bool in_free_space(const RayScene& rays, const Vec3d& x) {
   return true;
 }
 
+// Up to count of xs, evenly over them in their order: the middle of each of count equal runs.
+std::vector<Vec3d> evenly_spread(const std::vector<Vec3d>& xs, std::size_t count) {
+  count = std::min(count, xs.size());
+  std::vector<Vec3d> out;
+  for (std::size_t p = 0; p < count; ++p) out.push_back(xs[(2 * p + 1) * xs.size() / (2 * count)]);
+  return out;
+}
+
+// Each position read with normals +Y and +X.
+std::vector<Point> with_both_normals(const std::vector<Vec3d>& xs) {
+  std::vector<Point> out;
+  for (const Vec3d& x : xs) {
+    out.push_back({x, {0, 1, 0}});
+    out.push_back({x, {1, 0, 0}});
+  }
+  return out;
+}
+
 // Up to max_points of the free-space points of a 9 x 5 x 9 grid over the scene bounds, spread
 // evenly over all of them in grid order (each of the first n would cover the first slabs
 // only: on oa_bases3 the first 40 of 234 lie in two of its nine z-layers, one end of the
@@ -61,14 +79,7 @@ std::vector<Point> free_space_points(const RayScene& rays, const Scene& scene, i
           x[a] = scene.bounds_min[a] + (scene.bounds_max[a] - scene.bounds_min[a]) * (idx[a] + 0.5) / n[a] + 0.0137 * (a + 1);
         if (in_free_space(rays, x)) free.push_back(x);
       }
-  const std::size_t count = std::min(free.size(), std::size_t(std::max(0, max_points)));
-  std::vector<Point> out;
-  for (std::size_t p = 0; p < count; ++p) {
-    const Vec3d& x = free[(2 * p + 1) * free.size() / (2 * count)];  // the middle of each of count equal runs
-    out.push_back({x, {0, 1, 0}});
-    out.push_back({x, {1, 0, 0}});
-  }
-  return out;
+  return with_both_normals(evenly_spread(free, std::size_t(std::max(0, max_points))));
 }
 
 // Up to max_points probes of a baked world that are in free space, spread over the probes in
@@ -84,20 +95,10 @@ std::vector<Point> free_space_probe_points(const RayScene& rays, const runtime::
       if (seen.insert({l[0], l[1], l[2]}).second) probes.push_back(runtime::probe_position(*chunk, i));
     }
   const std::size_t want = std::size_t(std::max(0, max_points));
-  const std::size_t candidates = std::min(probes.size(), 4 * want);
   std::vector<Vec3d> free;
-  for (std::size_t c = 0; c < candidates; ++c) {
-    const Vec3d& x = probes[(2 * c + 1) * probes.size() / (2 * candidates)];
+  for (const Vec3d& x : evenly_spread(probes, 4 * want))
     if (in_free_space(rays, x)) free.push_back(x);
-  }
-  const std::size_t count = std::min(free.size(), want);
-  std::vector<Point> out;
-  for (std::size_t p = 0; p < count; ++p) {
-    const Vec3d& x = free[(2 * p + 1) * free.size() / (2 * count)];
-    out.push_back({x, {0, 1, 0}});
-    out.push_back({x, {1, 0, 0}});
-  }
-  return out;
+  return with_both_normals(evenly_spread(free, want));
 }
 
 std::vector<runtime::Rgb> path_traced(const RayScene& rays, const runtime::LightSet& lights,
