@@ -163,6 +163,60 @@ TEST(ProbeWeights, TrilinearWeightsReproduceLinearFunctions) {
   EXPECT_GT(checked, 1000);
 }
 
+// The direction weight is 1 + cos / 2 of the angle between the normal and the way to the
+// probe (probe_weights.h), whatever the normal's length: each tap's weight over its
+// trilinear weight is that factor times one constant, and never negative. (McGuire's
+// ((cos + 1) / 2)^2 + 0.2 fails the first check, and before the normal was made unit for it a
+// normal three units long gave taps negative weights: tried.)
+TEST(ProbeWeights, DirectionWeightIsOnePlusHalfTheCosineForAnyNormalLength) {
+  TempDir dir;
+  bake_scene(probeforge::testing::box_scene({60, 1, 1}, {70, 3, 4}), dir);
+  ProbeWorld world;
+  ASSERT_TRUE(world.open(dir / "out"));
+  world.stream_around({64, 2, 2}, 100);
+  const auto snap = world.snapshot();
+  ProbeWeightSettings directed = trilinear_only();
+  directed.direction_weight = true;
+  directed.normal_bias_m = 0;  // the cosine from the point itself
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::normal_distribution<float> g(0.0f, 1.0f);
+  int checked = 0;
+  for (int i = 0; i < 2000; ++i) {
+    const std::array<double, 3> p{40 + 50 * u(rng), 10 * u(rng), 10 * u(rng)};
+    std::array<float, 3> n{g(rng), g(rng), g(rng)};
+    const float len = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+    if (!(len > 1e-3f)) continue;
+    const float scale = float(0.3 + 4.7 * u(rng)) / len;  // lengths 0.3 .. 5
+    for (float& c : n) c *= scale;
+    const ProbeWeights plain = probe_weights(*snap, p, n, trilinear_only());
+    const ProbeWeights w = probe_weights(*snap, p, n, directed);
+    if (w.count != 8 || plain.count != 8) continue;
+    double lo = 1e30, hi = 0;
+    for (int k = 0; k < 8; ++k) {
+      const ProbeTap& tap = w.taps[std::size_t(k)];
+      ASSERT_GE(tap.weight, 0.0f) << "point " << i;
+      ASSERT_EQ(tap.probe, plain.taps[std::size_t(k)].probe);
+      if (plain.taps[std::size_t(k)].weight < 1e-3f) continue;  // too small for a ratio
+      const auto q = probe_position(*tap.chunk, tap.probe);
+      double to[3], tl = 0, nl = 0, dot = 0;
+      for (int a = 0; a < 3; ++a) {
+        to[a] = q[std::size_t(a)] - p[std::size_t(a)];
+        tl += to[a] * to[a];
+        nl += double(n[std::size_t(a)]) * n[std::size_t(a)];
+      }
+      for (int a = 0; a < 3; ++a) dot += to[a] * n[std::size_t(a)];
+      const double cosine = dot / std::sqrt(tl * nl);
+      const double r = tap.weight / (plain.taps[std::size_t(k)].weight * (1 + cosine / 2));
+      lo = std::min(lo, r);
+      hi = std::max(hi, r);
+    }
+    EXPECT_LT(hi / lo - 1, 2e-3) << "point " << i;
+    ++checked;
+  }
+  EXPECT_GT(checked, 500);
+}
+
 TEST(ProbeWeights, PcfDropsProbesBehindAWall) {
   TempDir dir;
   bake_scene(two_rooms(), dir, {{"quality", "default"}});

@@ -10,8 +10,15 @@
 //              the wall nearer than the point, and drops out). The point is first moved off
 //              its surface by normal_bias along the normal, so a surface point is not
 //              occluded by its own surface;
-//   direction  ((dot(to_probe, normal) + 1) / 2)^2 + 0.2 (McGuire et al. 2017), only with a
-//              normal.
+//   direction  1 + dot(to_probe, normal) / 2, only with a normal (made unit for it:
+//              direction_weight_normal(), so a longer one cannot push a weight below zero).
+//              A probe the normal faces counts three times one straight behind; McGuire et
+//              al. 2017's ((dot + 1) / 2)^2 + 0.2 made it six, which at free-space points
+//              leaned toward the probes on the normal's side, and where light changes
+//              across a cell that is what they see. PCF drops the probes behind walls. The
+//              bake bench's p95 at the default quality, McGuire's -> this: aggressor 17.4%
+//              -> 13.9%, the example room 12.2 -> 11.3%, the generated indoor room 11.6 ->
+//              8.7% (README, "Accuracy against time").
 // Fallbacks: if every weight is zero (a point no probe sees), the weights are trilinear x
 // direction (status visibility_fallback); a position in no resident chunk, or in a region
 // with no cell, has no taps (status outside). A position exactly on a chunk's lower face
@@ -19,6 +26,7 @@
 #pragma once
 
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 
@@ -51,6 +59,14 @@ struct ProbeWeightSettings {
   bool sh_band4 = true;
   SamplerPath path = SamplerPath::fastest;  // for the sampler; probe_weights() ignores it
 };
+
+// The normal the direction weight reads: `normal` scaled to unit length (zero stays zero).
+inline std::array<float, 3> direction_weight_normal(const std::array<float, 3>& normal) {
+  const float len2 = normal[0] * normal[0] + normal[1] * normal[1] + normal[2] * normal[2];
+  if (!(len2 > 0)) return {0, 0, 0};
+  const float inv = 1.0f / std::sqrt(len2);
+  return {normal[0] * inv, normal[1] * inv, normal[2] * inv};
+}
 
 enum class SampleStatus : std::uint8_t { ok, visibility_fallback, outside };
 
