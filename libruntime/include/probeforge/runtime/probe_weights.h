@@ -60,9 +60,12 @@ struct ProbeWeightSettings {
   SamplerPath path = SamplerPath::fastest;  // for the sampler; probe_weights() ignores it
 };
 
-// The normal the direction weight reads: `normal` scaled to unit length (zero stays zero).
+// The normal the direction weight reads: `normal` scaled to unit length (zero stays zero;
+// one already unit to float rounding, what callers pass, as it is: the square root and the
+// division cost the batch sampler some 10%).
 inline std::array<float, 3> direction_weight_normal(const std::array<float, 3>& normal) {
   const float len2 = normal[0] * normal[0] + normal[1] * normal[1] + normal[2] * normal[2];
+  if (std::fabs(len2 - 1.0f) <= 1e-5f) return normal;
   if (!(len2 > 0)) return {0, 0, 0};
   const float inv = 1.0f / std::sqrt(len2);
   return {normal[0] * inv, normal[1] * inv, normal[2] * inv};
