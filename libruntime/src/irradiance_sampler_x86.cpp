@@ -289,11 +289,12 @@ PROBEFORGE_AVX2 void weigh(const Located& l, const std::array<float, 3>& normal,
   const bool has_normal = normal[0] != 0 || normal[1] != 0 || normal[2] != 0;
   if (settings.direction_weight && has_normal) {
     const __m256 far = _mm256_cmp_ps(dist, _mm256_set1_ps(1e-6f), _CMP_GT_OQ);
-    const std::array<float, 3> u = direction_weight_normal(normal);
-    const __m256 dot =
-        _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(dx, _mm256_set1_ps(u[0])), _mm256_mul_ps(dy, _mm256_set1_ps(u[1]))),
-                      _mm256_mul_ps(dz, _mm256_set1_ps(u[2])));
-    const __m256 cosine = _mm256_div_ps(_mm256_xor_ps(dot, _mm256_set1_ps(-0.0f)), select8(far, dist, one));
+    const __m256 dot = _mm256_add_ps(
+        _mm256_add_ps(_mm256_mul_ps(dx, _mm256_set1_ps(normal[0])), _mm256_mul_ps(dy, _mm256_set1_ps(normal[1]))),
+        _mm256_mul_ps(dz, _mm256_set1_ps(normal[2])));
+    const __m256 unit = _mm256_set1_ps(direction_weight_scale(normal));
+    const __m256 cosine =
+        _mm256_div_ps(_mm256_mul_ps(_mm256_xor_ps(dot, _mm256_set1_ps(-0.0f)), unit), select8(far, dist, one));
     const __m256 h = _mm256_mul_ps(_mm256_add_ps(cosine, one), _mm256_set1_ps(0.5f));
     w = _mm256_mul_ps(w, select8(far, _mm256_add_ps(h, _mm256_set1_ps(0.5f)), one));
   }
@@ -544,13 +545,13 @@ PROBEFORGE_AVX512 void weigh_pair(const Located& la, const Located& lb, const st
   const bool has_b = nb[0] != 0 || nb[1] != 0 || nb[2] != 0;
   const __mmask16 with_normal = __mmask16((has_a ? 0x00FF : 0) | (has_b ? 0xFF00 : 0));
   if (settings.direction_weight && with_normal) {
-    const std::array<float, 3> ua = direction_weight_normal(na), ub = direction_weight_normal(nb);
-    const __m512 n = join(_mm256_maskz_loadu_ps(0x7, ua.data()), _mm256_maskz_loadu_ps(0x7, ub.data()));
+    const __m512 n = join(_mm256_maskz_loadu_ps(0x7, na.data()), _mm256_maskz_loadu_ps(0x7, nb.data()));
+    const __m512 unit = join(_mm256_set1_ps(direction_weight_scale(na)), _mm256_set1_ps(direction_weight_scale(nb)));
     const __mmask16 far = _mm512_cmp_ps_mask(dist, _mm512_set1_ps(1e-6f), _CMP_GT_OQ);
     const __m512 dot = _mm512_add_ps(_mm512_add_ps(_mm512_mul_ps(dx, spread(n, 0)), _mm512_mul_ps(dy, spread(n, 1))),
                                      _mm512_mul_ps(dz, spread(n, 2)));
-    const __m512 cosine =
-        _mm512_div_ps(_mm512_xor_ps(dot, _mm512_set1_ps(-0.0f)), _mm512_mask_blend_ps(far, one, dist));
+    const __m512 cosine = _mm512_div_ps(_mm512_mul_ps(_mm512_xor_ps(dot, _mm512_set1_ps(-0.0f)), unit),
+                                        _mm512_mask_blend_ps(far, one, dist));
     const __m512 h = _mm512_mul_ps(_mm512_add_ps(cosine, one), _mm512_set1_ps(0.5f));
     // The AVX2 pass multiplies the other lanes by one: the same bits as leaving them.
     w = _mm512_mask_mul_ps(w, far & with_normal, w, _mm512_add_ps(h, _mm512_set1_ps(0.5f)));

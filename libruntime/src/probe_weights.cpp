@@ -219,9 +219,10 @@ ProbeWeights probe_weights(const WorldSnapshot& world, const std::array<double, 
   float dist[8];
   for (int k = 0; k < 8; ++k) dist[k] = std::sqrt(dx[k] * dx[k] + dy[k] * dy[k] + dz[k] * dz[k]);
   if (settings.direction_weight && has_normal) {
-    const std::array<float, 3> u = direction_weight_normal(normal);
+    const float unit = direction_weight_scale(normal);
     for (int k = 0; k < 8; ++k) {
-      const float c = -(dx[k] * u[0] + dy[k] * u[1] + dz[k] * u[2]) / (dist[k] > 1e-6f ? dist[k] : 1.0f);
+      const float c =
+          -(dx[k] * normal[0] + dy[k] * normal[1] + dz[k] * normal[2]) * unit / (dist[k] > 1e-6f ? dist[k] : 1.0f);
       const float h = (c + 1.0f) * 0.5f;
       w[k] *= dist[k] > 1e-6f ? h + 0.5f : 1.0f;
     }

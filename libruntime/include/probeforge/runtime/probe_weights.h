@@ -11,7 +11,7 @@
 //              its surface by normal_bias along the normal, so a surface point is not
 //              occluded by its own surface;
 //   direction  1 + dot(to_probe, normal) / 2, only with a normal (made unit for it:
-//              direction_weight_normal(), so a longer one cannot push a weight below zero).
+//              direction_weight_scale(), so a longer one cannot push a weight below zero).
 //              A probe the normal faces counts three times one straight behind; McGuire et
 //              al. 2017's ((dot + 1) / 2)^2 + 0.2 made it six, which at free-space points
 //              leaned toward the probes on the normal's side, and where light changes
@@ -60,15 +60,13 @@ struct ProbeWeightSettings {
   SamplerPath path = SamplerPath::fastest;  // for the sampler; probe_weights() ignores it
 };
 
-// The normal the direction weight reads: `normal` scaled to unit length (zero stays zero;
-// one already unit to float rounding, what callers pass, as it is: the square root and the
-// division cost the batch sampler some 10%).
-inline std::array<float, 3> direction_weight_normal(const std::array<float, 3>& normal) {
+// What the direction weight scales `normal` by to read it as unit: 1 for a normal already
+// unit to float rounding (what callers pass; no square root or division then), 0 for zero,
+// else 1 / |normal|.
+inline float direction_weight_scale(const std::array<float, 3>& normal) {
   const float len2 = normal[0] * normal[0] + normal[1] * normal[1] + normal[2] * normal[2];
-  if (std::fabs(len2 - 1.0f) <= 1e-5f) return normal;
-  if (!(len2 > 0)) return {0, 0, 0};
-  const float inv = 1.0f / std::sqrt(len2);
-  return {normal[0] * inv, normal[1] * inv, normal[2] * inv};
+  if (std::fabs(len2 - 1.0f) <= 1e-5f) return 1.0f;
+  return len2 > 0 ? 1.0f / std::sqrt(len2) : 0.0f;
 }
 
 enum class SampleStatus : std::uint8_t { ok, visibility_fallback, outside };
