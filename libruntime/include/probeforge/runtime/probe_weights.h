@@ -18,7 +18,7 @@
 //              across a cell that is what they see. PCF drops the probes behind walls. The
 //              bake bench's p95 at the default quality, McGuire's -> this: aggressor 17.4%
 //              -> 13.9%, the example room 12.2 -> 11.3%, the generated indoor room 11.6 ->
-//              8.7% (README, "Accuracy against time").
+//              8.7%, oa_bases3 14.1 -> 13.8% (README, "Accuracy against time").
 // Fallbacks: if every weight is zero (a point no probe sees), the weights are trilinear x
 // direction (status visibility_fallback); a position in no resident chunk, or in a region
 // with no cell, has no taps (status outside). A position exactly on a chunk's lower face
