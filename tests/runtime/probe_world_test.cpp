@@ -46,6 +46,20 @@ bake::GltfDocument two_rooms() {
   return doc;
 }
 
+// A box (60, 1, 1) .. (70, 3, 4) baked at draft, every chunk streamed in; snap is null when
+// the folder does not open.
+struct BakedBox {
+  TempDir dir;
+  ProbeWorld world;
+  std::shared_ptr<const WorldSnapshot> snap;
+  BakedBox() {
+    bake_scene(probeforge::testing::box_scene({60, 1, 1}, {70, 3, 4}), dir);
+    if (!world.open(dir / "out")) return;
+    world.stream_around({64, 2, 2}, 100);
+    snap = world.snapshot();
+  }
+};
+
 ProbeWeightSettings trilinear_only() {
   ProbeWeightSettings s;
   s.pcf = false;
@@ -97,12 +111,9 @@ TEST(ProbeWorld, ACorruptChunkFailsAloneAndTheRestKeepsWorking) {
 }
 
 TEST(ProbeWeights, EveryPositionFindsTheCellThatContainsIt) {
-  TempDir dir;
-  bake_scene(probeforge::testing::box_scene({60, 1, 1}, {70, 3, 4}), dir);
-  ProbeWorld world;
-  ASSERT_TRUE(world.open(dir / "out"));
-  world.stream_around({64, 2, 2}, 100);
-  const auto snap = world.snapshot();
+  const BakedBox box;
+  ASSERT_TRUE(box.snap);
+  const auto& snap = box.snap;
   std::mt19937 rng(1);
   std::uniform_real_distribution<double> ux(0.0, 128.0), uy(0.0, 64.0);
   std::vector<std::array<double, 3>> points;
@@ -137,12 +148,9 @@ TEST(ProbeWeights, EveryPositionFindsTheCellThatContainsIt) {
 }
 
 TEST(ProbeWeights, TrilinearWeightsReproduceLinearFunctions) {
-  TempDir dir;
-  bake_scene(probeforge::testing::box_scene({60, 1, 1}, {70, 3, 4}), dir);
-  ProbeWorld world;
-  ASSERT_TRUE(world.open(dir / "out"));
-  world.stream_around({64, 2, 2}, 100);
-  const auto snap = world.snapshot();
+  const BakedBox box;
+  ASSERT_TRUE(box.snap);
+  const auto& snap = box.snap;
   std::mt19937 rng(2);
   std::uniform_real_distribution<double> u(0.0, 1.0);
   int checked = 0;
@@ -169,12 +177,9 @@ TEST(ProbeWeights, TrilinearWeightsReproduceLinearFunctions) {
 // ((cos + 1) / 2)^2 + 0.2 fails the first check, and before the normal was made unit for it a
 // normal three units long gave taps negative weights: tried.)
 TEST(ProbeWeights, DirectionWeightIsOnePlusHalfTheCosineForAnyNormalLength) {
-  TempDir dir;
-  bake_scene(probeforge::testing::box_scene({60, 1, 1}, {70, 3, 4}), dir);
-  ProbeWorld world;
-  ASSERT_TRUE(world.open(dir / "out"));
-  world.stream_around({64, 2, 2}, 100);
-  const auto snap = world.snapshot();
+  const BakedBox box;
+  ASSERT_TRUE(box.snap);
+  const auto& snap = box.snap;
   ProbeWeightSettings directed = trilinear_only();
   directed.direction_weight = true;
   directed.normal_bias_m = 0;  // the cosine from the point itself
