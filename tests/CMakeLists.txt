@@ -45,6 +45,7 @@ probeforge_test(runtime_tests
   runtime/tessellation_chunks_test.cpp
   runtime/tessellation_grid_test.cpp
   runtime/tessellation_morph_test.cpp
+  runtime/tessellation_split_test.cpp
   runtime/tessellation_watertight_test.cpp
   runtime/tessellator_test.cpp)
 # The runtime itself links formats only; its tests bake real scenes to sample.

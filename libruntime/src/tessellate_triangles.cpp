@@ -303,7 +303,7 @@ namespace {
 // for its own instruction set.
 template <std::uint32_t W>
 inline void run_undisplaced_items(const std::vector<TriangleTally>& tallies, const PoolAllocation& allocation,
-                                  const std::vector<TessellationWork>& work, std::uint32_t* vertex_words,
+                                  std::span<const TessellationWork> work, std::uint32_t* vertex_words,
                                   std::uint32_t* indices) {
   const LodTemplate* const templates = lod_templates().data();
   const TessellationWork* const items = work.data();
@@ -361,7 +361,7 @@ inline void run_undisplaced_items(const std::vector<TriangleTally>& tallies, con
 }
 
 void run_undisplaced_items_portable(const std::vector<TriangleTally>& tallies, const PoolAllocation& allocation,
-                                    const std::vector<TessellationWork>& work, std::uint32_t* vertex_words,
+                                    std::span<const TessellationWork> work, std::uint32_t* vertex_words,
                                     std::uint32_t* indices) {
 #if PROBEFORGE_WORD_VECTORS
   run_undisplaced_items<4>(tallies, allocation, work, vertex_words, indices);
@@ -376,7 +376,7 @@ void run_undisplaced_items_portable(const std::vector<TriangleTally>& tallies, c
 // vector instead of two. Chosen at run time where the processor has AVX2.
 __attribute__((target("avx2"), flatten)) void run_undisplaced_items_avx2(const std::vector<TriangleTally>& tallies,
                                                                          const PoolAllocation& allocation,
-                                                                         const std::vector<TessellationWork>& work,
+                                                                         std::span<const TessellationWork> work,
                                                                          std::uint32_t* vertex_words,
                                                                          std::uint32_t* indices) {
   run_undisplaced_items<8>(tallies, allocation, work, vertex_words, indices);
@@ -389,6 +389,13 @@ void tessellate(const TessellationMesh& mesh, const std::vector<TriangleTally>& 
                 const PoolAllocation& allocation, const std::vector<TessellationWork>& work,
                 const Displacement& displace, std::vector<formats::SubdVertex>& vertex_pool,
                 std::vector<std::uint32_t>& index_pool, TessellatePath path) {
+  tessellate_items(mesh, tallies, allocation, work, displace, vertex_pool, index_pool, path);
+}
+
+void tessellate_items(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies,
+                      const PoolAllocation& allocation, std::span<const TessellationWork> work,
+                      const Displacement& displace, std::vector<formats::SubdVertex>& vertex_pool,
+                      std::vector<std::uint32_t>& index_pool, TessellatePath path) {
   static_assert(sizeof(formats::SubdVertex) == 3 * sizeof(std::uint32_t));
   // SubdVertex is bytes: the copies address the pool in words and write it with memcpy.
   std::uint32_t* const vertex_words = reinterpret_cast<std::uint32_t*>(vertex_pool.data());

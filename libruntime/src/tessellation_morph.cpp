@@ -201,14 +201,21 @@ std::uint64_t morph_triangle_of_size(const TessellationMesh& mesh, const Triangl
 std::uint64_t morph(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies,
                     const PoolAllocation& allocation, const Displacement& displace,
                     std::vector<formats::SubdVertex>& vertex_pool) {
+  return morph_triangles(mesh, tallies, allocation, displace, vertex_pool, 0, std::uint32_t(tallies.size()));
+}
+
+std::uint64_t morph_triangles(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies,
+                              const PoolAllocation& allocation, const Displacement& displace,
+                              std::vector<formats::SubdVertex>& vertex_pool, std::uint32_t first_triangle,
+                              std::uint32_t end_triangle) {
   std::uint64_t written = 0;
   // Locals for everything the loop reads: the vertex writes are byte stores, which may alias
   // any object, so sizes and flags read through references would be reloaded after each one.
   formats::SubdVertex* const pool = vertex_pool.data();
   const TriangleTally* const all_tallies = tallies.data();
   const std::uint32_t* const first_vertex = allocation.first_vertex.data();
-  const std::uint32_t triangle_count = std::uint32_t(tallies.size());
-  for (std::uint32_t t = 0; t < triangle_count; ++t) {
+  const std::uint32_t end = std::min(end_triangle, std::uint32_t(tallies.size()));
+  for (std::uint32_t t = first_triangle; t < end; ++t) {
     const TriangleTally& tally = all_tallies[t];
     if (tally.lod == 0) continue;  // corners only
     // At a whole LOD on every edge nothing moves: the grid as tessellated is what the rules

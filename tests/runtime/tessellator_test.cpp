@@ -8,6 +8,7 @@
 #include <map>
 #include <set>
 
+#include "../support/grid_mesh.h"
 #include "../support/tessellation_camera.h"
 #include "probeforge/runtime/tessellate_triangles.h"
 #include "probeforge/runtime/tessellation_allocate.h"
@@ -16,29 +17,12 @@
 using namespace probeforge;
 using namespace probeforge::runtime;
 using probeforge::testing::camera_at;
+using probeforge::testing::grid_mesh;
+using probeforge::testing::GridMesh;
 
 namespace {
 
 using P = std::array<float, 3>;
-
-// A w x h grid of 1 m quads in the XZ plane (two triangles each), facing +Y, at height y0.
-struct GridMesh {
-  std::vector<P> positions;
-  std::vector<std::uint32_t> indices;
-  TessellationMesh view() const { return {positions.data(), positions.size(), indices.data(), indices.size() / 3}; }
-};
-
-GridMesh grid_mesh(int w, int h, float y0 = 0) {
-  GridMesh m;
-  for (int j = 0; j <= h; ++j)
-    for (int i = 0; i <= w; ++i) m.positions.push_back({float(i), y0, float(j)});
-  for (int j = 0; j < h; ++j)
-    for (int i = 0; i < w; ++i) {
-      const std::uint32_t a = std::uint32_t(j * (w + 1) + i), b = a + 1, c = a + std::uint32_t(w + 1), d = c + 1;
-      m.indices.insert(m.indices.end(), {a, c, b, b, c, d});  // counter-clockwise seen from +Y
-    }
-  return m;
-}
 
 }  // namespace
 

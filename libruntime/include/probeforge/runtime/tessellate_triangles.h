@@ -26,6 +26,7 @@
 #include <array>
 #include <cstdint>
 #include <functional>
+#include <span>
 #include <vector>
 
 #include "probeforge/formats/subd_vertex.h"
@@ -117,6 +118,15 @@ void tessellate(const TessellationMesh& mesh, const std::vector<TriangleTally>& 
                 const PoolAllocation& allocation, const std::vector<TessellationWork>& work,
                 const Displacement& displace, std::vector<formats::SubdVertex>& vertex_pool,
                 std::vector<std::uint32_t>& index_pool, TessellatePath path = TessellatePath::fastest);
+
+// Some of the work items alone (a subrange of setup_work's list): what one thread runs of
+// the pass. Items write disjoint parts of the pools, so calls for ranges that do not overlap
+// may run at once on one pair of pools; the pools' bytes are the same however the list is
+// split (tessellation_split.h splits it by pool bytes, whole triangles to a range).
+void tessellate_items(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies,
+                      const PoolAllocation& allocation, std::span<const TessellationWork> work,
+                      const Displacement& displace, std::vector<formats::SubdVertex>& vertex_pool,
+                      std::vector<std::uint32_t>& index_pool, TessellatePath path = TessellatePath::fastest);
 
 std::array<float, 3> subd_position(const TessellationMesh& mesh, const formats::SubdVertex& vertex);
 

@@ -113,4 +113,13 @@ std::uint64_t morph(const TessellationMesh& mesh, const std::vector<TriangleTall
                     const PoolAllocation& allocation, const Displacement& displace,
                     std::vector<formats::SubdVertex>& vertex_pool);
 
+// morph() for base triangles [first_triangle, end_triangle) alone (end clamped to the
+// tallies): what one thread runs of the pass. Ranges that do not overlap write disjoint
+// vertices, so they may run at once, each after tessellate() has written its triangles'
+// items (tessellation_split.h gives both passes' ranges); their counts add up to morph()'s.
+std::uint64_t morph_triangles(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies,
+                              const PoolAllocation& allocation, const Displacement& displace,
+                              std::vector<formats::SubdVertex>& vertex_pool, std::uint32_t first_triangle,
+                              std::uint32_t end_triangle);
+
 }  // namespace probeforge::runtime
