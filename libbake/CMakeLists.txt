@@ -29,6 +29,7 @@ add_library(probeforge_bake STATIC
   src/sliver_fix.cpp
   src/sliver_metrics.cpp
   src/tessellation_base_mesh.cpp
+  src/tessellation_threads.cpp
   src/triangle_box_overlap.cpp)
 add_library(probeforge::bake ALIAS probeforge_bake)
 set_target_properties(probeforge_bake PROPERTIES EXPORT_NAME bake OUTPUT_NAME probeforge_bake

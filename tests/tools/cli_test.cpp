@@ -580,6 +580,19 @@ TEST(Cli, TessellateABakedFolderDisplacesTheExampleFloor) {
   EXPECT_EQ(jf["passes"][4]["vertices_written"], j["passes"][4]["vertices_written"]);
   EXPECT_EQ(probeforge::testing::read_text(obj3), probeforge::testing::read_text(obj));
   EXPECT_EQ(probeforge_cli("tessellate " + out + " --camera 63 1.7 5 --frames 0").exit_code, 2);  // a usage error
+  // Tessellate and morph on one thread and on three (as parts of the work list): the same
+  // surface, byte for byte, and the report says how many ran.
+  for (const int threads : {1, 3}) {
+    const std::string obj_t = (dir / ("floor_threads" + std::to_string(threads) + ".obj")).string();
+    CliRun t = probeforge_cli("--json --threads " + std::to_string(threads) + " tessellate " + out +
+                                  " --camera 63 1.7 5 --look 1 -0.3 0.1 --fov 70 --obj " + obj_t,
+                              false);
+    ASSERT_EQ(t.exit_code, 0) << t.out;
+    const nlohmann::json jt = nlohmann::json::parse(t.out);
+    EXPECT_EQ(jt["threads"], threads);
+    EXPECT_EQ(jt["passes"][4]["vertices_written"], j["passes"][4]["vertices_written"]);
+    EXPECT_EQ(probeforge::testing::read_text(obj_t), probeforge::testing::read_text(obj)) << threads << " threads";
+  }
   // A path that is not there is named as such (not as a scene of unknown format).
   r = probeforge_cli("tessellate " + (dir / "no_such_bake").string() + " --camera 2 1.5 2");
   EXPECT_EQ(r.exit_code, 1);

@@ -1,18 +1,24 @@
 // The runtime's threading model under ThreadSanitizer (tests/tsan/CMakeLists.txt): samplers
 // on several threads while another thread streams chunks in and out, and while the
-// relighter (itself on two threads) publishes relit SH. Runs on the example scene baked
-// beforehand; the folder is the first argument.
+// relighter (itself on two threads) publishes relit SH; and the tessellator's passes split
+// across threads. Runs on the example scene baked beforehand; the folder is the first
+// argument.
 #include <gtest/gtest.h>
 
 #include <atomic>
 #include <cmath>
+#include <cstring>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "probeforge/runtime/baked_folder.h"
 #include "probeforge/runtime/irradiance_sampler.h"
 #include "probeforge/runtime/probe_relighter.h"
 #include "probeforge/runtime/probe_world.h"
+#include "probeforge/runtime/tessellation_chunks.h"
+#include "probeforge/runtime/tessellation_morph.h"
+#include "probeforge/runtime/tessellation_split.h"
 
 namespace rt = probeforge::runtime;
 
@@ -90,6 +96,60 @@ TEST(RuntimeThreads, SamplersWhileRelightingAndStreaming) {
   sampler.join();
   EXPECT_EQ(bad.load(), 0);
   EXPECT_GT(relit, 0u);
+}
+
+// The example's displaced floor, tessellated and morphed as four parts on four threads at
+// once (tessellation_split.h), against one thread: the same pools, and no race reported.
+TEST(RuntimeThreads, TessellationPartsOnThreadsAtOnce) {
+  rt::BakedFolder baked;
+  ASSERT_TRUE(rt::open_baked_folder(g_folder, baked));
+  std::vector<rt::LoadedChunk> chunks;
+  for (const auto& e : baked.manifest.chunks) {
+    rt::LoadedChunk c;
+    ASSERT_TRUE(rt::load_chunk(baked, e.coord, {}, c));
+    if (!c.view.tess_triangles.empty()) chunks.push_back(std::move(c));
+  }
+  ASSERT_FALSE(chunks.empty());
+  std::vector<const probeforge::formats::ChunkView*> views;
+  for (const rt::LoadedChunk& c : chunks) views.push_back(&c.view);
+  const rt::TessellationBaseMesh base = rt::gather_tessellation_base_mesh(views, {0, 0, 0});
+  const rt::TessellationMesh mesh = base.view();
+  const rt::Displacement displace = [&](std::uint32_t t, float u, float v, const std::array<float, 3>& p) {
+    return rt::material_displacement(base, t, u, v, p);
+  };
+  rt::LodSettings lod;
+  lod.max_displacement_m = rt::max_material_displacement(base);
+  std::vector<rt::TriangleTally> tallies;
+  rt::cull_and_tally(mesh, rt::perspective_camera({63, 1.7, 5}, {1, -0.3, 0.1}, 70, 16.0 / 9.0, 1080), lod, tallies);
+  const rt::PoolAllocation allocation = rt::allocate_pools(tallies, {});
+  const std::vector<rt::TessellationWork> work = rt::setup_work(tallies, allocation);
+  ASSERT_GT(allocation.allocated, 0u);
+  std::vector<probeforge::formats::SubdVertex> one(allocation.vertices_used), four(allocation.vertices_used);
+  std::vector<std::uint32_t> one_indices(allocation.indices_used), four_indices(allocation.indices_used);
+  rt::tessellate(mesh, tallies, allocation, work, displace, one, one_indices);
+  const std::uint64_t morphed = rt::morph(mesh, tallies, allocation, displace, one);
+  const std::vector<rt::TessellationPart> parts =
+      rt::split_tessellation(work, allocation, std::uint32_t(tallies.size()), 4);
+  std::vector<std::uint64_t> written(parts.size(), 0);
+  {
+    std::vector<std::thread> threads;
+    for (std::size_t k = 0; k < parts.size(); ++k)
+      threads.emplace_back([&, k] {
+        const rt::TessellationPart& p = parts[k];
+        rt::tessellate_items(
+            mesh, tallies, allocation,
+            std::span<const rt::TessellationWork>(work).subspan(p.first_item, p.end_item - p.first_item), displace,
+            four, four_indices);
+        written[k] = rt::morph_triangles(mesh, tallies, allocation, displace, four, p.first_triangle, p.end_triangle);
+      });
+    for (std::thread& t : threads) t.join();
+  }
+  std::uint64_t sum = 0;
+  for (const std::uint64_t w : written) sum += w;
+  EXPECT_EQ(sum, morphed);
+  EXPECT_GT(morphed, 0u);
+  EXPECT_EQ(one_indices, four_indices);
+  EXPECT_EQ(std::memcmp(one.data(), four.data(), one.size() * sizeof(probeforge::formats::SubdVertex)), 0);
 }
 
 int main(int argc, char** argv) {

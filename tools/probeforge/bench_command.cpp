@@ -65,7 +65,8 @@ Runner add_bench_command(CLI::App& app, const GlobalOptions& global) {
       "            OpenMesh's Loop split (update_points off) and OpenSubdiv's Bfr pattern for the\n"
       "            same output, then the talk's two view-dependent scenarios (about 600K and\n"
       "            1.3M output triangles) with time per pass, pool bytes and the share of the\n"
-      "            machine's memory write bandwidth (measured in the same run).\n"
+      "            machine's memory write bandwidth (memset, measured in the same run); and\n"
+      "            LOD 2 and the views with tessellate and morph on every thread (--threads).\n"
       "Results: one JSON object per measured variant with --json; a table otherwise.");
   cmd->add_option("--suite", args->suite, "Which benchmark")->check(CLI::IsMember({"capture", "bake", "sampler", "slivers", "tessellate"}));
   cmd->add_option("--out", args->out, "bake suite: prefix of the JSON, CSV and SVG files");
@@ -132,8 +133,9 @@ Runner add_bench_command(CLI::App& app, const GlobalOptions& global) {
       std::printf("%-16s %-24s %10s %10s %14s %9s %s\n", "scenario", "variant", "base", "output", "triangles/s",
                   "speedup", "notes");
       for (const auto& r : rows) {
-        if (r["variant"] == "memset_write") {
-          std::printf("memory write bandwidth (memset, one thread): %.2f GB/s\n", r["bytes_per_s"].get<double>() / 1e9);
+        if (r["variant"] == "memset_write" || r["variant"] == "memset_write_threads") {
+          std::printf("memory write bandwidth (memset, %d thread%s): %.2f GB/s\n", r["threads"].get<int>(),
+                      r["threads"].get<int>() == 1 ? "" : "s", r["bytes_per_s"].get<double>() / 1e9);
           continue;
         }
         std::string notes;

@@ -7,6 +7,7 @@
 #include "commands.h"
 #include "probeforge/bake/error.h"
 #include "probeforge/bake/mesh_import.h"
+#include "probeforge/bake/tessellation_threads.h"
 #include "probeforge/formats/file_io.h"
 #include "probeforge/runtime/baked_folder.h"
 #include "probeforge/runtime/tessellate_triangles.h"
@@ -87,6 +88,8 @@ Runner add_tessellate_command(CLI::App& app, const GlobalOptions& global) {
       "  MESH (glTF, OBJ, PLY, OFF, STL): every triangle, undisplaced.\n"
       "--look and --fov give a perspective frustum (16:9, --viewport pixels high); without --look\n"
       "nothing is frustum-culled. --obj writes the tessellated, morphed, displaced surface.\n"
+      "Tessellate and morph run on every core (or --threads before the command), as parts of\n"
+      "about equal pool bytes; the output is the same bytes for any thread count.\n"
       "Times are of the passes alone: the pools exist before the frame, as in an engine. With\n"
       "--frames N the passes run N times on the same memory and each pass's best time is\n"
       "printed (a steady frame; the first also pays for touching new memory).");
@@ -155,6 +158,8 @@ Runner add_tessellate_command(CLI::App& app, const GlobalOptions& global) {
     runtime::TallyTotals totals;
     runtime::PoolAllocation allocation;
     std::vector<runtime::TessellationWork> work;
+    std::vector<runtime::TessellationPart> parts;
+    const std::uint32_t threads = bake::tessellation_threads();
     std::vector<formats::SubdVertex> vertices;
     std::vector<std::uint32_t> pool_indices;
     std::uint64_t morphed = 0;
@@ -168,14 +173,15 @@ Runner add_tessellate_command(CLI::App& app, const GlobalOptions& global) {
       best[1] = std::min(best[1], seconds_since(t));
       t = Clock::now();
       runtime::setup_work(tallies, allocation, runtime::kDefaultWorkersPerItem, work);
+      parts = runtime::split_tessellation(work, allocation, std::uint32_t(tallies.size()), threads);
       best[2] = std::min(best[2], seconds_since(t));
       vertices.resize(allocation.vertices_used);  // the pools exist before the frame
       pool_indices.resize(allocation.indices_used);
       t = Clock::now();
-      runtime::tessellate(mesh, tallies, allocation, work, displace, vertices, pool_indices);
+      bake::tessellate_parts(mesh, tallies, allocation, work, parts, displace, vertices, pool_indices);
       best[3] = std::min(best[3], seconds_since(t));
       t = Clock::now();
-      morphed = runtime::morph(mesh, tallies, allocation, displace, vertices);
+      morphed = bake::morph_parts(mesh, tallies, allocation, parts, displace, vertices);
       best[4] = std::min(best[4], seconds_since(t));
     }
     nlohmann::json passes = nlohmann::json::array();
@@ -215,6 +221,7 @@ Runner add_tessellate_command(CLI::App& app, const GlobalOptions& global) {
                                    {"work_items", work.size()},
                                    {"output_triangles", allocation.indices_used / 3},
                                    {"frames", args->frames},
+                                   {"threads", threads},
                                    {"passes", passes}};
     if (!args->obj.empty()) {
       std::string text = "# probeforge tessellate " + args->input + "\n";
@@ -250,10 +257,9 @@ Runner add_tessellate_command(CLI::App& app, const GlobalOptions& global) {
                 allocation.vertices_used, args->pool_vertices, allocation.indices_used, args->pool_indices,
                 allocation.indices_used / 3, work.size(), allocation.dropped,
                 (unsigned long long)allocation.dropped_vertices);
-    if (args->frames > 1)
-      std::printf("time (each pass's best of %d frames):", args->frames);
-    else
-      std::printf("time:");
+    std::printf("time (tessellate and morph on %u thread%s", threads, threads == 1 ? "" : "s");
+    if (args->frames > 1) std::printf("; each pass's best of %d frames", args->frames);
+    std::printf("):");
     for (const auto& p : passes) std::printf(" %s %.3f ms", p["name"].get<std::string>().c_str(), p["seconds"].get<double>() * 1e3);
     std::printf("\n");
     return kExitOk;

@@ -1,9 +1,10 @@
 #include "probeforge/bake/tessellation_benchmark.h"
 
+#include <opensubdiv/bfr/tessellation.h>
+#include <tbb/parallel_for.h>
+
 #include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
 #include <OpenMesh/Tools/Subdivider/Uniform/LoopT.hh>
-#include <opensubdiv/bfr/tessellation.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -15,6 +16,7 @@
 #include <malloc.h>
 #endif
 
+#include "probeforge/bake/tessellation_threads.h"
 #include "probeforge/formats/chunk.h"
 #include "probeforge/formats/subd_vertex.h"
 #include "probeforge/runtime/tessellate_triangles.h"
@@ -82,9 +84,12 @@ struct PassTimes {
   double total() const { return allocate + setup + tessellate + morph; }
 };
 
+// Tessellate and morph each run as split_tessellation's parts on `threads` threads (two
+// dispatches, as the talk's; the split is timed with setup work; one thread runs the
+// whole list itself).
 PassTimes run_passes(const rt::TessellationMesh& mesh, const std::vector<rt::TriangleTally>& tallies,
                      const rt::Displacement& displace, int repetitions,
-                     rt::TessellatePath path = rt::TessellatePath::fastest) {
+                     rt::TessellatePath path = rt::TessellatePath::fastest, std::uint32_t threads = 1) {
   PassTimes best;
   best.allocate = best.setup = best.tessellate = best.morph = 1e300;
   // What a frame loop keeps from frame to frame: the pools, the allocation and the work list
@@ -93,20 +98,22 @@ PassTimes run_passes(const rt::TessellationMesh& mesh, const std::vector<rt::Tri
   std::vector<std::uint32_t> indices;
   rt::PoolAllocation a;
   std::vector<rt::TessellationWork> work;
+  std::vector<rt::TessellationPart> parts;
   for (int r = 0; r < std::max(1, repetitions); ++r) {
     auto t = Clock::now();
     rt::allocate_pools(tallies, {0xFFFFFFFFu, 0xFFFFFFFFu}, a);
     best.allocate = std::min(best.allocate, std::chrono::duration<double>(Clock::now() - t).count());
     t = Clock::now();
     rt::setup_work(tallies, a, rt::kDefaultWorkersPerItem, work);
+    parts = rt::split_tessellation(work, a, std::uint32_t(tallies.size()), threads);  // one part: the whole list
     best.setup = std::min(best.setup, std::chrono::duration<double>(Clock::now() - t).count());
     vertices.assign(a.vertices_used, formats::SubdVertex{});  // pools exist before the frame
     indices.assign(a.indices_used, 0);
     t = Clock::now();
-    rt::tessellate(mesh, tallies, a, work, displace, vertices, indices, path);
+    tessellate_parts(mesh, tallies, a, work, parts, displace, vertices, indices, path);
     best.tessellate = std::min(best.tessellate, std::chrono::duration<double>(Clock::now() - t).count());
     t = Clock::now();
-    best.morph_vertices_written = rt::morph(mesh, tallies, a, displace, vertices);
+    best.morph_vertices_written = morph_parts(mesh, tallies, a, parts, displace, vertices);
     best.morph = std::min(best.morph, std::chrono::duration<double>(Clock::now() - t).count());
     best.vertices = a.vertices_used;
     best.indices = a.indices_used;
@@ -114,12 +121,24 @@ PassTimes run_passes(const rt::TessellationMesh& mesh, const std::vector<rt::Tri
   return best;
 }
 
-double memory_write_bytes_per_s(int repetitions) {
+// memset of 512 MiB, best of `repetitions`; with threads > 1, a slice a thread at once.
+double memory_write_bytes_per_s(int repetitions, std::uint32_t threads = 1) {
   std::vector<std::uint8_t> buffer(std::size_t(512) << 20);
-  std::memset(buffer.data(), 1, buffer.size());  // fault the pages in, untimed
-  std::uint8_t value = 2;
-  const double s = best_seconds(repetitions, nullptr, [&] { std::memset(buffer.data(), value++, buffer.size()); });
-  return double(buffer.size()) / s;
+  const std::size_t slice = buffer.size() / std::max(threads, 1u);
+  std::uint8_t value = 1;
+  const auto fill = [&] {
+    if (threads <= 1) return void(std::memset(buffer.data(), value, buffer.size()));
+    tbb::parallel_for(
+        tbb::blocked_range<std::uint32_t>(0, threads, 1),
+        [&](const tbb::blocked_range<std::uint32_t>& r) {
+          for (std::uint32_t k = r.begin(); k != r.end(); ++k) std::memset(buffer.data() + k * slice, value, slice);
+        },
+        tbb::simple_partitioner());
+  };
+  fill();  // fault the pages in, untimed
+  const double s = best_seconds(
+      repetitions, [&] { ++value; }, fill);
+  return double(slice * std::max(threads, 1u)) / s;
 }
 
 OmMesh to_openmesh(const rt::TessellationBaseMesh& m) {
@@ -148,8 +167,25 @@ nlohmann::json benchmark_tessellation(const TessellationBenchmarkOptions& option
   mallopt(M_TRIM_THRESHOLD, 1 << 30);
 #endif
   const double bandwidth = memory_write_bytes_per_s(reps);
-  rows.push_back({{"suite", "tessellate"}, {"scenario", "machine"}, {"variant", "memset_write"},
-                  {"bytes_per_s", bandwidth}});
+  rows.push_back({{"suite", "tessellate"},
+                  {"scenario", "machine"},
+                  {"variant", "memset_write"},
+                  {"bytes_per_s", bandwidth},
+                  {"threads", 1}});
+  // The threaded rows are set against the machine's bandwidth: the better of one thread's
+  // memset and every thread's (here two threads' has measured less than one's).
+  const std::uint32_t threads = tessellation_threads();
+  const std::string threaded = "probeforge_" + std::to_string(threads) + "_threads";
+  double machine_bandwidth = bandwidth;
+  if (threads > 1) {
+    const double all = memory_write_bytes_per_s(reps, threads);
+    rows.push_back({{"suite", "tessellate"},
+                    {"scenario", "machine"},
+                    {"variant", "memset_write_threads"},
+                    {"bytes_per_s", all},
+                    {"threads", threads}});
+    machine_bandwidth = std::max(bandwidth, all);
+  }
 
   const rt::TessellationBaseMesh terrain = make_terrain(options.base_triangles);
   const rt::TessellationMesh mesh = terrain.view();
@@ -162,14 +198,17 @@ nlohmann::json benchmark_tessellation(const TessellationBenchmarkOptions& option
   };
   // A row's write rates: the pools' bytes once (the output) over tessellate + morph, and with
   // the bytes the morph pass writes again over them (the passes' own traffic).
-  auto write_rates = [&](nlohmann::json& row, const PassTimes& p, double bytes) {
+  // One thread's rows against one thread's memset, threaded rows against the machine's.
+  auto write_rates = [&](nlohmann::json& row, const PassTimes& p, double bytes, std::uint32_t row_threads) {
     const double seconds = p.tessellate + p.morph;
     const double morph_bytes = double(p.morph_vertices_written * sizeof(formats::SubdVertex));
+    const double against = row_threads > 1 ? machine_bandwidth : bandwidth;
+    row["threads"] = row_threads;
     row["bytes_written"] = bytes;
     row["write_bytes_per_s"] = bytes / seconds;
-    row["fraction_of_memset_bandwidth"] = bytes / seconds / bandwidth;
+    row["fraction_of_memset_bandwidth"] = bytes / seconds / against;
     row["morph_bytes_written"] = morph_bytes;
-    row["fraction_of_memset_bandwidth_all_writes"] = (bytes + morph_bytes) / seconds / bandwidth;
+    row["fraction_of_memset_bandwidth_all_writes"] = (bytes + morph_bytes) / seconds / against;
   };
 
   // Uniform LOD 1 and 2: the same output as one and two 1-to-4 splits.
@@ -186,13 +225,15 @@ nlohmann::json benchmark_tessellation(const TessellationBenchmarkOptions& option
     }
     double ours_rate = 0;
     // The fastest copies, the portable ones (what a processor without AVX2 runs; the same
-    // bytes), and displaced.
-    for (const char* variant : {"probeforge", "probeforge_portable", "probeforge_displaced"}) {
-      const std::string v = variant;
+    // bytes), displaced, and the fastest on every thread.
+    std::vector<std::string> variants = {"probeforge", "probeforge_portable", "probeforge_displaced"};
+    if (threads > 1) variants.push_back(threaded);
+    for (const std::string& v : variants) {
       const bool displaced = v == "probeforge_displaced";
       const rt::TessellatePath path =
           v == "probeforge_portable" ? rt::TessellatePath::portable : rt::TessellatePath::fastest;
-      const PassTimes p = run_passes(mesh, tallies, displaced ? displace : rt::Displacement{}, reps, path);
+      const std::uint32_t row_threads = v == threaded ? threads : 1;
+      const PassTimes p = run_passes(mesh, tallies, displaced ? displace : rt::Displacement{}, reps, path, row_threads);
       const double out = double(p.indices / 3);
       const double bytes = double(pool_bytes(p.vertices, p.indices));
       if (v == "probeforge") ours_rate = out / p.total();
@@ -207,7 +248,7 @@ nlohmann::json benchmark_tessellation(const TessellationBenchmarkOptions& option
                       {"tessellate_seconds", p.tessellate},
                       {"morph_seconds", p.morph},
                       {"output_triangles_per_s", out / p.total()}});
-      write_rates(rows.back(), p, bytes);
+      write_rates(rows.back(), p, bytes, row_threads);
     }
     // OpenMesh: `lod` Loop steps without moving the old points.
     OmMesh om;
@@ -284,14 +325,20 @@ nlohmann::json benchmark_tessellation(const TessellationBenchmarkOptions& option
     for (const auto& t : tallies) per_lod[t.lod] += 1;
     nlohmann::json lods = nlohmann::json::object();
     for (const auto& [l, n] : per_lod) lods[std::to_string(l)] = n;
-    // Undisplaced too: the peers above displace nothing, so this is the like-for-like row.
-    for (bool displaced : {false, true}) {
-      const PassTimes p = run_passes(mesh, tallies, displaced ? displace : rt::Displacement{}, reps);
+    // Undisplaced too: the peers above displace nothing, so this is the like-for-like row;
+    // and undisplaced on every thread (cull and tally stays on one).
+    std::vector<std::pair<bool, std::uint32_t>> runs = {{false, 1}, {true, 1}};  // displaced, threads
+    if (threads > 1) runs.push_back({false, threads});
+    for (const auto& [displaced, row_threads] : runs) {
+      const PassTimes p = run_passes(mesh, tallies, displaced ? displace : rt::Displacement{}, reps,
+                                     rt::TessellatePath::fastest, row_threads);
       const double out = double(p.indices / 3);
       const double bytes = double(pool_bytes(p.vertices, p.indices));
       rows.push_back({{"suite", "tessellate"},
                       {"scenario", "view_" + std::to_string(int(target / 1000)) + "k"},
-                      {"variant", displaced ? "probeforge_displaced" : "probeforge"},
+                      {"variant", displaced         ? "probeforge_displaced"
+                                  : row_threads > 1 ? threaded
+                                                    : "probeforge"},
                       {"base_triangles", base},
                       {"target_edge_pixels", lod.target_edge_pixels},
                       {"output_triangles", p.indices / 3},
@@ -306,7 +353,7 @@ nlohmann::json benchmark_tessellation(const TessellationBenchmarkOptions& option
                       {"pool_bytes", bytes},
                       {"pool_mib", bytes / double(1 << 20)},
                       {"talk_pool_mib_for_1.3M", kTalkPoolMiB}});
-      write_rates(rows.back(), p, bytes);
+      write_rates(rows.back(), p, bytes, row_threads);
     }
   }
   return rows;

@@ -8,8 +8,11 @@
 // (4x and 16x). Then the talk's two scenarios, view-dependent: a camera over the terrain with
 // the edge-size target bisected until about 600K and 1.3M triangles come out, all five
 // passes timed, pool bytes against the talk's 144 MiB for 1.3M triangles. Everything on one
-// thread; the machine's memory write bandwidth is measured in the same run, and the bytes
-// the tessellator writes are set against it.
+// thread, and the undisplaced tessellator again with tessellate and morph on every thread
+// TBB may use (split_tessellation's parts; cull and tally stays on one). The machine's
+// memory write bandwidth is measured in the same run, by memset on one thread and on every
+// thread, and the bytes the tessellator writes are set against it: one thread's rows against
+// one thread's memset, the threaded rows against the better of the two.
 #pragma once
 
 #include <cstddef>

@@ -1,0 +1,30 @@
+// libruntime's tessellate and morph passes on TBB's threads, for the tools (`probeforge
+// tessellate`, `bench --suite tessellate`): split_tessellation's parts, one task each, the
+// two passes as two dispatches. An engine does the same on its own job system
+// (tessellation_split.h); the pools come out the same bytes for any thread count.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "probeforge/runtime/tessellate_triangles.h"
+#include "probeforge/runtime/tessellation_split.h"
+
+namespace probeforge::bake {
+
+// The threads TBB may use here: every core, or the tools' --threads.
+std::uint32_t tessellation_threads();
+
+void tessellate_parts(const runtime::TessellationMesh& mesh, const std::vector<runtime::TriangleTally>& tallies,
+                      const runtime::PoolAllocation& allocation, const std::vector<runtime::TessellationWork>& work,
+                      const std::vector<runtime::TessellationPart>& parts, const runtime::Displacement& displace,
+                      std::vector<formats::SubdVertex>& vertex_pool, std::vector<std::uint32_t>& index_pool,
+                      runtime::TessellatePath path = runtime::TessellatePath::fastest);
+
+// Returns the vertices written, as morph() does.
+std::uint64_t morph_parts(const runtime::TessellationMesh& mesh, const std::vector<runtime::TriangleTally>& tallies,
+                          const runtime::PoolAllocation& allocation,
+                          const std::vector<runtime::TessellationPart>& parts, const runtime::Displacement& displace,
+                          std::vector<formats::SubdVertex>& vertex_pool);
+
+}  // namespace probeforge::bake

@@ -1,0 +1,44 @@
+#include "probeforge/bake/tessellation_threads.h"
+
+#include <tbb/global_control.h>
+
+#include <algorithm>
+
+#include "parallel_for.h"
+#include "probeforge/runtime/tessellation_morph.h"
+
+namespace probeforge::bake {
+
+std::uint32_t tessellation_threads() {
+  return std::uint32_t(
+      std::max<std::size_t>(1, tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism)));
+}
+
+void tessellate_parts(const runtime::TessellationMesh& mesh, const std::vector<runtime::TriangleTally>& tallies,
+                      const runtime::PoolAllocation& allocation, const std::vector<runtime::TessellationWork>& work,
+                      const std::vector<runtime::TessellationPart>& parts, const runtime::Displacement& displace,
+                      std::vector<formats::SubdVertex>& vertex_pool, std::vector<std::uint32_t>& index_pool,
+                      runtime::TessellatePath path) {
+  const std::span<const runtime::TessellationWork> items(work);
+  detail::parallel_for_each_index(parts.size(), [&](std::size_t k) {
+    const runtime::TessellationPart& p = parts[k];
+    runtime::tessellate_items(mesh, tallies, allocation, items.subspan(p.first_item, p.end_item - p.first_item),
+                              displace, vertex_pool, index_pool, path);
+  });
+}
+
+std::uint64_t morph_parts(const runtime::TessellationMesh& mesh, const std::vector<runtime::TriangleTally>& tallies,
+                          const runtime::PoolAllocation& allocation,
+                          const std::vector<runtime::TessellationPart>& parts, const runtime::Displacement& displace,
+                          std::vector<formats::SubdVertex>& vertex_pool) {
+  std::vector<std::uint64_t> written(parts.size(), 0);  // a counter a part: no shared one
+  detail::parallel_for_each_index(parts.size(), [&](std::size_t k) {
+    written[k] = runtime::morph_triangles(mesh, tallies, allocation, displace, vertex_pool, parts[k].first_triangle,
+                                          parts[k].end_triangle);
+  });
+  std::uint64_t sum = 0;
+  for (const std::uint64_t w : written) sum += w;
+  return sum;
+}
+
+}  // namespace probeforge::bake
