@@ -10,9 +10,12 @@ PoolAllocation allocate_pools(const std::vector<TriangleTally>& tallies, const P
 
 void allocate_pools(const std::vector<TriangleTally>& tallies, const PoolSizes& pools, PoolAllocation& out) {
   std::vector<std::uint32_t> first_vertex = std::move(out.first_vertex), first_index = std::move(out.first_index);
+  std::vector<std::uint32_t> morphing = std::move(out.morphing);
   out = PoolAllocation{};
   out.first_vertex = std::move(first_vertex);
   out.first_index = std::move(first_index);
+  out.morphing = std::move(morphing);
+  out.morphing.clear();
   // Every entry is written below: no fill first (the two arrays are 8 bytes a base triangle).
   out.first_vertex.resize(tallies.size());
   out.first_index.resize(tallies.size());
@@ -35,6 +38,11 @@ void allocate_pools(const std::vector<TriangleTally>& tallies, const PoolSizes& 
         v += tally.vertices;
         i += tally.indices;
         ++out.allocated;
+        // What morph() would otherwise ask of every triangle (a NaN edge LOD is not whole).
+        const float whole = float(tally.lod);
+        if (tally.lod != 0 &&
+            !(tally.edge_lods[0] == whole && tally.edge_lods[1] == whole && tally.edge_lods[2] == whole))
+          out.morphing.push_back(std::uint32_t(t));
       }
     }
     first_vertex_out[t] = fv;

@@ -214,13 +214,18 @@ std::uint64_t morph_triangles(const TessellationMesh& mesh, const std::vector<Tr
   formats::SubdVertex* const pool = vertex_pool.data();
   const TriangleTally* const all_tallies = tallies.data();
   const std::uint32_t* const first_vertex = allocation.first_vertex.data();
+  // The triangles allocate_pools listed as morphing, from first_triangle up to end_triangle.
+  const std::uint32_t* const listed = allocation.morphing.data();
+  const std::uint32_t* const listed_end = listed + allocation.morphing.size();
+  const std::uint32_t* it = std::lower_bound(listed, listed_end, first_triangle);
   const std::uint32_t end = std::min(end_triangle, std::uint32_t(tallies.size()));
-  for (std::uint32_t t = first_triangle; t < end; ++t) {
+  for (; it != listed_end && *it < end; ++it) {
+    const std::uint32_t t = *it;
     const TriangleTally& tally = all_tallies[t];
-    if (tally.lod == 0) continue;  // corners only
-    // At a whole LOD on every edge nothing moves: the grid as tessellated is what the rules
-    // give, bit for bit (test: MorphAtAWholeLodLeavesTheGridAsTessellated). Asked before the
-    // allocation, so a frame without morphing reads the tallies alone.
+    // The tallies may have changed since they were allocated: what was asked there is asked
+    // again (a triangle at its whole LOD on every edge is left as tessellated: test
+    // MorphAtAWholeLodLeavesTheGridAsTessellated; LOD 0 is corners only).
+    if (tally.lod == 0) continue;
     const float whole = float(tally.lod);
     if (tally.edge_lods[0] == whole && tally.edge_lods[1] == whole && tally.edge_lods[2] == whole) continue;
     if (first_vertex[t] == kNotAllocated) continue;

@@ -3,8 +3,10 @@
 // vertex written once, and shared edges and corners that decode to the same bits.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <map>
 #include <set>
 
@@ -190,6 +192,7 @@ TEST(Tessellator, ReusedAllocationsAndWorkListsMatchFreshOnes) {
       EXPECT_EQ(reused.dropped, fresh.dropped);
       EXPECT_EQ(reused.dropped_vertices, fresh.dropped_vertices);
       EXPECT_EQ(reused.draw.index_count, fresh.draw.index_count);
+      EXPECT_EQ(reused.morphing, fresh.morphing);
       for (std::uint32_t per : {kDefaultWorkersPerItem, 7u}) {
         setup_work(*t, reused, per, work);
         const std::vector<TessellationWork> expect = setup_work(*t, fresh, per);
@@ -203,6 +206,41 @@ TEST(Tessellator, ReusedAllocationsAndWorkListsMatchFreshOnes) {
       }
     }
   }
+}
+
+// The morph pass's dispatch: allocate_pools lists, in order, exactly the allocated triangles
+// whose edges are not all at their whole LOD (LOD 0 never morphs; a NaN edge LOD is not
+// whole), and none it dropped.
+TEST(Tessellator, AllocationListsTheTrianglesThatMorph) {
+  const GridMesh m = grid_mesh(10, 10);
+  std::vector<TriangleTally> t;
+  LodSettings s;
+  s.target_edge_pixels = 30;
+  s.ramp_start_m = 3;
+  s.ramp_end_m = 5;
+  cull_and_tally(m.view(), camera_at(2.5, 0.6, 2.5), s, t);
+  // The first triangle of LOD 1 or more, at its whole LOD but for a NaN edge.
+  const std::uint32_t nan_edge = std::uint32_t(
+      std::find_if(t.begin(), t.end(), [](const TriangleTally& x) { return x.visible && x.lod > 0; }) - t.begin());
+  ASSERT_LT(nan_edge, t.size());
+  t[nan_edge].edge_lods = {float(t[nan_edge].lod), std::numeric_limits<float>::quiet_NaN(), float(t[nan_edge].lod)};
+  std::uint64_t vertices = 0;
+  for (const TriangleTally& x : t) vertices += x.vertices;
+  const PoolAllocation a = allocate_pools(t, {std::uint32_t(vertices * 3 / 4), 3u << 20});
+  ASSERT_GT(a.dropped, 0u);
+  std::size_t lod0 = 0;
+  std::vector<std::uint32_t> expect;
+  for (std::uint32_t i = 0; i < t.size(); ++i) {
+    if (a.first_vertex[i] == kNotAllocated) continue;
+    const float l = float(t[i].lod);
+    const bool at_whole = t[i].edge_lods[0] == l && t[i].edge_lods[1] == l && t[i].edge_lods[2] == l;
+    lod0 += t[i].lod == 0;
+    if (t[i].lod != 0 && !at_whole) expect.push_back(i);
+  }
+  EXPECT_GT(lod0, 0u);            // the view has triangles that do not morph,
+  EXPECT_GT(expect.size(), 10u);  // and ones that do
+  EXPECT_EQ(a.morphing, expect);
+  EXPECT_TRUE(std::find(a.morphing.begin(), a.morphing.end(), nan_edge) != a.morphing.end());
 }
 
 TEST(Tessellator, PoolsNeverOverflowAndDropWholeTriangles) {

@@ -28,6 +28,10 @@ struct IndirectDraw {
 
 struct PoolAllocation {
   std::vector<std::uint32_t> first_vertex, first_index;  // per base triangle; kNotAllocated if none
+  // The morph pass's dispatch (the talk's "prep indirect compute"): the allocated triangles
+  // that morph, in order: LOD 1 or more and an edge LOD that is not the triangle's whole
+  // LOD. morph() runs these alone, so a frame that morphs little pays little for the rest.
+  std::vector<std::uint32_t> morphing;
   std::uint32_t vertices_used = 0, indices_used = 0;
   std::size_t allocated = 0, dropped = 0;                 // visible triangles placed / dropped
   std::uint64_t dropped_vertices = 0, dropped_indices = 0;

@@ -106,9 +106,12 @@ inline EdgeMorph edge_morph(std::uint32_t lod, float edge_lod) {
   return out;
 }
 
-// Returns the SubD vertices it wrote (12 bytes each): the pass's own write traffic over the
-// pools tessellate() filled. Undisplaced, every vertex it visits in a triangle that morphs
-// is written, moved or not (cheaper than asking); displaced, only those that move.
+// Morphs the triangles allocate_pools() listed (allocation.morphing): the allocation must be
+// of these tallies, or of ones that morph no more triangles (a listed triangle the tallies
+// now put at a whole LOD is left alone). Returns the SubD vertices it wrote (12 bytes each):
+// the pass's own write traffic over the pools tessellate() filled. Undisplaced, every vertex
+// it visits in a triangle that morphs is written, moved or not (cheaper than asking);
+// displaced, only those that move.
 std::uint64_t morph(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies,
                     const PoolAllocation& allocation, const Displacement& displace,
                     std::vector<formats::SubdVertex>& vertex_pool);
