@@ -65,8 +65,9 @@ Runner add_bench_command(CLI::App& app, const GlobalOptions& global) {
       "            OpenMesh's Loop split (update_points off) and OpenSubdiv's Bfr pattern for the\n"
       "            same output, then the talk's two view-dependent scenarios (about 600K and\n"
       "            1.3M output triangles) with time per pass, pool bytes and the share of the\n"
-      "            machine's memory write bandwidth (memset, measured in the same run); and\n"
-      "            LOD 2 and the views with tessellate and morph on every thread (--threads).\n"
+      "            machine's memory write bandwidth (memset, timed between each row's own\n"
+      "            repetitions); and LOD 1, LOD 2 and the views with tessellate and morph on\n"
+      "            every thread (--threads), against the better of one and every thread's memset.\n"
       "Results: one JSON object per measured variant with --json; a table otherwise.");
   cmd->add_option("--suite", args->suite, "Which benchmark")->check(CLI::IsMember({"capture", "bake", "sampler", "slivers", "tessellate"}));
   cmd->add_option("--out", args->out, "bake suite: prefix of the JSON, CSV and SVG files");
@@ -141,7 +142,9 @@ Runner add_bench_command(CLI::App& app, const GlobalOptions& global) {
         std::string notes;
         char buf[160];
         if (r.contains("fraction_of_memset_bandwidth")) {
-          std::snprintf(buf, sizeof buf, "writes %.0f%% of memset bandwidth", 100 * r["fraction_of_memset_bandwidth"].get<double>());
+          std::snprintf(buf, sizeof buf, "writes %.0f%% of memset's %.1f GB/s",
+                        100 * r["fraction_of_memset_bandwidth"].get<double>(),
+                        r.value("memset_bytes_per_s", 0.0) / 1e9);
           notes += buf;
           if (r.value("morph_bytes_written", 0.0) > 0) {
             std::snprintf(buf, sizeof buf, " (%.0f%% with morph's %.1f MB of rewrites)",

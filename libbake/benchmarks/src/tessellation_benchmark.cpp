@@ -76,6 +76,47 @@ rt::TessellationBaseMesh make_terrain(std::size_t triangles) {
   return m;
 }
 
+// The yardstick of write bandwidth: memset of 512 MiB (far past the last-level cache), on one
+// thread, and on `threads` threads a slice each. A row times it between its own repetitions
+// and sets its bytes against that row's best, so both sides of the share come from the same
+// seconds of this shared machine, whose speed moves by up to 2x from one run to the next.
+struct MemsetYardstick {
+  std::vector<std::uint8_t> buffer = std::vector<std::uint8_t>(std::size_t(512) << 20, 1);  // faulted in
+  std::uint32_t threads = 1;
+  std::uint8_t value = 1;
+  double best_one = 1e300, best_all = 1e300;  // seconds
+
+  void reset() { best_one = best_all = 1e300; }
+  double time_fill(std::uint32_t n) {
+    ++value;
+    const std::size_t slice = buffer.size() / n;
+    const auto t = Clock::now();
+    if (n == 1)
+      std::memset(buffer.data(), value, buffer.size());
+    else
+      tbb::parallel_for(
+          tbb::blocked_range<std::uint32_t>(0, n, 1),
+          [&](const tbb::blocked_range<std::uint32_t>& r) {
+            for (std::uint32_t k = r.begin(); k != r.end(); ++k) std::memset(buffer.data() + k * slice, value, slice);
+          },
+          tbb::simple_partitioner());
+    return std::chrono::duration<double>(Clock::now() - t).count();
+  }
+  // One memset on one thread, and with `all` one on every thread too.
+  void measure(bool all) {
+    best_one = std::min(best_one, time_fill(1));
+    if (all && threads > 1) best_all = std::min(best_all, time_fill(threads));
+  }
+  double one_thread_bytes_per_s() const { return double(buffer.size()) / best_one; }
+  double all_threads_bytes_per_s() const { return double(buffer.size() / threads * threads) / best_all; }
+  // The machine's: the better of one thread and every thread (two threads' has measured
+  // less than one's here).
+  double machine_bytes_per_s() const {
+    return threads > 1 && best_all < 1e300 ? std::max(one_thread_bytes_per_s(), all_threads_bytes_per_s())
+                                           : one_thread_bytes_per_s();
+  }
+};
+
 // The tessellator's passes 2 to 5 (allocate, setup work, tessellate, morph) for given tallies.
 struct PassTimes {
   double allocate = 0, setup = 0, tessellate = 0, morph = 0;
@@ -89,7 +130,8 @@ struct PassTimes {
 // whole list itself).
 PassTimes run_passes(const rt::TessellationMesh& mesh, const std::vector<rt::TriangleTally>& tallies,
                      const rt::Displacement& displace, int repetitions,
-                     rt::TessellatePath path = rt::TessellatePath::fastest, std::uint32_t threads = 1) {
+                     rt::TessellatePath path = rt::TessellatePath::fastest, std::uint32_t threads = 1,
+                     MemsetYardstick* yardstick = nullptr) {
   PassTimes best;
   best.allocate = best.setup = best.tessellate = best.morph = 1e300;
   // What a frame loop keeps from frame to frame: the pools, the allocation and the work list
@@ -99,7 +141,9 @@ PassTimes run_passes(const rt::TessellationMesh& mesh, const std::vector<rt::Tri
   rt::PoolAllocation a;
   std::vector<rt::TessellationWork> work;
   std::vector<rt::TessellationPart> parts;
+  if (yardstick) yardstick->reset();
   for (int r = 0; r < std::max(1, repetitions); ++r) {
+    if (yardstick) yardstick->measure(threads > 1);
     auto t = Clock::now();
     rt::allocate_pools(tallies, {0xFFFFFFFFu, 0xFFFFFFFFu}, a);
     best.allocate = std::min(best.allocate, std::chrono::duration<double>(Clock::now() - t).count());
@@ -119,26 +163,6 @@ PassTimes run_passes(const rt::TessellationMesh& mesh, const std::vector<rt::Tri
     best.indices = a.indices_used;
   }
   return best;
-}
-
-// memset of 512 MiB, best of `repetitions`; with threads > 1, a slice a thread at once.
-double memory_write_bytes_per_s(int repetitions, std::uint32_t threads = 1) {
-  std::vector<std::uint8_t> buffer(std::size_t(512) << 20);
-  const std::size_t slice = buffer.size() / std::max(threads, 1u);
-  std::uint8_t value = 1;
-  const auto fill = [&] {
-    if (threads <= 1) return void(std::memset(buffer.data(), value, buffer.size()));
-    tbb::parallel_for(
-        tbb::blocked_range<std::uint32_t>(0, threads, 1),
-        [&](const tbb::blocked_range<std::uint32_t>& r) {
-          for (std::uint32_t k = r.begin(); k != r.end(); ++k) std::memset(buffer.data() + k * slice, value, slice);
-        },
-        tbb::simple_partitioner());
-  };
-  fill();  // fault the pages in, untimed
-  const double s = best_seconds(
-      repetitions, [&] { ++value; }, fill);
-  return double(slice * std::max(threads, 1u)) / s;
 }
 
 OmMesh to_openmesh(const rt::TessellationBaseMesh& m) {
@@ -166,26 +190,23 @@ nlohmann::json benchmark_tessellation(const TessellationBenchmarkOptions& option
   mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's largest
   mallopt(M_TRIM_THRESHOLD, 1 << 30);
 #endif
-  const double bandwidth = memory_write_bytes_per_s(reps);
+  // The machine's rows: memset alone, at the start.
+  const std::uint32_t threads = tessellation_threads();
+  const std::string threaded = "probeforge_" + std::to_string(threads) + "_threads";
+  MemsetYardstick yardstick;
+  yardstick.threads = threads;
+  for (int r = 0; r < reps; ++r) yardstick.measure(true);
   rows.push_back({{"suite", "tessellate"},
                   {"scenario", "machine"},
                   {"variant", "memset_write"},
-                  {"bytes_per_s", bandwidth},
+                  {"bytes_per_s", yardstick.one_thread_bytes_per_s()},
                   {"threads", 1}});
-  // The threaded rows are set against the machine's bandwidth: the better of one thread's
-  // memset and every thread's (here two threads' has measured less than one's).
-  const std::uint32_t threads = tessellation_threads();
-  const std::string threaded = "probeforge_" + std::to_string(threads) + "_threads";
-  double machine_bandwidth = bandwidth;
-  if (threads > 1) {
-    const double all = memory_write_bytes_per_s(reps, threads);
+  if (threads > 1)
     rows.push_back({{"suite", "tessellate"},
                     {"scenario", "machine"},
                     {"variant", "memset_write_threads"},
-                    {"bytes_per_s", all},
+                    {"bytes_per_s", yardstick.all_threads_bytes_per_s()},
                     {"threads", threads}});
-    machine_bandwidth = std::max(bandwidth, all);
-  }
 
   const rt::TessellationBaseMesh terrain = make_terrain(options.base_triangles);
   const rt::TessellationMesh mesh = terrain.view();
@@ -197,13 +218,15 @@ nlohmann::json benchmark_tessellation(const TessellationBenchmarkOptions& option
     return vertices * sizeof(formats::SubdVertex) + indices * sizeof(std::uint32_t);
   };
   // A row's write rates: the pools' bytes once (the output) over tessellate + morph, and with
-  // the bytes the morph pass writes again over them (the passes' own traffic).
-  // One thread's rows against one thread's memset, threaded rows against the machine's.
+  // the bytes the morph pass writes again over them (the passes' own traffic); against the
+  // memset timed between the row's own repetitions (the yardstick as run_passes left it): one
+  // thread's for one thread's rows, the machine's for threaded rows.
   auto write_rates = [&](nlohmann::json& row, const PassTimes& p, double bytes, std::uint32_t row_threads) {
     const double seconds = p.tessellate + p.morph;
     const double morph_bytes = double(p.morph_vertices_written * sizeof(formats::SubdVertex));
-    const double against = row_threads > 1 ? machine_bandwidth : bandwidth;
+    const double against = row_threads > 1 ? yardstick.machine_bytes_per_s() : yardstick.one_thread_bytes_per_s();
     row["threads"] = row_threads;
+    row["memset_bytes_per_s"] = against;
     row["bytes_written"] = bytes;
     row["write_bytes_per_s"] = bytes / seconds;
     row["fraction_of_memset_bandwidth"] = bytes / seconds / against;
@@ -233,7 +256,8 @@ nlohmann::json benchmark_tessellation(const TessellationBenchmarkOptions& option
       const rt::TessellatePath path =
           v == "probeforge_portable" ? rt::TessellatePath::portable : rt::TessellatePath::fastest;
       const std::uint32_t row_threads = v == threaded ? threads : 1;
-      const PassTimes p = run_passes(mesh, tallies, displaced ? displace : rt::Displacement{}, reps, path, row_threads);
+      const PassTimes p =
+          run_passes(mesh, tallies, displaced ? displace : rt::Displacement{}, reps, path, row_threads, &yardstick);
       const double out = double(p.indices / 3);
       const double bytes = double(pool_bytes(p.vertices, p.indices));
       if (v == "probeforge") ours_rate = out / p.total();
@@ -331,7 +355,7 @@ nlohmann::json benchmark_tessellation(const TessellationBenchmarkOptions& option
     if (threads > 1) runs.push_back({false, threads});
     for (const auto& [displaced, row_threads] : runs) {
       const PassTimes p = run_passes(mesh, tallies, displaced ? displace : rt::Displacement{}, reps,
-                                     rt::TessellatePath::fastest, row_threads);
+                                     rt::TessellatePath::fastest, row_threads, &yardstick);
       const double out = double(p.indices / 3);
       const double bytes = double(pool_bytes(p.vertices, p.indices));
       rows.push_back({{"suite", "tessellate"},

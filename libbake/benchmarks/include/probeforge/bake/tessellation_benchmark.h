@@ -11,8 +11,9 @@
 // thread, and the undisplaced tessellator again with tessellate and morph on every thread
 // TBB may use (split_tessellation's parts; cull and tally stays on one). The machine's
 // memory write bandwidth is measured in the same run, by memset on one thread and on every
-// thread, and the bytes the tessellator writes are set against it: one thread's rows against
-// one thread's memset, the threaded rows against the better of the two.
+// thread, at the start and again between each row's repetitions, and the bytes the
+// tessellator writes are set against the row's own: one thread's rows against one thread's
+// memset, the threaded rows against the better of the two.
 #pragma once
 
 #include <cstddef>
