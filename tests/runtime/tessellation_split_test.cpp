@@ -172,3 +172,36 @@ TEST(TessellationSplit, AnySplitWritesTheSameBytesAsOneThread) {
         }
       }
 }
+
+// Nothing visible (the camera below the grid, every triangle back-facing): no work items,
+// every part empty but the last, which takes every triangle for morph (which finds nothing
+// to do), and running the parts writes nothing.
+TEST(TessellationSplit, AFrameWithNothingVisibleSplitsIntoEmptyParts) {
+  const GridMesh m = grid_mesh(4, 4);
+  std::vector<TriangleTally> tallies;
+  const TallyTotals totals = cull_and_tally(m.view(), camera_at(2, -3, 2), LodSettings{}, tallies);
+  ASSERT_EQ(totals.visible, 0u);
+  const PoolAllocation a = allocate_pools(tallies, {});
+  const std::vector<TessellationWork> work = setup_work(tallies, a);
+  ASSERT_TRUE(work.empty());
+  for (const std::uint32_t n : {1u, 3u}) {
+    const std::vector<TessellationPart> parts = split_tessellation(work, a, std::uint32_t(tallies.size()), n);
+    ASSERT_EQ(parts.size(), n);
+    for (std::size_t k = 0; k < parts.size(); ++k) {
+      EXPECT_EQ(parts[k].first_item, 0u);
+      EXPECT_EQ(parts[k].end_item, 0u);
+      EXPECT_EQ(parts[k].first_triangle, 0u);
+      EXPECT_EQ(parts[k].end_triangle, k + 1 == parts.size() ? tallies.size() : 0u);
+    }
+    std::vector<formats::SubdVertex> vertices;
+    std::vector<std::uint32_t> indices;
+    for (const TessellationPart& p : parts) {
+      tessellate_items(m.view(), tallies, a, {}, {}, vertices, indices);
+      EXPECT_EQ(morph_triangles(m.view(), tallies, a, {}, vertices, p.first_triangle, p.end_triangle), 0u);
+    }
+  }
+  // No triangles at all.
+  const std::vector<TessellationPart> none = split_tessellation({}, PoolAllocation{}, 0, 2);
+  ASSERT_EQ(none.size(), 2u);
+  EXPECT_EQ(none.back().end_triangle, 0u);
+}
