@@ -1,6 +1,7 @@
 #include "probeforge/bake/tessellation_threads.h"
 
 #include <tbb/global_control.h>
+#include <tbb/task_arena.h>
 
 #include <algorithm>
 
@@ -10,8 +11,10 @@
 namespace probeforge::bake {
 
 std::uint32_t tessellation_threads() {
-  return std::uint32_t(
-      std::max<std::size_t>(1, tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism)));
+  // The limit (--threads) may be above the cores; TBB runs no more threads than its arena has.
+  const std::size_t limit = tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism);
+  const std::size_t arena = std::size_t(std::max(1, tbb::this_task_arena::max_concurrency()));
+  return std::uint32_t(std::max<std::size_t>(1, std::min(limit, arena)));
 }
 
 void tessellate_parts(const runtime::TessellationMesh& mesh, const std::vector<runtime::TriangleTally>& tallies,

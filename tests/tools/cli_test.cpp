@@ -580,8 +580,8 @@ TEST(Cli, TessellateABakedFolderDisplacesTheExampleFloor) {
   EXPECT_EQ(jf["passes"][4]["vertices_written"], j["passes"][4]["vertices_written"]);
   EXPECT_EQ(probeforge::testing::read_text(obj3), probeforge::testing::read_text(obj));
   EXPECT_EQ(probeforge_cli("tessellate " + out + " --camera 63 1.7 5 --frames 0").exit_code, 2);  // a usage error
-  // Tessellate and morph on one thread and on three (as parts of the work list): the same
-  // surface, byte for byte, and the report says how many ran.
+  // Tessellate and morph on one thread and on up to three (as parts of the work list; no more
+  // than the cores): the same surface, byte for byte, and the report says how many ran.
   for (const int threads : {1, 3}) {
     const std::string obj_t = (dir / ("floor_threads" + std::to_string(threads) + ".obj")).string();
     CliRun t = probeforge_cli("--json --threads " + std::to_string(threads) + " tessellate " + out +
@@ -589,7 +589,12 @@ TEST(Cli, TessellateABakedFolderDisplacesTheExampleFloor) {
                               false);
     ASSERT_EQ(t.exit_code, 0) << t.out;
     const nlohmann::json jt = nlohmann::json::parse(t.out);
-    EXPECT_EQ(jt["threads"], threads);
+    if (threads == 1) {
+      EXPECT_EQ(jt["threads"], 1);
+    } else {
+      EXPECT_GE(jt["threads"].get<int>(), 1);
+      EXPECT_LE(jt["threads"].get<int>(), threads);
+    }
     EXPECT_EQ(jt["passes"][4]["vertices_written"], j["passes"][4]["vertices_written"]);
     EXPECT_EQ(probeforge::testing::read_text(obj_t), probeforge::testing::read_text(obj)) << threads << " threads";
   }

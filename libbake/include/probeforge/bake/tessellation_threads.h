@@ -12,7 +12,7 @@
 
 namespace probeforge::bake {
 
-// The threads TBB may use here: every core, or the tools' --threads.
+// The threads TBB runs here: every core, or the tools' --threads if fewer.
 std::uint32_t tessellation_threads();
 
 void tessellate_parts(const runtime::TessellationMesh& mesh, const std::vector<runtime::TriangleTally>& tallies,
