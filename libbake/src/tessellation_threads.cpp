@@ -17,6 +17,23 @@ std::uint32_t tessellation_threads() {
   return std::uint32_t(std::max<std::size_t>(1, std::min(limit, arena)));
 }
 
+runtime::TallyTotals cull_and_tally_parts(const runtime::TessellationMesh& mesh,
+                                          const runtime::TessellationCamera& camera,
+                                          const runtime::LodSettings& settings,
+                                          std::vector<runtime::TriangleTally>& out) {
+  constexpr std::size_t kRun = 4096;  // tens of microseconds of work a task
+  out.resize(mesh.triangle_count);
+  const std::size_t runs = (mesh.triangle_count + kRun - 1) / kRun;
+  std::vector<runtime::TallyTotals> totals(runs);  // a total a run: no shared counter
+  detail::parallel_for_each_index(runs, [&](std::size_t r) {
+    totals[r] = runtime::cull_and_tally_triangles(mesh, camera, settings, out, r * kRun,
+                                                  std::min(mesh.triangle_count, (r + 1) * kRun));
+  });
+  runtime::TallyTotals sum;
+  for (const runtime::TallyTotals& t : totals) sum += t;
+  return sum;
+}
+
 void tessellate_parts(const runtime::TessellationMesh& mesh, const std::vector<runtime::TriangleTally>& tallies,
                       const runtime::PoolAllocation& allocation, const std::vector<runtime::TessellationWork>& work,
                       const std::vector<runtime::TessellationPart>& parts, const runtime::Displacement& displace,

@@ -57,8 +57,15 @@ float edge_lod(const std::array<float, 3>& a, const std::array<float, 3>& b, con
 
 TallyTotals cull_and_tally(const TessellationMesh& mesh, const TessellationCamera& camera, const LodSettings& s,
                            std::vector<TriangleTally>& out) {
-  TallyTotals totals;
   out.resize(mesh.triangle_count);  // each tally is written in full below: no second pass to clear them
+  return cull_and_tally_triangles(mesh, camera, s, out, 0, mesh.triangle_count);
+}
+
+TallyTotals cull_and_tally_triangles(const TessellationMesh& mesh, const TessellationCamera& camera,
+                                     const LodSettings& s, std::vector<TriangleTally>& out, std::size_t first_triangle,
+                                     std::size_t end_triangle) {
+  TallyTotals totals;
+  const std::size_t end = std::min({end_triangle, mesh.triangle_count, out.size()});
   const double grow = std::max(0.0f, s.max_displacement_m);
   // The planes in use (unused ones are all zero), in the camera's order.
   std::array<std::array<double, 4>, 6> planes;
@@ -69,7 +76,7 @@ TallyTotals cull_and_tally(const TessellationMesh& mesh, const TessellationCamer
   // every triangle to the edge rule.
   const double ramp_end_sq = double(s.ramp_end_m) * double(s.ramp_end_m);
   const bool ramp_has_width = double(s.ramp_end_m) > double(s.ramp_start_m) && std::isfinite(ramp_end_sq);
-  for (std::size_t t = 0; t < mesh.triangle_count; ++t) {
+  for (std::size_t t = first_triangle; t < end; ++t) {
     TriangleTally& tally = out[t];
     tally = TriangleTally{};  // culled, unless it passes the tests below
     std::array<std::array<float, 3>, 3> v;

@@ -9,6 +9,7 @@
 #include <limits>
 #include <map>
 #include <set>
+#include <thread>
 
 #include "../support/grid_mesh.h"
 #include "../support/tessellation_camera.h"
@@ -123,6 +124,66 @@ TEST(Tessellator, TalliesPastTheRampAreWhatEachEdgeGives) {
   }
   EXPECT_GT(lod_zero, 0u);  // both sides of the boundary are in the test
   EXPECT_GT(finer, 0u);
+}
+
+// Cull and tally over ranges of triangles (what one thread runs): any cut of the mesh, run
+// last range first or a thread a range, gives every tally and the totals of the whole pass.
+// The view mixes every outcome: frustum-culled, back-facing (a flipped quad), a bad index,
+// past the ramp and LODs up to 7.
+TEST(Tessellator, CullAndTallyOverRangesIsTheWholePass) {
+  GridMesh m = grid_mesh(16, 16);
+  std::swap(m.indices[30], m.indices[31]);             // one triangle turned away
+  m.indices[100] = std::uint32_t(m.positions.size());  // one bad index
+  TessellationCamera cam = camera_at(4, 0.5, 4);
+  cam.frustum[0] = {-1, 0, 0, 12};  // x <= 12
+  LodSettings s;
+  s.ramp_start_m = 5;
+  s.ramp_end_m = 8;
+  s.max_displacement_m = 0.1f;  // the turned triangle is 0.5 m behind the camera: culled
+  std::vector<TriangleTally> whole;
+  const TallyTotals all = cull_and_tally(m.view(), cam, s, whole);
+  ASSERT_GT(all.culled_frustum, 0u);
+  ASSERT_GT(all.culled_backface, 0u);
+  ASSERT_EQ(all.bad_index, 1u);
+  const auto same = [](const TriangleTally& a, const TriangleTally& b) {
+    return a.visible == b.visible && a.lod == b.lod && a.vertices == b.vertices && a.indices == b.indices &&
+           std::memcmp(a.edge_lods.data(), b.edge_lods.data(), sizeof a.edge_lods) == 0;
+  };
+  const auto same_totals = [](const TallyTotals& a, const TallyTotals& b) {
+    return a.visible == b.visible && a.culled_frustum == b.culled_frustum && a.culled_backface == b.culled_backface &&
+           a.bad_index == b.bad_index && a.sliver_capped == b.sliver_capped && a.vertices == b.vertices &&
+           a.indices == b.indices;
+  };
+  const std::size_t n = whole.size();
+  for (const std::size_t parts : {1u, 2u, 3u, 7u}) {
+    std::vector<std::size_t> cut;
+    for (std::size_t k = 0; k <= parts; ++k) cut.push_back(n * k / parts);
+    // Last range first, into stale tallies (every one is written in full).
+    std::vector<TriangleTally> reversed(n);
+    for (TriangleTally& x : reversed) x = {true, {9, 9, 9}, 9, 99, 99};
+    TallyTotals sum;
+    for (std::size_t k = parts; k-- > 0;)
+      sum += cull_and_tally_triangles(m.view(), cam, s, reversed, cut[k], cut[k + 1]);
+    EXPECT_TRUE(same_totals(sum, all)) << parts << " ranges";
+    for (std::size_t t = 0; t < n; ++t) ASSERT_TRUE(same(reversed[t], whole[t])) << parts << " ranges, triangle " << t;
+    // At once, a thread a range.
+    std::vector<TriangleTally> threaded(n);
+    std::vector<TallyTotals> totals(parts);
+    {
+      std::vector<std::jthread> threads;
+      for (std::size_t k = 0; k < parts; ++k)
+        threads.emplace_back(
+            [&, k] { totals[k] = cull_and_tally_triangles(m.view(), cam, s, threaded, cut[k], cut[k + 1]); });
+    }
+    TallyTotals threaded_sum;
+    for (const TallyTotals& x : totals) threaded_sum += x;
+    EXPECT_TRUE(same_totals(threaded_sum, all)) << parts << " ranges at once";
+    for (std::size_t t = 0; t < n; ++t) ASSERT_TRUE(same(threaded[t], whole[t])) << parts << " ranges at once, " << t;
+  }
+  // A range past the mesh, or past a short vector, writes nothing out of bounds.
+  std::vector<TriangleTally> short_out(10);
+  const TallyTotals clipped = cull_and_tally_triangles(m.view(), cam, s, short_out, 0, n + 50);
+  EXPECT_EQ(clipped.visible + clipped.culled_frustum + clipped.culled_backface + clipped.bad_index, 10u);
 }
 
 TEST(Tessellator, CullingIsConservativeByTheDisplacementBound) {

@@ -98,8 +98,9 @@ TEST(RuntimeThreads, SamplersWhileRelightingAndStreaming) {
   EXPECT_GT(relit, 0u);
 }
 
-// The example's displaced floor, tessellated and morphed as four parts on four threads at
-// once (tessellation_split.h), against one thread: the same pools, and no race reported.
+// The example's displaced floor, culled and tallied, tessellated and morphed as four parts on
+// four threads at once (tessellation_lod.h, tessellation_split.h), against one thread: the
+// same tallies and pools, and no race reported.
 TEST(RuntimeThreads, TessellationPartsOnThreadsAtOnce) {
   rt::BakedFolder baked;
   ASSERT_TRUE(rt::open_baked_folder(g_folder, baked));
@@ -119,8 +120,29 @@ TEST(RuntimeThreads, TessellationPartsOnThreadsAtOnce) {
   };
   rt::LodSettings lod;
   lod.max_displacement_m = rt::max_material_displacement(base);
+  const rt::TessellationCamera camera = rt::perspective_camera({63, 1.7, 5}, {1, -0.3, 0.1}, 70, 16.0 / 9.0, 1080);
   std::vector<rt::TriangleTally> tallies;
-  rt::cull_and_tally(mesh, rt::perspective_camera({63, 1.7, 5}, {1, -0.3, 0.1}, 70, 16.0 / 9.0, 1080), lod, tallies);
+  const rt::TallyTotals totals = rt::cull_and_tally(mesh, camera, lod, tallies);
+  // Cull and tally as four ranges at once: the same tallies.
+  {
+    std::vector<rt::TriangleTally> four_tallies(tallies.size());
+    std::vector<rt::TallyTotals> part_totals(4);
+    std::vector<std::thread> threads;
+    const std::size_t n = tallies.size();
+    for (std::size_t k = 0; k < 4; ++k)
+      threads.emplace_back([&, k] {
+        part_totals[k] = rt::cull_and_tally_triangles(mesh, camera, lod, four_tallies, n * k / 4, n * (k + 1) / 4);
+      });
+    for (std::thread& t : threads) t.join();
+    rt::TallyTotals sum;
+    for (const rt::TallyTotals& t : part_totals) sum += t;
+    EXPECT_EQ(sum.visible, totals.visible);
+    EXPECT_EQ(sum.indices, totals.indices);
+    for (std::size_t t = 0; t < n; ++t) {
+      ASSERT_EQ(four_tallies[t].lod, tallies[t].lod) << t;
+      ASSERT_EQ(four_tallies[t].edge_lods, tallies[t].edge_lods) << t;
+    }
+  }
   const rt::PoolAllocation allocation = rt::allocate_pools(tallies, {});
   const std::vector<rt::TessellationWork> work = rt::setup_work(tallies, allocation);
   ASSERT_GT(allocation.allocated, 0u);

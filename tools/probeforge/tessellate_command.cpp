@@ -88,8 +88,8 @@ Runner add_tessellate_command(CLI::App& app, const GlobalOptions& global) {
       "  MESH (glTF, OBJ, PLY, OFF, STL): every triangle, undisplaced.\n"
       "--look and --fov give a perspective frustum (16:9, --viewport pixels high); without --look\n"
       "nothing is frustum-culled. --obj writes the tessellated, morphed, displaced surface.\n"
-      "Tessellate and morph run on every core (or --threads before the command), as parts of\n"
-      "about equal pool bytes; the output is the same bytes for any thread count.\n"
+      "Cull and tally, tessellate and morph run on every core (or --threads before the\n"
+      "command), as parts; the output is the same bytes for any thread count.\n"
       "Times are of the passes alone: the pools exist before the frame, as in an engine. With\n"
       "--frames N the passes run N times on the same memory and each pass's best time is\n"
       "printed (a steady frame; the first also pays for touching new memory).");
@@ -166,7 +166,7 @@ Runner add_tessellate_command(CLI::App& app, const GlobalOptions& global) {
     double best[5] = {1e300, 1e300, 1e300, 1e300, 1e300};
     for (int f = 0; f < args->frames; ++f) {
       t = Clock::now();
-      totals = runtime::cull_and_tally(mesh, camera, lod, tallies);
+      totals = bake::cull_and_tally_parts(mesh, camera, lod, tallies);
       best[0] = std::min(best[0], seconds_since(t));
       t = Clock::now();
       runtime::allocate_pools(tallies, {args->pool_vertices, args->pool_indices}, allocation);
@@ -257,7 +257,7 @@ Runner add_tessellate_command(CLI::App& app, const GlobalOptions& global) {
                 allocation.vertices_used, args->pool_vertices, allocation.indices_used, args->pool_indices,
                 allocation.indices_used / 3, work.size(), allocation.dropped,
                 (unsigned long long)allocation.dropped_vertices);
-    std::printf("time (tessellate and morph on %u thread%s", threads, threads == 1 ? "" : "s");
+    std::printf("time (cull and tally, tessellate and morph on %u thread%s", threads, threads == 1 ? "" : "s");
     if (args->frames > 1) std::printf("; each pass's best of %d frames", args->frames);
     std::printf("):");
     for (const auto& p : passes) std::printf(" %s %.3f ms", p["name"].get<std::string>().c_str(), p["seconds"].get<double>() * 1e3);

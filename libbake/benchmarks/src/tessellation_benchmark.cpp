@@ -343,19 +343,23 @@ nlohmann::json benchmark_tessellation(const TessellationBenchmarkOptions& option
       if (std::fabs(out - target) < 0.01 * target) break;
       (out > target ? lo : hi) = std::log(lod.target_edge_pixels);
     }
-    const double tally_seconds =
+    const double tally_one =
         best_seconds(reps, nullptr, [&] { totals = rt::cull_and_tally(mesh, camera, lod, tallies); });
+    const double tally_all =
+        threads > 1 ? best_seconds(reps, nullptr, [&] { totals = cull_and_tally_parts(mesh, camera, lod, tallies); })
+                    : tally_one;
     std::map<std::uint32_t, std::size_t> per_lod;
     for (const auto& t : tallies) per_lod[t.lod] += 1;
     nlohmann::json lods = nlohmann::json::object();
     for (const auto& [l, n] : per_lod) lods[std::to_string(l)] = n;
     // Undisplaced too: the peers above displace nothing, so this is the like-for-like row;
-    // and undisplaced on every thread (cull and tally stays on one).
+    // and undisplaced on every thread (cull and tally too).
     std::vector<std::pair<bool, std::uint32_t>> runs = {{false, 1}, {true, 1}};  // displaced, threads
     if (threads > 1) runs.push_back({false, threads});
     for (const auto& [displaced, row_threads] : runs) {
       const PassTimes p = run_passes(mesh, tallies, displaced ? displace : rt::Displacement{}, reps,
                                      rt::TessellatePath::fastest, row_threads, &yardstick);
+      const double tally_seconds = row_threads > 1 ? tally_all : tally_one;
       const double out = double(p.indices / 3);
       const double bytes = double(pool_bytes(p.vertices, p.indices));
       rows.push_back({{"suite", "tessellate"},

@@ -80,4 +80,24 @@ struct TallyTotals {
 TallyTotals cull_and_tally(const TessellationMesh& mesh, const TessellationCamera& camera, const LodSettings& settings,
                            std::vector<TriangleTally>& out);
 
+// The same for base triangles [first_triangle, end_triangle) alone, into `out`, which must
+// already hold mesh.triangle_count tallies (nothing is written past out.size()): what one
+// thread runs of the pass. Each tally depends on its own triangle only, so ranges that do
+// not overlap may run at once; their totals add up to cull_and_tally()'s.
+TallyTotals cull_and_tally_triangles(const TessellationMesh& mesh, const TessellationCamera& camera,
+                                     const LodSettings& settings, std::vector<TriangleTally>& out,
+                                     std::size_t first_triangle, std::size_t end_triangle);
+
+// Totals of two ranges as one.
+inline TallyTotals& operator+=(TallyTotals& a, const TallyTotals& b) {
+  a.visible += b.visible;
+  a.culled_frustum += b.culled_frustum;
+  a.culled_backface += b.culled_backface;
+  a.bad_index += b.bad_index;
+  a.sliver_capped += b.sliver_capped;
+  a.vertices += b.vertices;
+  a.indices += b.indices;
+  return a;
+}
+
 }  // namespace probeforge::runtime

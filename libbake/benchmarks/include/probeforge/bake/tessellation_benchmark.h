@@ -9,7 +9,8 @@
 // the edge-size target bisected until about 600K and 1.3M triangles come out, all five
 // passes timed, pool bytes against the talk's 144 MiB for 1.3M triangles. Everything on one
 // thread, and the undisplaced tessellator again with tessellate and morph on every thread
-// TBB may use (split_tessellation's parts; cull and tally stays on one). The machine's
+// TBB may use (split_tessellation's parts; in the views cull and tally too, in runs of
+// triangles; allocate and setup stay on one). The machine's
 // memory write bandwidth is measured in the same run, by memset on one thread and on every
 // thread, at the start and again between each row's repetitions, and the bytes the
 // tessellator writes are set against the row's own: one thread's rows against one thread's
