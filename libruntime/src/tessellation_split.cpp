@@ -12,8 +12,12 @@ std::vector<TessellationPart> split_tessellation(const std::vector<TessellationW
   // an index before it. Every item of a triangle has the same place, so the first item at or
   // past a cut is the first of its triangle, and triangles never straddle two parts.
   const auto bytes_before = [&](const TessellationWork& w) {
+    // setup_work never lists a triangle the allocation does not place; a list that does sorts
+    // last, never read past the allocation.
+    if (w.triangle >= allocation.first_vertex.size() || w.triangle >= allocation.first_index.size())
+      return ~std::uint64_t(0);
     const std::uint32_t v = allocation.first_vertex[w.triangle], i = allocation.first_index[w.triangle];
-    if (v == kNotAllocated || i == kNotAllocated) return ~std::uint64_t(0);  // setup_work never lists these
+    if (v == kNotAllocated || i == kNotAllocated) return ~std::uint64_t(0);
     return 12 * std::uint64_t(v) + 4 * std::uint64_t(i);
   };
   const std::uint64_t total = 12 * std::uint64_t(allocation.vertices_used) + 4 * std::uint64_t(allocation.indices_used);

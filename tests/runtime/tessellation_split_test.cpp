@@ -204,4 +204,12 @@ TEST(TessellationSplit, AFrameWithNothingVisibleSplitsIntoEmptyParts) {
   const std::vector<TessellationPart> none = split_tessellation({}, PoolAllocation{}, 0, 2);
   ASSERT_EQ(none.size(), 2u);
   EXPECT_EQ(none.back().end_triangle, 0u);
+  // A work list that names triangles the allocation does not hold (not setup_work's): parts
+  // still cover it, and nothing past the allocation is read (the sanitizer build checks).
+  const std::vector<TessellationWork> stray = {{3, WorkPart::whole, 0, 3}, {9, WorkPart::whole, 0, 3}};
+  const std::vector<TessellationPart> odd = split_tessellation(stray, PoolAllocation{}, 10, 2);
+  ASSERT_EQ(odd.size(), 2u);
+  EXPECT_EQ(odd.front().first_item, 0u);
+  EXPECT_EQ(odd.back().end_item, stray.size());
+  EXPECT_EQ(odd.back().end_triangle, 10u);
 }
