@@ -38,12 +38,12 @@ void tessellate_parts(const runtime::TessellationMesh& mesh, const std::vector<r
                       const runtime::PoolAllocation& allocation, const std::vector<runtime::TessellationWork>& work,
                       const std::vector<runtime::TessellationPart>& parts, const runtime::Displacement& displace,
                       std::vector<formats::SubdVertex>& vertex_pool, std::vector<std::uint32_t>& index_pool,
-                      runtime::TessellatePath path) {
+                      runtime::TessellatePath path, runtime::MorphingVertices morphing) {
   const std::span<const runtime::TessellationWork> items(work);
   detail::parallel_for_each_index(parts.size(), [&](std::size_t k) {
     const runtime::TessellationPart& p = parts[k];
     runtime::tessellate_items(mesh, tallies, allocation, items.subspan(p.first_item, p.end_item - p.first_item),
-                              displace, vertex_pool, index_pool, path);
+                              displace, vertex_pool, index_pool, path, morphing);
   });
 }
 

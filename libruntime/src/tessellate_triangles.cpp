@@ -177,13 +177,14 @@ inline ItemSpan item_span(const TessellationWork& w, const LodTemplate& t) {
 }
 
 // An undisplaced triangle of LOD L in one item, its sizes known when compiling (most of a
-// view is triangles at LOD 0 to 4, a few dozen to a few thousand bytes each).
+// view is triangles at LOD 0 to 4, a few dozen to a few thousand bytes each); its indices
+// alone where vertex_words is null.
 template <std::uint32_t W, std::uint32_t L>
 inline void write_whole_triangle(const LodTemplate& t, std::uint32_t triangle, std::uint32_t vbase,
                                  std::uint32_t* vertex_words, std::uint32_t* indices) {
   constexpr std::uint32_t edge_verts = (1u << L) + 1;
   constexpr std::uint32_t vertex_count = (edge_verts * edge_verts + edge_verts) >> 1, index_count = 3u << (2 * L);
-  patch_vertex_words<W>(t.vertex_words.data(), 3 * vertex_count, triangle, vertex_words);
+  if (vertex_words) patch_vertex_words<W>(t.vertex_words.data(), 3 * vertex_count, triangle, vertex_words);
   offset_indices<W>(t.local_indices.data(), index_count, vbase, indices);
 }
 
@@ -304,12 +305,26 @@ namespace {
 template <std::uint32_t W>
 inline void run_undisplaced_items(const std::vector<TriangleTally>& tallies, const PoolAllocation& allocation,
                                   std::span<const TessellationWork> work, std::uint32_t* vertex_words,
-                                  std::uint32_t* indices) {
+                                  std::uint32_t* indices, MorphingVertices morphing) {
   const LodTemplate* const templates = lod_templates().data();
   const TessellationWork* const items = work.data();
   const std::size_t item_count = work.size();
   const std::uint32_t* const first_vertex = allocation.first_vertex.data();
   const std::uint32_t* const first_index = allocation.first_index.data();
+  // With leave_to_morph, whether morph() writes a triangle's vertices: whether it is on the
+  // morph list. Items come in triangle order (setup_work's), so a cursor walks the list
+  // forward beside them; a list out of that order is searched again where it steps back.
+  const bool leave = morphing == MorphingVertices::leave_to_morph && !allocation.morphing.empty();
+  const std::uint32_t* const listed = allocation.morphing.data();
+  const std::uint32_t* const listed_end = listed + allocation.morphing.size();
+  const std::uint32_t* cursor =
+      leave && item_count != 0 ? std::lower_bound(listed, listed_end, items[0].triangle) : listed;
+  const auto left_to_morph = [&](std::uint32_t t) {
+    if (!leave) return false;
+    if (cursor != listed && cursor[-1] >= t) cursor = std::lower_bound(listed, cursor, t);
+    while (cursor != listed_end && *cursor < t) ++cursor;
+    return cursor != listed_end && *cursor == t;
+  };
   for (std::size_t k = 0; k < item_count; ++k) {
     const TessellationWork& w = items[k];
     const std::uint32_t vbase = first_vertex[w.triangle], ibase = first_index[w.triangle];
@@ -332,21 +347,23 @@ inline void run_undisplaced_items(const std::vector<TriangleTally>& tallies, con
       k += run - 1;
       continue;
     }
+    const bool write_vertices = !left_to_morph(w.triangle);
     if (w.part == WorkPart::whole) {
       // A whole item's count is its triangle's vertex count, which names its LOD: the
       // tallies are not read (28 bytes a triangle, for 4 bytes of LOD).
+      std::uint32_t* const v = write_vertices ? vout : nullptr;
       switch (w.count) {
         case 6:
-          write_whole_triangle<W, 1>(templates[1], tri, vbase, vout, iout);
+          write_whole_triangle<W, 1>(templates[1], tri, vbase, v, iout);
           continue;
         case 15:
-          write_whole_triangle<W, 2>(templates[2], tri, vbase, vout, iout);
+          write_whole_triangle<W, 2>(templates[2], tri, vbase, v, iout);
           continue;
         case 45:
-          write_whole_triangle<W, 3>(templates[3], tri, vbase, vout, iout);
+          write_whole_triangle<W, 3>(templates[3], tri, vbase, v, iout);
           continue;
         case 153:
-          write_whole_triangle<W, 4>(templates[4], tri, vbase, vout, iout);
+          write_whole_triangle<W, 4>(templates[4], tri, vbase, v, iout);
           continue;
         default:
           break;
@@ -354,19 +371,20 @@ inline void run_undisplaced_items(const std::vector<TriangleTally>& tallies, con
     }
     const LodTemplate& t = templates[std::min(tallies[w.triangle].lod, kMaxTessellationLod)];
     const ItemSpan span = item_span(w, t);
-    patch_vertex_words<W>(t.vertex_words.data() + 3 * std::size_t(span.first), 3 * span.count, tri,
-                          vout + 3 * std::size_t(span.first));
+    if (write_vertices)
+      patch_vertex_words<W>(t.vertex_words.data() + 3 * std::size_t(span.first), 3 * span.count, tri,
+                            vout + 3 * std::size_t(span.first));
     offset_indices<W>(t.local_indices.data() + span.begin, span.end - span.begin, vbase, iout + span.begin);
   }
 }
 
 void run_undisplaced_items_portable(const std::vector<TriangleTally>& tallies, const PoolAllocation& allocation,
                                     std::span<const TessellationWork> work, std::uint32_t* vertex_words,
-                                    std::uint32_t* indices) {
+                                    std::uint32_t* indices, MorphingVertices morphing) {
 #if PROBEFORGE_WORD_VECTORS
-  run_undisplaced_items<4>(tallies, allocation, work, vertex_words, indices);
+  run_undisplaced_items<4>(tallies, allocation, work, vertex_words, indices, morphing);
 #else
-  run_undisplaced_items<1>(tallies, allocation, work, vertex_words, indices);
+  run_undisplaced_items<1>(tallies, allocation, work, vertex_words, indices, morphing);
 #endif
 }
 
@@ -374,12 +392,10 @@ void run_undisplaced_items_portable(const std::vector<TriangleTally>& tallies, c
 #define PROBEFORGE_TESSELLATE_AVX2 1
 // The same loop with every copy inlined (flatten) and compiled for AVX2: one 32-byte store a
 // vector instead of two. Chosen at run time where the processor has AVX2.
-__attribute__((target("avx2"), flatten)) void run_undisplaced_items_avx2(const std::vector<TriangleTally>& tallies,
-                                                                         const PoolAllocation& allocation,
-                                                                         std::span<const TessellationWork> work,
-                                                                         std::uint32_t* vertex_words,
-                                                                         std::uint32_t* indices) {
-  run_undisplaced_items<8>(tallies, allocation, work, vertex_words, indices);
+__attribute__((target("avx2"), flatten)) void run_undisplaced_items_avx2(
+    const std::vector<TriangleTally>& tallies, const PoolAllocation& allocation, std::span<const TessellationWork> work,
+    std::uint32_t* vertex_words, std::uint32_t* indices, MorphingVertices morphing) {
+  run_undisplaced_items<8>(tallies, allocation, work, vertex_words, indices, morphing);
 }
 #endif
 
@@ -388,14 +404,14 @@ __attribute__((target("avx2"), flatten)) void run_undisplaced_items_avx2(const s
 void tessellate(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies,
                 const PoolAllocation& allocation, const std::vector<TessellationWork>& work,
                 const Displacement& displace, std::vector<formats::SubdVertex>& vertex_pool,
-                std::vector<std::uint32_t>& index_pool, TessellatePath path) {
-  tessellate_items(mesh, tallies, allocation, work, displace, vertex_pool, index_pool, path);
+                std::vector<std::uint32_t>& index_pool, TessellatePath path, MorphingVertices morphing) {
+  tessellate_items(mesh, tallies, allocation, work, displace, vertex_pool, index_pool, path, morphing);
 }
 
 void tessellate_items(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies,
                       const PoolAllocation& allocation, std::span<const TessellationWork> work,
                       const Displacement& displace, std::vector<formats::SubdVertex>& vertex_pool,
-                      std::vector<std::uint32_t>& index_pool, TessellatePath path) {
+                      std::vector<std::uint32_t>& index_pool, TessellatePath path, MorphingVertices morphing) {
   static_assert(sizeof(formats::SubdVertex) == 3 * sizeof(std::uint32_t));
   // SubdVertex is bytes: the copies address the pool in words and write it with memcpy.
   std::uint32_t* const vertex_words = reinterpret_cast<std::uint32_t*>(vertex_pool.data());
@@ -404,9 +420,9 @@ void tessellate_items(const TessellationMesh& mesh, const std::vector<TriangleTa
 #if PROBEFORGE_TESSELLATE_AVX2
     static const bool avx2 = __builtin_cpu_supports("avx2");
     if (avx2 && path == TessellatePath::fastest)
-      return run_undisplaced_items_avx2(tallies, allocation, work, vertex_words, indices);
+      return run_undisplaced_items_avx2(tallies, allocation, work, vertex_words, indices, morphing);
 #endif
-    return run_undisplaced_items_portable(tallies, allocation, work, vertex_words, indices);
+    return run_undisplaced_items_portable(tallies, allocation, work, vertex_words, indices, morphing);
   }
   formats::SubdVertex* const vertices = vertex_pool.data();
   const LodTemplate* const templates = lod_templates().data();

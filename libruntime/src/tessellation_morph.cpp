@@ -143,6 +143,13 @@ std::uint64_t morph_triangle(const TessellationMesh& mesh, const TriangleTally& 
   // inside: 2.4 -> 2.0 ms on the bench's 1.3M view, in a driver). Edge 0 is
   // row y = 0 (step x), edge 1 the diagonal x + y = n (step y), edge 2 the column x = 0
   // (step n - y); corners never move.
+  // Undisplaced, the corners too, so that every vertex of the triangle is written here and
+  // tessellate may leave them to this pass (MorphingVertices::leave_to_morph).
+  if (!displaced) {
+    put(out, 0, 0, kScale, 0);
+    put(out, n, 0, 0, kScale);
+    put(out + (std::size_t(n + 1) * (n + 2) / 2 - 1), 0, n, 0, 0);
+  }
   for (std::uint32_t x = 1; x < n; ++x) {
     const std::uint32_t q1 = corner1_on_edge0(x);
     put(out, x, 0, kScale - q1, q1);
@@ -159,7 +166,8 @@ std::uint64_t morph_triangle(const TessellationMesh& mesh, const TriangleTally& 
       // Odd rows: even x to (x, y - 1), odd x to (x + 1, y - 1); even rows: odd x to (x - 1, y).
       const std::uint32_t first = odd_row ? 1 : 2;
       const std::uint32_t q2 = y * grid_step - (odd_row ? slide : 0);
-      if (slide != 0 && first <= last) {
+      // Displaced, a slide of 0 moves nothing; undisplaced the row is written all the same.
+      if ((slide != 0 || !displaced) && first <= last) {
         if (displaced) {
           for (std::uint32_t x = first; x <= last; ++x)
             if (odd_row || (x & 1u)) {
@@ -225,10 +233,12 @@ std::uint64_t morph_triangles(const TessellationMesh& mesh, const std::vector<Tr
     // The tallies may have changed since they were allocated: what was asked there is asked
     // again (a triangle at its whole LOD on every edge is left as tessellated: test
     // MorphAtAWholeLodLeavesTheGridAsTessellated; LOD 0 is corners only).
-    if (tally.lod == 0) continue;
+    if (tally.lod == 0 || first_vertex[t] == kNotAllocated) continue;
+    // Displaced, a triangle now at its whole LOD on every edge is left as tessellated;
+    // undisplaced it is written (as its grid), as every listed triangle is, so what tessellate
+    // leaves to this pass is always written (test LeavingTheMorphingVerticesToMorphGivesTheSamePools).
     const float whole = float(tally.lod);
-    if (tally.edge_lods[0] == whole && tally.edge_lods[1] == whole && tally.edge_lods[2] == whole) continue;
-    if (first_vertex[t] == kNotAllocated) continue;
+    if (displace && tally.edge_lods[0] == whole && tally.edge_lods[1] == whole && tally.edge_lods[2] == whole) continue;
     formats::SubdVertex* const out = pool + first_vertex[t];
     switch (tally.lod) {
       case 1:

@@ -11,6 +11,8 @@
 #include <map>
 #include <random>
 #include <set>
+#include <string>
+#include <vector>
 
 using namespace probeforge;
 using namespace probeforge::runtime;
@@ -393,4 +395,87 @@ TEST(TessellationMorph, MorphWritesWhatTheRuleGivesForEveryVertex) {
   morph(mesh, zeroed, a, {}, with_zero);
   EXPECT_EQ(std::memcmp(with_nan.data(), with_zero.data(), with_nan.size() * sizeof(formats::SubdVertex)), 0);
 
+}
+
+// Tessellate may leave the vertices of the triangles on the morph list to morph
+// (MorphingVertices::leave_to_morph), which undisplaced writes every vertex of every listed
+// triangle, corners included: the pools after both passes are the same bytes as when
+// tessellate writes the whole grid first, at every LOD, with items split small and in
+// reverse order (the list's cursor searching back), on both copy paths, displaced or not,
+// and for listed triangles whose tallies have since come to a whole LOD on every edge (morph
+// writes their grid). Between the passes, undisplaced, exactly the listed triangles' slots
+// are left as the pool held them.
+TEST(TessellationMorph, LeavingTheMorphingVerticesToMorphGivesTheSamePools) {
+  std::mt19937 rng(29);
+  std::uniform_real_distribution<float> coord(-2, 2), frac(0, 1);
+  std::vector<std::array<float, 3>> positions;
+  for (int i = 0; i < 30; ++i) positions.push_back({coord(rng), coord(rng), coord(rng)});
+  std::vector<std::uint32_t> indices;
+  const std::uint32_t triangles = 240;
+  for (std::uint32_t t = 0; t < triangles * 3; ++t) indices.push_back(std::uint32_t(rng() % 30));
+  const TessellationMesh mesh{positions.data(), positions.size(), indices.data(), triangles};
+  std::vector<TriangleTally> tallies(triangles);
+  for (std::uint32_t t = 0; t < triangles; ++t) {
+    TriangleTally& x = tallies[t];
+    x.visible = t % 11 != 5;
+    x.lod = (t / 3) % (kMaxTessellationLod + 1);
+    for (float& e : x.edge_lods) e = t % 4 == 0 ? float(x.lod) : float(x.lod) - frac(rng) * float(std::min(x.lod, 1u));
+    x.vertices = make_triangle_grid(x.lod).num_verts;
+    x.indices = make_triangle_grid(x.lod).index_count;
+  }
+  const PoolAllocation a = allocate_pools(tallies, {1u << 22, 1u << 24});
+  ASSERT_GT(a.morphing.size(), 100u);
+  // A ninth of the listed triangles now at their whole LOD.
+  for (std::size_t k = 0; k < a.morphing.size(); k += 9) {
+    TriangleTally& x = tallies[a.morphing[k]];
+    x.edge_lods = {float(x.lod), float(x.lod), float(x.lod)};
+  }
+  std::vector<bool> listed(triangles, false);
+  for (const std::uint32_t t : a.morphing) listed[t] = true;
+  const Displacement wave = [](std::uint32_t, float, float, const std::array<float, 3>& p) {
+    return std::array<float, 3>{0.02f * std::sin(4.0f * p[0]), 0.03f * std::cos(2.0f * p[2]), 0};
+  };
+  formats::SubdVertex filler;
+  std::memset(filler.bytes, 0xFF, sizeof filler.bytes);
+  const auto is_filler = [&](const formats::SubdVertex& v) {
+    return std::memcmp(v.bytes, filler.bytes, sizeof filler.bytes) == 0;
+  };
+  int compared = 0;
+  for (const bool displaced : {false, true})
+    for (const TessellatePath path : {TessellatePath::fastest, TessellatePath::portable})
+      for (const std::uint32_t per_item : {kDefaultWorkersPerItem, 7u}) {
+        const Displacement d = displaced ? wave : Displacement{};
+        const std::vector<TessellationWork> work = setup_work(tallies, a, per_item);
+        const std::vector<TessellationWork> reversed(work.rbegin(), work.rend());
+        std::vector<formats::SubdVertex> grid(a.vertices_used, filler);
+        std::vector<std::uint32_t> grid_indices(a.indices_used, 0xFFFFFFFFu);
+        tessellate(mesh, tallies, a, work, d, grid, grid_indices, path, MorphingVertices::write);
+        const std::vector<formats::SubdVertex> tessellated = grid;
+        morph(mesh, tallies, a, d, grid);
+        for (const std::vector<TessellationWork>* items : {&work, &reversed}) {
+          const std::string where = std::string(displaced ? "displaced" : "undisplaced") +
+                                    (path == TessellatePath::portable ? " portable" : " fastest") + " per item " +
+                                    std::to_string(per_item) + (items == &reversed ? " reversed" : "");
+          std::vector<formats::SubdVertex> left(a.vertices_used, filler);
+          std::vector<std::uint32_t> left_indices(a.indices_used, 0xFFFFFFFFu);
+          tessellate(mesh, tallies, a, *items, d, left, left_indices, path, MorphingVertices::leave_to_morph);
+          for (std::uint32_t t = 0; t < triangles; ++t) {
+            if (a.first_vertex[t] == kNotAllocated) continue;
+            for (std::uint32_t i = 0; i < tallies[t].vertices; ++i) {
+              const std::size_t k = a.first_vertex[t] + i;
+              if (!displaced && listed[t])
+                ASSERT_TRUE(is_filler(left[k])) << where << " triangle " << t << " slot " << i;
+              else
+                ASSERT_EQ(std::memcmp(left[k].bytes, tessellated[k].bytes, 12), 0)
+                    << where << " triangle " << t << " slot " << i;
+            }
+          }
+          morph(mesh, tallies, a, d, left);
+          ASSERT_EQ(left_indices, grid_indices) << where;
+          for (std::size_t k = 0; k < grid.size(); ++k)
+            ASSERT_EQ(std::memcmp(left[k].bytes, grid[k].bytes, 12), 0) << where << " slot " << k;
+          ++compared;
+        }
+      }
+  EXPECT_EQ(compared, 16);
 }

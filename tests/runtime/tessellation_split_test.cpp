@@ -73,10 +73,13 @@ Pools empty_pools(const View& v) {
   return p;
 }
 
+// A part as a frame runs it: tessellate leaving the morphing triangles' vertices to morph
+// (the whole-list runs they are compared with write the grid first: the same bytes after).
 void run_part(const View& v, const Displacement& d, const TessellationPart& part, Pools& p) {
   const std::span<const TessellationWork> items(v.work);
   tessellate_items(v.grid.view(), v.tallies, v.allocation,
-                   items.subspan(part.first_item, part.end_item - part.first_item), d, p.vertices, p.indices);
+                   items.subspan(part.first_item, part.end_item - part.first_item), d, p.vertices, p.indices,
+                   TessellatePath::fastest, MorphingVertices::leave_to_morph);
   // Counted apart and added: parts that run at once must not share a counter.
   const std::uint64_t n =
       morph_triangles(v.grid.view(), v.tallies, v.allocation, d, p.vertices, part.first_triangle, part.end_triangle);
@@ -161,7 +164,7 @@ TEST(TessellationSplit, AnySplitWritesTheSameBytesAsOneThread) {
                 const TessellationPart& p = parts[k];
                 tessellate_items(v.grid.view(), v.tallies, v.allocation,
                                  items.subspan(p.first_item, p.end_item - p.first_item), d, threaded.vertices,
-                                 threaded.indices);
+                                 threaded.indices, TessellatePath::fastest, MorphingVertices::leave_to_morph);
                 morphed[k] = morph_triangles(v.grid.view(), v.tallies, v.allocation, d, threaded.vertices,
                                              p.first_triangle, p.end_triangle);
               });

@@ -131,7 +131,7 @@ Runner add_bench_command(CLI::App& app, const GlobalOptions& global) {
         print_json(rows);
         return kExitOk;
       }
-      std::printf("%-16s %-24s %10s %10s %14s %9s %s\n", "scenario", "variant", "base", "output", "triangles/s",
+      std::printf("%-16s %-26s %10s %10s %14s %9s %s\n", "scenario", "variant", "base", "output", "triangles/s",
                   "speedup", "notes");
       for (const auto& r : rows) {
         if (r["variant"] == "memset_write" || r["variant"] == "memset_write_threads") {
@@ -146,10 +146,10 @@ Runner add_bench_command(CLI::App& app, const GlobalOptions& global) {
                         100 * r["fraction_of_memset_bandwidth"].get<double>(),
                         r.value("memset_bytes_per_s", 0.0) / 1e9);
           notes += buf;
-          if (r.value("morph_bytes_written", 0.0) > 0) {
+          if (r.value("morph_rewritten_bytes", 0.0) > 0) {
             std::snprintf(buf, sizeof buf, " (%.0f%% with morph's %.1f MB of rewrites)",
                           100 * r["fraction_of_memset_bandwidth_all_writes"].get<double>(),
-                          r["morph_bytes_written"].get<double>() / 1e6);
+                          r["morph_rewritten_bytes"].get<double>() / 1e6);
             notes += buf;
           }
         }
@@ -157,7 +157,7 @@ Runner add_bench_command(CLI::App& app, const GlobalOptions& global) {
           std::snprintf(buf, sizeof buf, "; pools %.1f MiB (talk: 144 MiB for 1.3M)", r["pool_mib"].get<double>());
           notes += buf;
         }
-        std::printf("%-16s %-24s %10zu %10zu %14.4g %9s %s\n", r["scenario"].get<std::string>().c_str(),
+        std::printf("%-16s %-26s %10zu %10zu %14.4g %9s %s\n", r["scenario"].get<std::string>().c_str(),
                     r["variant"].get<std::string>().c_str(), r["base_triangles"].get<std::size_t>(),
                     r["output_triangles"].get<std::size_t>(), r["output_triangles_per_s"].get<double>(),
                     r.contains("probeforge_speedup")

@@ -178,7 +178,9 @@ Runner add_tessellate_command(CLI::App& app, const GlobalOptions& global) {
       vertices.resize(allocation.vertices_used);  // the pools exist before the frame
       pool_indices.resize(allocation.indices_used);
       t = Clock::now();
-      bake::tessellate_parts(mesh, tallies, allocation, work, parts, displace, vertices, pool_indices);
+      // Morph runs next and writes the morphing triangles' vertices itself.
+      bake::tessellate_parts(mesh, tallies, allocation, work, parts, displace, vertices, pool_indices,
+                             runtime::TessellatePath::fastest, runtime::MorphingVertices::leave_to_morph);
       best[3] = std::min(best[3], seconds_since(t));
       t = Clock::now();
       morphed = bake::morph_parts(mesh, tallies, allocation, parts, displace, vertices);

@@ -131,7 +131,8 @@ struct PassTimes {
 PassTimes run_passes(const rt::TessellationMesh& mesh, const std::vector<rt::TriangleTally>& tallies,
                      const rt::Displacement& displace, int repetitions,
                      rt::TessellatePath path = rt::TessellatePath::fastest, std::uint32_t threads = 1,
-                     MemsetYardstick* yardstick = nullptr) {
+                     MemsetYardstick* yardstick = nullptr,
+                     rt::MorphingVertices morphing = rt::MorphingVertices::leave_to_morph) {
   PassTimes best;
   best.allocate = best.setup = best.tessellate = best.morph = 1e300;
   // What a frame loop keeps from frame to frame: the pools, the allocation and the work list
@@ -154,7 +155,7 @@ PassTimes run_passes(const rt::TessellationMesh& mesh, const std::vector<rt::Tri
     vertices.assign(a.vertices_used, formats::SubdVertex{});  // pools exist before the frame
     indices.assign(a.indices_used, 0);
     t = Clock::now();
-    tessellate_parts(mesh, tallies, a, work, parts, displace, vertices, indices, path);
+    tessellate_parts(mesh, tallies, a, work, parts, displace, vertices, indices, path, morphing);
     best.tessellate = std::min(best.tessellate, std::chrono::duration<double>(Clock::now() - t).count());
     t = Clock::now();
     best.morph_vertices_written = morph_parts(mesh, tallies, a, parts, displace, vertices);
@@ -218,20 +219,23 @@ nlohmann::json benchmark_tessellation(const TessellationBenchmarkOptions& option
     return vertices * sizeof(formats::SubdVertex) + indices * sizeof(std::uint32_t);
   };
   // A row's write rates: the pools' bytes once (the output) over tessellate + morph, and with
-  // the bytes the morph pass writes again over them (the passes' own traffic); against the
+  // the bytes the morph pass writes again over them where tessellate wrote them first
+  // (MorphingVertices::write; the passes' own traffic); against the
   // memset timed between the row's own repetitions (the yardstick as run_passes left it): one
   // thread's for one thread's rows, the machine's for threaded rows.
-  auto write_rates = [&](nlohmann::json& row, const PassTimes& p, double bytes, std::uint32_t row_threads) {
+  auto write_rates = [&](nlohmann::json& row, const PassTimes& p, double bytes, std::uint32_t row_threads,
+                         rt::MorphingVertices morphing) {
     const double seconds = p.tessellate + p.morph;
-    const double morph_bytes = double(p.morph_vertices_written * sizeof(formats::SubdVertex));
+    const double rewritten =
+        morphing == rt::MorphingVertices::write ? double(p.morph_vertices_written * sizeof(formats::SubdVertex)) : 0.0;
     const double against = row_threads > 1 ? yardstick.machine_bytes_per_s() : yardstick.one_thread_bytes_per_s();
     row["threads"] = row_threads;
     row["memset_bytes_per_s"] = against;
     row["bytes_written"] = bytes;
     row["write_bytes_per_s"] = bytes / seconds;
     row["fraction_of_memset_bandwidth"] = bytes / seconds / against;
-    row["morph_bytes_written"] = morph_bytes;
-    row["fraction_of_memset_bandwidth_all_writes"] = (bytes + morph_bytes) / seconds / against;
+    row["morph_rewritten_bytes"] = rewritten;
+    row["fraction_of_memset_bandwidth_all_writes"] = (bytes + rewritten) / seconds / against;
   };
 
   // Uniform LOD 1 and 2: the same output as one and two 1-to-4 splits.
@@ -272,7 +276,7 @@ nlohmann::json benchmark_tessellation(const TessellationBenchmarkOptions& option
                       {"tessellate_seconds", p.tessellate},
                       {"morph_seconds", p.morph},
                       {"output_triangles_per_s", out / p.total()}});
-      write_rates(rows.back(), p, bytes, row_threads);
+      write_rates(rows.back(), p, bytes, row_threads, rt::MorphingVertices::leave_to_morph);
     }
     // OpenMesh: `lod` Loop steps without moving the old points.
     OmMesh om;
@@ -354,19 +358,30 @@ nlohmann::json benchmark_tessellation(const TessellationBenchmarkOptions& option
     for (const auto& [l, n] : per_lod) lods[std::to_string(l)] = n;
     // Undisplaced too: the peers above displace nothing, so this is the like-for-like row;
     // and undisplaced on every thread (cull and tally too).
-    std::vector<std::pair<bool, std::uint32_t>> runs = {{false, 1}, {true, 1}};  // displaced, threads
-    if (threads > 1) runs.push_back({false, threads});
-    for (const auto& [displaced, row_threads] : runs) {
+    // And the same with tessellate writing every grid vertex and morph writing over those of
+    // the triangles that morph (MorphingVertices::write, the passes as the talk lists them):
+    // what leaving them to morph saves, in the same run.
+    struct Run {
+      bool displaced;
+      std::uint32_t threads;
+      rt::MorphingVertices morphing;
+    };
+    std::vector<Run> runs = {{false, 1, rt::MorphingVertices::leave_to_morph},
+                             {false, 1, rt::MorphingVertices::write},
+                             {true, 1, rt::MorphingVertices::leave_to_morph}};
+    if (threads > 1) runs.push_back({false, threads, rt::MorphingVertices::leave_to_morph});
+    for (const auto& [displaced, row_threads, morphing] : runs) {
       const PassTimes p = run_passes(mesh, tallies, displaced ? displace : rt::Displacement{}, reps,
-                                     rt::TessellatePath::fastest, row_threads, &yardstick);
+                                     rt::TessellatePath::fastest, row_threads, &yardstick, morphing);
       const double tally_seconds = row_threads > 1 ? tally_all : tally_one;
       const double out = double(p.indices / 3);
       const double bytes = double(pool_bytes(p.vertices, p.indices));
       rows.push_back({{"suite", "tessellate"},
                       {"scenario", "view_" + std::to_string(int(target / 1000)) + "k"},
-                      {"variant", displaced         ? "probeforge_displaced"
-                                  : row_threads > 1 ? threaded
-                                                    : "probeforge"},
+                      {"variant", displaced                                 ? "probeforge_displaced"
+                                  : row_threads > 1                         ? threaded
+                                  : morphing == rt::MorphingVertices::write ? "probeforge_grid_then_morph"
+                                                                            : "probeforge"},
                       {"base_triangles", base},
                       {"target_edge_pixels", lod.target_edge_pixels},
                       {"output_triangles", p.indices / 3},
@@ -381,7 +396,7 @@ nlohmann::json benchmark_tessellation(const TessellationBenchmarkOptions& option
                       {"pool_bytes", bytes},
                       {"pool_mib", bytes / double(1 << 20)},
                       {"talk_pool_mib_for_1.3M", kTalkPoolMiB}});
-      write_rates(rows.back(), p, bytes, row_threads);
+      write_rates(rows.back(), p, bytes, row_threads, morphing);
     }
   }
   return rows;

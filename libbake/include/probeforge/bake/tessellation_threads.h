@@ -29,7 +29,8 @@ void tessellate_parts(const runtime::TessellationMesh& mesh, const std::vector<r
                       const runtime::PoolAllocation& allocation, const std::vector<runtime::TessellationWork>& work,
                       const std::vector<runtime::TessellationPart>& parts, const runtime::Displacement& displace,
                       std::vector<formats::SubdVertex>& vertex_pool, std::vector<std::uint32_t>& index_pool,
-                      runtime::TessellatePath path = runtime::TessellatePath::fastest);
+                      runtime::TessellatePath path = runtime::TessellatePath::fastest,
+                      runtime::MorphingVertices morphing = runtime::MorphingVertices::write);
 
 // Returns the vertices written, as morph() does.
 std::uint64_t morph_parts(const runtime::TessellationMesh& mesh, const std::vector<runtime::TriangleTally>& tallies,

@@ -112,12 +112,25 @@ std::array<float, N> blend_values(const CornerBlend& blend, const std::array<flo
 // write the same bytes (tested); the choice is there to test and measure them.
 enum class TessellatePath : std::uint8_t { fastest, portable };
 
+// Undisplaced, whether tessellate writes the grid vertices of the triangles allocate_pools()
+// listed as morphing (allocation.morphing). `write`: the pools hold every triangle's grid
+// (for a caller that draws without morphing, or morphs its own way). `leave_to_morph`: it
+// writes only their indices, since undisplaced morph() writes every vertex of every listed
+// triangle itself, corners and all, and the grid written here would be written over before
+// anything reads it: each byte is then written once (what a frame does: `probeforge
+// tessellate`, the bench). The pools after morph are the same bytes either way (test:
+// TessellationMorph.LeavingTheMorphingVerticesToMorphGivesTheSamePools); between the passes a
+// listed triangle's vertices are whatever the pool held. The allocation must be of these
+// tallies. Displaced, every vertex is written (morph writes only those that move).
+enum class MorphingVertices : std::uint8_t { write, leave_to_morph };
+
 // Runs every work item (any order gives the same pools). The pools must hold pools.vertices
 // and pools.indices entries (allocate_pools never places anything past them).
 void tessellate(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies,
                 const PoolAllocation& allocation, const std::vector<TessellationWork>& work,
                 const Displacement& displace, std::vector<formats::SubdVertex>& vertex_pool,
-                std::vector<std::uint32_t>& index_pool, TessellatePath path = TessellatePath::fastest);
+                std::vector<std::uint32_t>& index_pool, TessellatePath path = TessellatePath::fastest,
+                MorphingVertices morphing = MorphingVertices::write);
 
 // Some of the work items alone (a subrange of setup_work's list): what one thread runs of
 // the pass. Items write disjoint parts of the pools, so calls for ranges that do not overlap
@@ -126,7 +139,8 @@ void tessellate(const TessellationMesh& mesh, const std::vector<TriangleTally>& 
 void tessellate_items(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies,
                       const PoolAllocation& allocation, std::span<const TessellationWork> work,
                       const Displacement& displace, std::vector<formats::SubdVertex>& vertex_pool,
-                      std::vector<std::uint32_t>& index_pool, TessellatePath path = TessellatePath::fastest);
+                      std::vector<std::uint32_t>& index_pool, TessellatePath path = TessellatePath::fastest,
+                      MorphingVertices morphing = MorphingVertices::write);
 
 std::array<float, 3> subd_position(const TessellationMesh& mesh, const formats::SubdVertex& vertex);
 

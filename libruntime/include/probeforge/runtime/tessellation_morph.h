@@ -107,11 +107,12 @@ inline EdgeMorph edge_morph(std::uint32_t lod, float edge_lod) {
 }
 
 // Morphs the triangles allocate_pools() listed (allocation.morphing): the allocation must be
-// of these tallies, or of ones that morph no more triangles (a listed triangle the tallies
-// now put at a whole LOD is left alone). Returns the SubD vertices it wrote (12 bytes each):
-// the pass's own write traffic over the pools tessellate() filled. Undisplaced, every vertex
-// it visits in a triangle that morphs is written, moved or not (cheaper than asking);
-// displaced, only those that move.
+// of these tallies, or of ones that morph no more triangles. Returns the SubD vertices it
+// wrote (12 bytes each). Undisplaced, every vertex of every listed triangle is written,
+// moved or not, corners too (cheaper than asking, and tessellate may then leave those
+// vertices to this pass: MorphingVertices::leave_to_morph); a listed triangle the tallies
+// now put at a whole LOD on every edge gets its grid. Displaced, only the vertices that
+// move are written, over the grid tessellate() wrote (a triangle now whole is left alone).
 std::uint64_t morph(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies,
                     const PoolAllocation& allocation, const Displacement& displace,
                     std::vector<formats::SubdVertex>& vertex_pool);
