@@ -150,16 +150,19 @@ std::uint64_t morph_triangle(const TessellationMesh& mesh, const TriangleTally& 
     put(out, n, 0, 0, kScale);
     put(out + (std::size_t(n + 1) * (n + 2) / 2 - 1), 0, n, 0, 0);
   }
-  for (std::uint32_t x = 1; x < n; ++x) {
-    const std::uint32_t q1 = corner1_on_edge0(x);
-    put(out, x, 0, kScale - q1, q1);
-  }
-  formats::SubdVertex* row = out + (n + 1);  // row 1; row y holds n + 1 - y vertices
-  for (std::uint32_t y = 1; y < n; row += n + 1 - y, ++y) {
+  const auto edge0 = [&] {
+    for (std::uint32_t x = 1; x < n; ++x) {
+      const std::uint32_t q1 = corner1_on_edge0(x);
+      put(out, x, 0, kScale - q1, q1);
+    }
+  };
+  // Row y (starting at `row`) from edge 2 to edge 1.
+  const auto row_at = [&](formats::SubdVertex* row, std::uint32_t y) {
     const std::uint32_t last = n - y - 1;  // the row's last interior vertex
     put(row, 0, y, corner0_on_edge2(n - y), 0);
     const bool odd_row = y & 1u;
     if (y == 1) {
+#pragma GCC unroll 16
       for (std::uint32_t x = 1; x <= last; ++x) toward_edge0(row, x, corner1_on_edge0((x & 1u) ? x + 1 : x));
     } else {
       if (!odd_row) toward_edge2(row, y, kScale - corner0_on_edge2(n - y));
@@ -182,6 +185,25 @@ std::uint64_t morph_triangle(const TessellationMesh& mesh, const TriangleTally& 
       }
     }
     put(row, n - y, y, 0, corner1_on_edge1(y));
+  };
+  formats::SubdVertex* row = out + (n + 1);  // row 1; row y holds n + 1 - y vertices
+  if constexpr (kN != 0 && !kDisplaced) {
+    // Undisplaced at a size known when compiling, edge 0 and the rows unrolled (and row 1's
+    // loop), so that each vertex's row, parity and rule are settled when compiling: 20% fewer
+    // instructions a morph of the bench's 600K view (callgrind), 1.08 - 1.11x faster there and
+    // 1.05 - 1.07x at 1.3M (a driver alternating with the loops as they were). Text 30 -> 63
+    // KB; unrolling the displaced walks too gained 1.02x for 97 KB, and the same pragmas with
+    // edge 0's loop written once above this test gained nothing (GCC 12 inlined otherwise).
+#pragma GCC unroll 16
+    for (std::uint32_t x = 1; x < n; ++x) {
+      const std::uint32_t q1 = corner1_on_edge0(x);
+      put(out, x, 0, kScale - q1, q1);
+    }
+#pragma GCC unroll 16
+    for (std::uint32_t y = 1; y < n; row += n + 1 - y, ++y) row_at(row, y);
+  } else {
+    edge0();
+    for (std::uint32_t y = 1; y < n; row += n + 1 - y, ++y) row_at(row, y);
   }
   return written;
 }
