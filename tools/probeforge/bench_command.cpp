@@ -142,12 +142,14 @@ Runner add_bench_command(CLI::App& app, const GlobalOptions& global) {
         std::string notes;
         char buf[160];
         if (r.contains("fraction_of_memset_bandwidth")) {
-          std::snprintf(buf, sizeof buf, "writes %.0f%% of memset's %.1f GB/s",
+          std::snprintf(buf, sizeof buf, "writes %.0f%% of memset's %.1f GB/s (%.0f%% of %.1f timed with the row)",
+                        100 * r.value("fraction_of_opening_memset_bandwidth", 0.0),
+                        r.value("opening_memset_bytes_per_s", 0.0) / 1e9,
                         100 * r["fraction_of_memset_bandwidth"].get<double>(),
                         r.value("memset_bytes_per_s", 0.0) / 1e9);
           notes += buf;
           if (r.value("morph_rewritten_bytes", 0.0) > 0) {
-            std::snprintf(buf, sizeof buf, " (%.0f%% with morph's %.1f MB of rewrites)",
+            std::snprintf(buf, sizeof buf, "; %.0f%% with morph's %.1f MB of rewrites",
                           100 * r["fraction_of_memset_bandwidth_all_writes"].get<double>(),
                           r["morph_rewritten_bytes"].get<double>() / 1e6);
             notes += buf;

@@ -152,8 +152,12 @@ PassTimes run_passes(const rt::TessellationMesh& mesh, const std::vector<rt::Tri
     rt::setup_work(tallies, a, rt::kDefaultWorkersPerItem, work);
     parts = rt::split_tessellation(work, a, std::uint32_t(tallies.size()), threads);  // one part: the whole list
     best.setup = std::min(best.setup, std::chrono::duration<double>(Clock::now() - t).count());
-    vertices.assign(a.vertices_used, formats::SubdVertex{});  // pools exist before the frame
-    indices.assign(a.indices_used, 0);
+    // The pools exist before the frame, as last frame's: not written again here, which
+    // brought them into the cache untimed before tessellate (the yardstick's memset between
+    // repetitions has evicted them, as a frame's other work would): 600K view tessellate
+    // 0.28 -> 0.37 ms on one thread, 2 threads and uniform LOD 2 unchanged.
+    vertices.resize(a.vertices_used);
+    indices.resize(a.indices_used);
     t = Clock::now();
     tessellate_parts(mesh, tallies, a, work, parts, displace, vertices, indices, path, morphing);
     best.tessellate = std::min(best.tessellate, std::chrono::duration<double>(Clock::now() - t).count());
@@ -197,6 +201,7 @@ nlohmann::json benchmark_tessellation(const TessellationBenchmarkOptions& option
   MemsetYardstick yardstick;
   yardstick.threads = threads;
   for (int r = 0; r < reps; ++r) yardstick.measure(true);
+  const double opening_one = yardstick.one_thread_bytes_per_s(), opening_machine = yardstick.machine_bytes_per_s();
   rows.push_back({{"suite", "tessellate"},
                   {"scenario", "machine"},
                   {"variant", "memset_write"},
@@ -229,6 +234,11 @@ nlohmann::json benchmark_tessellation(const TessellationBenchmarkOptions& option
     const double rewritten =
         morphing == rt::MorphingVertices::write ? double(p.morph_vertices_written * sizeof(formats::SubdVertex)) : 0.0;
     const double against = row_threads > 1 ? yardstick.machine_bytes_per_s() : yardstick.one_thread_bytes_per_s();
+    // And against the run's opening memset: the row's own has read up to 1.6x above or 0.54x
+    // below it for a whole row, where the opening one read 40 - 42 GB/s run after run.
+    const double opening = row_threads > 1 ? opening_machine : opening_one;
+    row["opening_memset_bytes_per_s"] = opening;
+    row["fraction_of_opening_memset_bandwidth"] = bytes / seconds / opening;
     row["threads"] = row_threads;
     row["memset_bytes_per_s"] = against;
     row["bytes_written"] = bytes;
