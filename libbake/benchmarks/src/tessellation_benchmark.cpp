@@ -235,7 +235,7 @@ nlohmann::json benchmark_tessellation(const TessellationBenchmarkOptions& option
         morphing == rt::MorphingVertices::write ? double(p.morph_vertices_written * sizeof(formats::SubdVertex)) : 0.0;
     const double against = row_threads > 1 ? yardstick.machine_bytes_per_s() : yardstick.one_thread_bytes_per_s();
     // And against the run's opening memset: the row's own has read up to 1.6x above or 0.54x
-    // below it for a whole row, where the opening one read 40 - 42 GB/s run after run.
+    // below it for a whole row, where the opening one read 33.9 - 42.0 GB/s over twelve runs.
     const double opening = row_threads > 1 ? opening_machine : opening_one;
     row["opening_memset_bytes_per_s"] = opening;
     row["fraction_of_opening_memset_bandwidth"] = bytes / seconds / opening;
