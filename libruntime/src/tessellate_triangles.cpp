@@ -176,6 +176,20 @@ inline ItemSpan item_span(const TessellationWork& w, const LodTemplate& t) {
   return s;
 }
 
+// Whether an item may run: its span lies inside its LOD's template (setup_work made it for
+// that LOD) and what it writes inside the pools the allocation placed. An item from another
+// allocation or from tallies that changed since setup_work fails this and is skipped, rather
+// than read or written past an end.
+inline bool item_in_bounds(const TessellationWork& w, const LodTemplate& t, std::uint32_t vbase, std::uint32_t ibase,
+                           const PoolAllocation& allocation, ItemSpan& span) {
+  const std::uint32_t verts = std::uint32_t(t.uv_of_slot.size()), rows = std::uint32_t(t.row_first_index.size() - 1);
+  if (w.part == WorkPart::vertices && (w.first > verts || w.count > verts - w.first)) return false;
+  if (w.part == WorkPart::rows && (w.first > rows || w.count > rows - w.first)) return false;
+  span = item_span(w, t);
+  return std::uint64_t(vbase) + span.first + span.count <= allocation.vertices_used &&
+         std::uint64_t(ibase) + span.end <= allocation.indices_used;
+}
+
 // An undisplaced triangle of LOD L in one item, its sizes known when compiling (most of a
 // view is triangles at LOD 0 to 4, a few dozen to a few thousand bytes each); its indices
 // alone where vertex_words is null.
@@ -325,9 +339,13 @@ inline void run_undisplaced_items(const std::vector<TriangleTally>& tallies, con
     while (cursor != listed_end && *cursor < t) ++cursor;
     return cursor != listed_end && *cursor == t;
   };
+  const std::size_t placed = std::min(allocation.first_vertex.size(), allocation.first_index.size());
+  const std::uint64_t vertices_used = allocation.vertices_used, indices_used = allocation.indices_used;
   for (std::size_t k = 0; k < item_count; ++k) {
     const TessellationWork& w = items[k];
+    if (w.triangle >= placed) continue;  // a work list from another allocation
     const std::uint32_t vbase = first_vertex[w.triangle], ibase = first_index[w.triangle];
+    if (vbase == kNotAllocated || ibase == kNotAllocated) continue;
     const std::uint32_t tri = w.triangle & formats::kSubdMaxBaseTriangle;
     std::uint32_t* const vout = vertex_words + 3 * std::size_t(vbase);
     std::uint32_t* const iout = indices + ibase;
@@ -338,12 +356,13 @@ inline void run_undisplaced_items(const std::vector<TriangleTally>& tallies, con
       while (k + run < item_count) {
         const TessellationWork& next = items[k + run];
         if (next.part != WorkPart::whole || next.count != 3 ||
-            std::uint64_t(next.triangle) != std::uint64_t(w.triangle) + run ||
+            std::uint64_t(next.triangle) != std::uint64_t(w.triangle) + run || next.triangle >= placed ||
             first_vertex[next.triangle] != vbase + 3 * run || first_index[next.triangle] != ibase + 3 * run)
           break;
         ++run;
       }
-      write_lod0_run<W>(templates[0], tri, run, vbase, vout, iout);
+      if (vbase + 3 * std::uint64_t(run) <= vertices_used && ibase + 3 * std::uint64_t(run) <= indices_used)
+        write_lod0_run<W>(templates[0], tri, run, vbase, vout, iout);
       k += run - 1;
       continue;
     }
@@ -352,6 +371,10 @@ inline void run_undisplaced_items(const std::vector<TriangleTally>& tallies, con
       // A whole item's count is its triangle's vertex count, which names its LOD: the
       // tallies are not read (28 bytes a triangle, for 4 bytes of LOD).
       std::uint32_t* const v = write_vertices ? vout : nullptr;
+      const std::uint32_t lod = w.count == 6 ? 1 : w.count == 15 ? 2 : w.count == 45 ? 3 : w.count == 153 ? 4 : 0;
+      if (lod != 0 &&
+          (vbase + std::uint64_t(w.count) > vertices_used || ibase + (std::uint64_t(3) << (2 * lod)) > indices_used))
+        continue;
       switch (w.count) {
         case 6:
           write_whole_triangle<W, 1>(templates[1], tri, vbase, v, iout);
@@ -369,8 +392,10 @@ inline void run_undisplaced_items(const std::vector<TriangleTally>& tallies, con
           break;
       }
     }
+    if (w.triangle >= tallies.size()) continue;
     const LodTemplate& t = templates[std::min(tallies[w.triangle].lod, kMaxTessellationLod)];
-    const ItemSpan span = item_span(w, t);
+    ItemSpan span;
+    if (!item_in_bounds(w, t, vbase, ibase, allocation, span)) continue;
     if (write_vertices)
       patch_vertex_words<W>(t.vertex_words.data() + 3 * std::size_t(span.first), 3 * span.count, tri,
                             vout + 3 * std::size_t(span.first));
@@ -401,35 +426,44 @@ __attribute__((target("avx2"), flatten)) void run_undisplaced_items_avx2(
 
 }  // namespace
 
-void tessellate(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies,
+bool tessellate(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies,
                 const PoolAllocation& allocation, const std::vector<TessellationWork>& work,
                 const Displacement& displace, std::vector<formats::SubdVertex>& vertex_pool,
                 std::vector<std::uint32_t>& index_pool, TessellatePath path, MorphingVertices morphing) {
-  tessellate_items(mesh, tallies, allocation, work, displace, vertex_pool, index_pool, path, morphing);
+  return tessellate_items(mesh, tallies, allocation, work, displace, vertex_pool, index_pool, path, morphing);
 }
 
-void tessellate_items(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies,
+bool tessellate_items(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies,
                       const PoolAllocation& allocation, std::span<const TessellationWork> work,
                       const Displacement& displace, std::vector<formats::SubdVertex>& vertex_pool,
                       std::vector<std::uint32_t>& index_pool, TessellatePath path, MorphingVertices morphing) {
   static_assert(sizeof(formats::SubdVertex) == 3 * sizeof(std::uint32_t));
+  // Pools smaller than the allocation placed (not resized for this frame): nothing written.
+  if (vertex_pool.size() < allocation.vertices_used || index_pool.size() < allocation.indices_used) return false;
   // SubdVertex is bytes: the copies address the pool in words and write it with memcpy.
   std::uint32_t* const vertex_words = reinterpret_cast<std::uint32_t*>(vertex_pool.data());
   std::uint32_t* const indices = index_pool.data();
   if (!displace) {
 #if PROBEFORGE_TESSELLATE_AVX2
     static const bool avx2 = __builtin_cpu_supports("avx2");
-    if (avx2 && path == TessellatePath::fastest)
-      return run_undisplaced_items_avx2(tallies, allocation, work, vertex_words, indices, morphing);
+    if (avx2 && path == TessellatePath::fastest) {
+      run_undisplaced_items_avx2(tallies, allocation, work, vertex_words, indices, morphing);
+      return true;
+    }
 #endif
-    return run_undisplaced_items_portable(tallies, allocation, work, vertex_words, indices, morphing);
+    run_undisplaced_items_portable(tallies, allocation, work, vertex_words, indices, morphing);
+    return true;
   }
   formats::SubdVertex* const vertices = vertex_pool.data();
   const LodTemplate* const templates = lod_templates().data();
+  const std::size_t placed = std::min(allocation.first_vertex.size(), allocation.first_index.size());
   for (const TessellationWork& w : work) {
+    if (w.triangle >= placed || w.triangle >= tallies.size()) continue;
     const LodTemplate& t = templates[std::min(tallies[w.triangle].lod, kMaxTessellationLod)];
     const std::uint32_t vbase = allocation.first_vertex[w.triangle], ibase = allocation.first_index[w.triangle];
-    const ItemSpan span = item_span(w, t);
+    if (vbase == kNotAllocated || ibase == kNotAllocated) continue;
+    ItemSpan span;
+    if (!item_in_bounds(w, t, vbase, ibase, allocation, span)) continue;
     const std::uint32_t tri = w.triangle & formats::kSubdMaxBaseTriangle;
     for (std::uint32_t i = span.first; i < span.first + span.count; ++i) {
       const auto& uv = t.uv_of_slot[i];
@@ -439,6 +473,7 @@ void tessellate_items(const TessellationMesh& mesh, const std::vector<TriangleTa
     offset_indices<1>(t.local_indices.data() + span.begin, span.end - span.begin, vbase,
                       indices + ibase + span.begin);
   }
+  return true;
 }
 
 CornerBlend corner_blend(const TessellationMesh& mesh, std::uint32_t triangle, float u, float v) {

@@ -1,6 +1,7 @@
 #include "probeforge/runtime/tessellation_morph.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
 
@@ -234,11 +235,26 @@ std::uint64_t morph(const TessellationMesh& mesh, const std::vector<TriangleTall
   return morph_triangles(mesh, tallies, allocation, displace, vertex_pool, 0, std::uint32_t(tallies.size()));
 }
 
+namespace {
+
+// make_triangle_grid(lod).num_verts for LOD 0 .. kMaxTessellationLod.
+constexpr std::array<std::uint32_t, kMaxTessellationLod + 1> kGridVertices = [] {
+  std::array<std::uint32_t, kMaxTessellationLod + 1> v{};
+  for (std::uint32_t lod = 0; lod <= kMaxTessellationLod; ++lod) v[lod] = ((1u << lod) + 1) * ((1u << lod) + 2) / 2;
+  return v;
+}();
+static_assert(kGridVertices[2] == 15 && kGridVertices[kMaxTessellationLod] == 8385);
+
+}  // namespace
+
 std::uint64_t morph_triangles(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies,
                               const PoolAllocation& allocation, const Displacement& displace,
                               std::vector<formats::SubdVertex>& vertex_pool, std::uint32_t first_triangle,
                               std::uint32_t end_triangle) {
   std::uint64_t written = 0;
+  // A pool smaller than the allocation placed (not resized for this frame): nothing written.
+  if (vertex_pool.size() < allocation.vertices_used) return 0;
+  const std::uint64_t vertices_used = allocation.vertices_used;
   // Locals for everything the loop reads: the vertex writes are byte stores, which may alias
   // any object, so sizes and flags read through references would be reloaded after each one.
   formats::SubdVertex* const pool = vertex_pool.data();
@@ -252,17 +268,21 @@ std::uint64_t morph_triangles(const TessellationMesh& mesh, const std::vector<Tr
   for (; it != listed_end && *it < end; ++it) {
     const std::uint32_t t = *it;
     const TriangleTally& tally = all_tallies[t];
-    // The tallies may have changed since they were allocated: what was asked there is asked
-    // again (a triangle at its whole LOD on every edge is left as tessellated: test
-    // MorphAtAWholeLodLeavesTheGridAsTessellated; LOD 0 is corners only).
+    // The tallies may have changed since they were allocated: LOD 0 is corners only, and a
+    // triangle whose grid no longer fits where it was placed (its LOD raised, or its vertex
+    // count not its LOD's) is left alone rather than written over its neighbours or past
+    // the pool (test Tessellator.PassesGivenInputsThatDisagreeWriteNothingPastThePools).
     if (tally.lod == 0 || first_vertex[t] == kNotAllocated) continue;
+    const std::uint32_t lod = std::min(tally.lod, kMaxTessellationLod);
+    const std::uint32_t grid_vertices = kGridVertices[lod];
+    if (tally.vertices != grid_vertices || first_vertex[t] + std::uint64_t(grid_vertices) > vertices_used) continue;
     // Displaced, a triangle now at its whole LOD on every edge is left as tessellated;
     // undisplaced it is written (as its grid), as every listed triangle is, so what tessellate
     // leaves to this pass is always written (test LeavingTheMorphingVerticesToMorphGivesTheSamePools).
     const float whole = float(tally.lod);
     if (displace && tally.edge_lods[0] == whole && tally.edge_lods[1] == whole && tally.edge_lods[2] == whole) continue;
     formats::SubdVertex* const out = pool + first_vertex[t];
-    switch (tally.lod) {
+    switch (lod) {
       case 1:
         written += morph_triangle_of_size<2>(mesh, tally, t, out, displace);
         break;

@@ -16,6 +16,7 @@
 #include "probeforge/runtime/tessellate_triangles.h"
 #include "probeforge/runtime/tessellation_allocate.h"
 #include "probeforge/runtime/tessellation_lod.h"
+#include "probeforge/runtime/tessellation_morph.h"
 
 using namespace probeforge;
 using namespace probeforge::runtime;
@@ -550,4 +551,86 @@ TEST(Tessellator, RunsOfLodZeroTrianglesWriteWhatEachTriangleWouldAlone) {
     }
     EXPECT_EQ(checked, a.allocated);
   }
+}
+
+// Tessellate and morph given inputs that disagree with the allocation (pools not resized for
+// the frame, tallies raised since allocate and setup_work, a work list naming a triangle past
+// the allocation or a span past its LOD) write nothing past the pools the allocation placed:
+// the slots beyond them, filled before, are untouched, and too-small pools get nothing.
+TEST(Tessellator, PassesGivenInputsThatDisagreeWriteNothingPastThePools) {
+  const GridMesh m = grid_mesh(6, 6);
+  const TessellationMesh mesh = m.view();
+  LodSettings lod;
+  lod.target_edge_pixels = 40;
+  std::vector<TriangleTally> tallies;
+  cull_and_tally(mesh, camera_at(1.5, 0.8, 1.5), lod, tallies);
+  const PoolAllocation a = allocate_pools(tallies, {1u << 20, 1u << 22});
+  const std::vector<TessellationWork> work = setup_work(tallies, a, 7);
+  ASSERT_GT(a.morphing.size(), 5u);
+  const Displacement bumps = [](std::uint32_t, float, float, const std::array<float, 3>& p) {
+    return std::array<float, 3>{0, 0.01f * std::sin(3.0f * p[0]), 0};
+  };
+  formats::SubdVertex filler;
+  std::memset(filler.bytes, 0xAB, sizeof filler.bytes);
+  const auto untouched_from = [&](const std::vector<formats::SubdVertex>& v, std::size_t first) {
+    for (std::size_t k = first; k < v.size(); ++k)
+      if (std::memcmp(v[k].bytes, filler.bytes, sizeof filler.bytes) != 0) return false;
+    return true;
+  };
+  const auto untouched_indices_from = [](const std::vector<std::uint32_t>& v, std::size_t first) {
+    return std::all_of(v.begin() + std::ptrdiff_t(first), v.end(), [](std::uint32_t i) { return i == 0xABABABABu; });
+  };
+  // Raised by two LODs (counts to match), edges fractional: every triangle's grid outgrows
+  // where it was placed.
+  std::vector<TriangleTally> raised = tallies;
+  for (TriangleTally& t : raised) {
+    if (!t.visible) continue;
+    t.lod = std::min(t.lod + 2, kMaxTessellationLod);
+    t.edge_lods = {float(t.lod) - 0.5f, float(t.lod) - 0.25f, float(t.lod) - 0.75f};
+    t.vertices = make_triangle_grid(t.lod).num_verts;
+    t.indices = make_triangle_grid(t.lod).index_count;
+  }
+  // A work list with an item for a triangle past the allocation and one past its template.
+  const std::vector<TessellationWork> odd = [&] {
+    std::vector<TessellationWork> list = work;
+    list.push_back({std::uint32_t(tallies.size() + 5), WorkPart::whole, 0, 15});
+    list.push_back({a.morphing.front(), WorkPart::vertices, 100000, 7});
+    list.push_back({a.morphing.front(), WorkPart::rows, 0, 1000});
+    return list;
+  }();
+  int cases = 0;
+  for (const bool displaced : {false, true})
+    for (const TessellatePath path : {TessellatePath::fastest, TessellatePath::portable}) {
+      const Displacement d = displaced ? bumps : Displacement{};
+      // Pools one entry short: nothing written, false / 0 back.
+      std::vector<formats::SubdVertex> short_vertices(a.vertices_used - 1, filler);
+      std::vector<std::uint32_t> short_indices(a.indices_used, 0xABABABABu);
+      EXPECT_FALSE(tessellate(mesh, tallies, a, work, d, short_vertices, short_indices, path));
+      EXPECT_EQ(morph(mesh, tallies, a, d, short_vertices), 0u);
+      EXPECT_TRUE(untouched_from(short_vertices, 0));
+      EXPECT_TRUE(untouched_indices_from(short_indices, 0));
+      // The pools with 64 slots past the allocation's end, filled.
+      for (const std::vector<TriangleTally>* given : {&raised, &tallies}) {
+        for (const std::vector<TessellationWork>* items : {&work, &odd}) {
+          std::vector<formats::SubdVertex> vertices(a.vertices_used + 64, filler);
+          std::vector<std::uint32_t> indices(a.indices_used + 64, 0xABABABABu);
+          EXPECT_TRUE(tessellate(mesh, *given, a, *items, d, vertices, indices, path));
+          morph(mesh, *given, a, d, vertices);
+          EXPECT_TRUE(untouched_from(vertices, a.vertices_used)) << displaced << " " << (given == &raised);
+          EXPECT_TRUE(untouched_indices_from(indices, a.indices_used)) << displaced << " " << (given == &raised);
+          if (given == &tallies) {
+            // With the allocation's own tallies the odd items change nothing.
+            std::vector<formats::SubdVertex> plain(a.vertices_used + 64, filler);
+            std::vector<std::uint32_t> plain_indices(a.indices_used + 64, 0xABABABABu);
+            tessellate(mesh, tallies, a, work, d, plain, plain_indices, path);
+            morph(mesh, tallies, a, d, plain);
+            EXPECT_EQ(std::memcmp(plain.data(), vertices.data(), plain.size() * sizeof(formats::SubdVertex)), 0);
+            EXPECT_EQ(plain_indices, indices);
+            EXPECT_FALSE(untouched_from(plain, 0));
+          }
+          ++cases;
+        }
+      }
+    }
+  EXPECT_EQ(cases, 16);
 }

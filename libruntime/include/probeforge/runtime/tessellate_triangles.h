@@ -124,9 +124,13 @@ enum class TessellatePath : std::uint8_t { fastest, portable };
 // tallies. Displaced, every vertex is written (morph writes only those that move).
 enum class MorphingVertices : std::uint8_t { write, leave_to_morph };
 
-// Runs every work item (any order gives the same pools). The pools must hold pools.vertices
-// and pools.indices entries (allocate_pools never places anything past them).
-void tessellate(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies,
+// Runs every work item (any order gives the same pools). The pools must hold the
+// allocation's vertices_used and indices_used entries (allocate_pools never places anything
+// past them); smaller pools get nothing written and false back. An item that does not fit its
+// triangle's LOD or the allocation (a work list from another allocation, or tallies changed
+// since setup_work) is skipped, never read or written past an end (test:
+// Tessellator.PassesGivenInputsThatDisagreeWriteNothingPastThePools).
+bool tessellate(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies,
                 const PoolAllocation& allocation, const std::vector<TessellationWork>& work,
                 const Displacement& displace, std::vector<formats::SubdVertex>& vertex_pool,
                 std::vector<std::uint32_t>& index_pool, TessellatePath path = TessellatePath::fastest,
@@ -136,7 +140,7 @@ void tessellate(const TessellationMesh& mesh, const std::vector<TriangleTally>& 
 // the pass. Items write disjoint parts of the pools, so calls for ranges that do not overlap
 // may run at once on one pair of pools; the pools' bytes are the same however the list is
 // split (tessellation_split.h splits it by pool bytes, whole triangles to a range).
-void tessellate_items(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies,
+bool tessellate_items(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies,
                       const PoolAllocation& allocation, std::span<const TessellationWork> work,
                       const Displacement& displace, std::vector<formats::SubdVertex>& vertex_pool,
                       std::vector<std::uint32_t>& index_pool, TessellatePath path = TessellatePath::fastest,

@@ -113,6 +113,9 @@ inline EdgeMorph edge_morph(std::uint32_t lod, float edge_lod) {
 // vertices to this pass: MorphingVertices::leave_to_morph); a listed triangle the tallies
 // now put at a whole LOD on every edge gets its grid. Displaced, only the vertices that
 // move are written, over the grid tessellate() wrote (a triangle now whole is left alone).
+// A pool smaller than the allocation's vertices_used gets nothing (0 back); a listed triangle
+// whose tally no longer fits where it was placed (its LOD raised since, or a vertex count
+// that is not its LOD's) is left alone: nothing is written past the pool.
 std::uint64_t morph(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies,
                     const PoolAllocation& allocation, const Displacement& displace,
                     std::vector<formats::SubdVertex>& vertex_pool);
