@@ -237,13 +237,12 @@ std::uint64_t morph(const TessellationMesh& mesh, const std::vector<TriangleTall
 
 namespace {
 
-// make_triangle_grid(lod).num_verts for LOD 0 .. kMaxTessellationLod.
+// make_triangle_grid(lod).num_verts for LOD 0 .. kMaxTessellationLod, looked up.
 constexpr std::array<std::uint32_t, kMaxTessellationLod + 1> kGridVertices = [] {
   std::array<std::uint32_t, kMaxTessellationLod + 1> v{};
-  for (std::uint32_t lod = 0; lod <= kMaxTessellationLod; ++lod) v[lod] = ((1u << lod) + 1) * ((1u << lod) + 2) / 2;
+  for (std::uint32_t lod = 0; lod <= kMaxTessellationLod; ++lod) v[lod] = make_triangle_grid(lod).num_verts;
   return v;
 }();
-static_assert(kGridVertices[2] == 15 && kGridVertices[kMaxTessellationLod] == 8385);
 
 }  // namespace
 

@@ -38,7 +38,7 @@ struct TriangleGrid {
   std::uint32_t num_edges = 1, num_edge_verts = 2, num_verts = 3, index_count = 3;
 };
 
-inline TriangleGrid make_triangle_grid(std::uint32_t lod) {
+constexpr TriangleGrid make_triangle_grid(std::uint32_t lod) {
   TriangleGrid g;
   g.lod = lod > kMaxTessellationLod ? kMaxTessellationLod : lod;
   g.num_edges = 1u << g.lod;
