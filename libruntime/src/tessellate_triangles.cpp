@@ -192,12 +192,15 @@ inline bool item_in_bounds(const TessellationWork& w, const LodTemplate& t, std:
 
 // An undisplaced triangle of LOD L in one item, its sizes known when compiling (most of a
 // view is triangles at LOD 0 to 4, a few dozen to a few thousand bytes each); its indices
-// alone where vertex_words is null.
+// alone where vertex_words is null; nothing where it needs more room than the pools have
+// left past vbase and its first index.
 template <std::uint32_t W, std::uint32_t L>
 inline void write_whole_triangle(const LodTemplate& t, std::uint32_t triangle, std::uint32_t vbase,
-                                 std::uint32_t* vertex_words, std::uint32_t* indices) {
-  constexpr std::uint32_t edge_verts = (1u << L) + 1;
-  constexpr std::uint32_t vertex_count = (edge_verts * edge_verts + edge_verts) >> 1, index_count = 3u << (2 * L);
+                                 std::uint64_t vertices_left, std::uint64_t indices_left, std::uint32_t* vertex_words,
+                                 std::uint32_t* indices) {
+  constexpr std::uint32_t vertex_count = make_triangle_grid(L).num_verts,
+                          index_count = make_triangle_grid(L).index_count;
+  if (vertex_count > vertices_left || index_count > indices_left) return;
   if (vertex_words) patch_vertex_words<W>(t.vertex_words.data(), 3 * vertex_count, triangle, vertex_words);
   offset_indices<W>(t.local_indices.data(), index_count, vbase, indices);
 }
@@ -253,8 +256,8 @@ inline void write_lod0_run(const LodTemplate& t, std::uint32_t triangle, std::ui
   static_assert(W == 1, "vectors of W words need GCC's or Clang's vector extensions");
 #endif
   for (; done < count; ++done)
-    write_whole_triangle<W, 0>(t, (triangle + done) & formats::kSubdMaxBaseTriangle, vbase + 3 * done,
-                               vertex_words + 9 * std::size_t(done), indices + 3 * std::size_t(done));
+    write_whole_triangle<W, 0>(t, (triangle + done) & formats::kSubdMaxBaseTriangle, vbase + 3 * done, 3, 3,
+                               vertex_words + 9 * std::size_t(done), indices + 3 * std::size_t(done));  // run checked
 }
 
 }  // namespace
@@ -371,22 +374,20 @@ inline void run_undisplaced_items(const std::vector<TriangleTally>& tallies, con
       // A whole item's count is its triangle's vertex count, which names its LOD: the
       // tallies are not read (28 bytes a triangle, for 4 bytes of LOD).
       std::uint32_t* const v = write_vertices ? vout : nullptr;
-      const std::uint32_t lod = w.count == 6 ? 1 : w.count == 15 ? 2 : w.count == 45 ? 3 : w.count == 153 ? 4 : 0;
-      if (lod != 0 &&
-          (vbase + std::uint64_t(w.count) > vertices_used || ibase + (std::uint64_t(3) << (2 * lod)) > indices_used))
-        continue;
+      const std::uint64_t vleft = vbase < vertices_used ? vertices_used - vbase : 0;
+      const std::uint64_t ileft = ibase < indices_used ? indices_used - ibase : 0;
       switch (w.count) {
         case 6:
-          write_whole_triangle<W, 1>(templates[1], tri, vbase, v, iout);
+          write_whole_triangle<W, 1>(templates[1], tri, vbase, vleft, ileft, v, iout);
           continue;
         case 15:
-          write_whole_triangle<W, 2>(templates[2], tri, vbase, v, iout);
+          write_whole_triangle<W, 2>(templates[2], tri, vbase, vleft, ileft, v, iout);
           continue;
         case 45:
-          write_whole_triangle<W, 3>(templates[3], tri, vbase, v, iout);
+          write_whole_triangle<W, 3>(templates[3], tri, vbase, vleft, ileft, v, iout);
           continue;
         case 153:
-          write_whole_triangle<W, 4>(templates[4], tri, vbase, v, iout);
+          write_whole_triangle<W, 4>(templates[4], tri, vbase, vleft, ileft, v, iout);
           continue;
         default:
           break;

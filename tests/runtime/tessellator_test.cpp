@@ -596,6 +596,11 @@ TEST(Tessellator, PassesGivenInputsThatDisagreeWriteNothingPastThePools) {
     list.push_back({std::uint32_t(tallies.size() + 5), WorkPart::whole, 0, 15});
     list.push_back({a.morphing.front(), WorkPart::vertices, 100000, 7});
     list.push_back({a.morphing.front(), WorkPart::rows, 0, 1000});
+    // The last placed triangle as a whole LOD 4 item: more than it was given, at the pools' end.
+    std::uint32_t last = 0;
+    for (std::uint32_t t = 0; t < tallies.size(); ++t)
+      if (a.first_vertex[t] != kNotAllocated) last = t;
+    list.push_back({last, WorkPart::whole, 0, 153});
     return list;
   }();
   int cases = 0;
