@@ -23,6 +23,7 @@ add_library(probeforge_runtime STATIC
   src/tessellation_chunks.cpp
   src/tessellation_lod.cpp
   src/tessellation_morph.cpp
+  src/tessellation_morph_x86.cpp
   src/tessellation_split.cpp)
 add_library(probeforge::runtime ALIAS probeforge_runtime)
 set_target_properties(probeforge_runtime PROPERTIES EXPORT_NAME runtime OUTPUT_NAME probeforge_runtime

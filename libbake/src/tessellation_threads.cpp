@@ -50,11 +50,11 @@ void tessellate_parts(const runtime::TessellationMesh& mesh, const std::vector<r
 std::uint64_t morph_parts(const runtime::TessellationMesh& mesh, const std::vector<runtime::TriangleTally>& tallies,
                           const runtime::PoolAllocation& allocation,
                           const std::vector<runtime::TessellationPart>& parts, const runtime::Displacement& displace,
-                          std::vector<formats::SubdVertex>& vertex_pool) {
+                          std::vector<formats::SubdVertex>& vertex_pool, runtime::TessellatePath path) {
   std::vector<std::uint64_t> written(parts.size(), 0);  // a counter a part: no shared one
   detail::parallel_for_each_index(parts.size(), [&](std::size_t k) {
     written[k] = runtime::morph_triangles(mesh, tallies, allocation, displace, vertex_pool, parts[k].first_triangle,
-                                          parts[k].end_triangle);
+                                          parts[k].end_triangle, path);
   });
   std::uint64_t sum = 0;
   for (const std::uint64_t w : written) sum += w;

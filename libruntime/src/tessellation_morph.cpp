@@ -5,6 +5,8 @@
 #include <cmath>
 #include <cstring>
 
+#include "tessellation_morph_x86.h"
+
 namespace probeforge::runtime {
 
 std::array<double, 2> morph_interior(std::uint32_t x, std::uint32_t y, double m) {
@@ -209,9 +211,12 @@ std::uint64_t morph_triangle(const TessellationMesh& mesh, const TriangleTally& 
   return written;
 }
 
+// Not inlined into morph_triangles: inlined, GCC compiled the LOD 4 walk beside the lanes'
+// dispatch about 1.5x slower (a driver's per-LOD timing).
 template <std::uint32_t kN>
-std::uint64_t morph_triangle_of_size(const TessellationMesh& mesh, const TriangleTally& tally, std::uint32_t t,
-                                     formats::SubdVertex* const out, const Displacement& displace) {
+__attribute__((noinline)) std::uint64_t morph_triangle_of_size(const TessellationMesh& mesh, const TriangleTally& tally,
+                                                               std::uint32_t t, formats::SubdVertex* const out,
+                                                               const Displacement& displace) {
   return displace ? morph_triangle<kN, true>(mesh, tally, t, out, displace)
                   : morph_triangle<kN, false>(mesh, tally, t, out, displace);
 }
@@ -231,8 +236,8 @@ std::uint64_t morph_triangle_of_size(const TessellationMesh& mesh, const Triangl
 // the rules in doubles).
 std::uint64_t morph(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies,
                     const PoolAllocation& allocation, const Displacement& displace,
-                    std::vector<formats::SubdVertex>& vertex_pool) {
-  return morph_triangles(mesh, tallies, allocation, displace, vertex_pool, 0, std::uint32_t(tallies.size()));
+                    std::vector<formats::SubdVertex>& vertex_pool, TessellatePath path) {
+  return morph_triangles(mesh, tallies, allocation, displace, vertex_pool, 0, std::uint32_t(tallies.size()), path);
 }
 
 namespace {
@@ -249,7 +254,7 @@ constexpr std::array<std::uint32_t, kMaxTessellationLod + 1> kGridVertices = [] 
 std::uint64_t morph_triangles(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies,
                               const PoolAllocation& allocation, const Displacement& displace,
                               std::vector<formats::SubdVertex>& vertex_pool, std::uint32_t first_triangle,
-                              std::uint32_t end_triangle) {
+                              std::uint32_t end_triangle, TessellatePath path) {
   std::uint64_t written = 0;
   // A pool smaller than the allocation placed (not resized for this frame): nothing written.
   if (vertex_pool.size() < allocation.vertices_used) return 0;
@@ -264,6 +269,14 @@ std::uint64_t morph_triangles(const TessellationMesh& mesh, const std::vector<Tr
   const std::uint32_t* const listed_end = listed + allocation.morphing.size();
   const std::uint32_t* it = std::lower_bound(listed, listed_end, first_triangle);
   const std::uint32_t end = std::min(end_triangle, std::uint32_t(tallies.size()));
+#if PROBEFORGE_MORPH_X86
+  // Undisplaced LOD 1 .. 5 triangles go to a batch of their LOD, eight morphed at once in
+  // AVX2 lanes (tessellation_morph_x86.h): the same bytes, in about 0.6x the time.
+  const bool lanes = path == TessellatePath::fastest && !displace && morph_lanes_available();
+  MorphLaneBatch batches[kMorphLanesMaxLod + 1];
+#else
+  (void)path;
+#endif
   for (; it != listed_end && *it < end; ++it) {
     const std::uint32_t t = *it;
     const TriangleTally& tally = all_tallies[t];
@@ -281,6 +294,15 @@ std::uint64_t morph_triangles(const TessellationMesh& mesh, const std::vector<Tr
     const float whole = float(tally.lod);
     if (displace && tally.edge_lods[0] == whole && tally.edge_lods[1] == whole && tally.edge_lods[2] == whole) continue;
     formats::SubdVertex* const out = pool + first_vertex[t];
+#if PROBEFORGE_MORPH_X86
+    if (lanes && lod <= kMorphLanesMaxLod) {
+      MorphLaneBatch& batch = batches[lod];
+      morph_lane_add(mesh, tally, t, out, batch);
+      written += grid_vertices;
+      if (batch.count == kMorphLanes) morph_lanes_avx2(batch, lod);
+      continue;
+    }
+#endif
     switch (lod) {
       case 1:
         written += morph_triangle_of_size<2>(mesh, tally, t, out, displace);
@@ -299,6 +321,9 @@ std::uint64_t morph_triangles(const TessellationMesh& mesh, const std::vector<Tr
         break;
     }
   }
+#if PROBEFORGE_MORPH_X86
+  for (std::uint32_t lod = 1; lod <= kMorphLanesMaxLod; ++lod) morph_lanes_avx2(batches[lod], lod);
+#endif
   return written;
 }
 

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <map>
 #include <random>
 #include <set>
@@ -478,4 +479,123 @@ TEST(TessellationMorph, LeavingTheMorphingVerticesToMorphGivesTheSamePools) {
         }
       }
   EXPECT_EQ(compared, 16);
+}
+
+// The fastest path morphs undisplaced triangles of LOD 1 to 5 eight at a time in AVX2 lanes
+// (where the processor has AVX2); it must write the portable walk's bytes and count, for
+// inputs that take every branch of the setup: edge LODs NaN, infinite, negative, -0, tiny and
+// denormal, past the triangle's LOD, and one float either side of the values whose slide is
+// an exact half step (the ceiling's ties), m's rounding ties; corners with equal positions
+// (the index decides), -0 against 0, NaN coordinates; runs of one LOD of every length (full
+// and partial batches), and the morph cut into ranges (each flushes its own batches).
+TEST(TessellationMorph, LanesWriteWhatThePortableWalkWrites) {
+  std::mt19937 rng(41);
+  std::uniform_real_distribution<float> coord(-2, 2), frac(0, 1);
+  std::vector<std::array<float, 3>> positions;
+  for (int i = 0; i < 48; ++i) positions.push_back({coord(rng), coord(rng), coord(rng)});
+  positions[1] = positions[0];                            // a tie
+  positions[3] = {positions[2][0], 5, 1};                 // x ties, y decides
+  positions[4] = {positions[2][0], positions[2][1], -1};  // x and y tie, z decides
+  positions[5] = {0.0f, 1, 1};
+  positions[6] = {-0.0f, 1, 1};  // equal to 5: the index decides
+  positions[7] = {std::nanf(""), 0, 0};
+  positions[8] = {1, std::nanf(""), 0};
+  std::vector<std::uint32_t> indices;
+  std::vector<TriangleTally> tallies;
+  const auto nasty_edge = [&](std::uint32_t lod) {
+    const std::uint32_t kind = rng() % 14;
+    // The slide's tie for level E: (E - e) 2048 / 2^E - 1/2 whole, e = E - (k + 1/2) 2^E / 2048.
+    const std::uint32_t level = 1 + rng() % std::max(lod, 1u);
+    const float tie = float(level) - float(2 * (rng() % 64) + 1) * float(1u << level) / 4096.0f;
+    switch (kind) {
+      case 0:
+        return std::nanf("");
+      case 1:
+        return std::numeric_limits<float>::infinity();
+      case 2:
+        return -std::numeric_limits<float>::infinity();
+      case 3:
+        return -0.0f;
+      case 4:
+        return 1e-40f;  // denormal
+      case 5:
+        return 1e-30f;
+      case 6:
+        return float(lod) + 0.75f;
+      case 7:
+        return std::nextafter(float(lod), 0.0f);
+      case 8:
+        return tie;
+      case 9:
+        return std::nextafter(tie, 0.0f);
+      case 10:
+        return std::nextafter(tie, 8.0f);
+      case 11:
+        return -3.0f;
+      case 12:
+        return float(rng() % (lod + 1));
+      default:
+        return float(lod) - frac(rng) * float(std::min(lod, 2u));
+    }
+  };
+  // Runs of one LOD, 1 to 19 triangles long, every LOD 0 .. 7.
+  std::uint32_t t = 0;
+  for (int run = 0; run < 90; ++run) {
+    const std::uint32_t lod = rng() % (kMaxTessellationLod + 1), length = 1 + rng() % 19;
+    for (std::uint32_t k = 0; k < length; ++k, ++t) {
+      std::uint32_t a = rng() % 48, b = rng() % 48, c = rng() % 48;
+      if (t % 9 == 0) a = 0, b = 1;
+      if (t % 9 == 3) a = 5, b = 6, c = 2;
+      if (t % 9 == 6) a = 2, b = 3 + rng() % 2;
+      if (t % 13 == 0) c = 7 + rng() % 2;
+      indices.insert(indices.end(), {a, b, c});
+      TriangleTally x;
+      x.visible = true;
+      x.lod = lod;
+      for (float& e : x.edge_lods) e = nasty_edge(lod);
+      if (t % 11 == 0 && lod > 0) {
+        // 65536 m an exact half, m's rounding tie: the largest edge LOD lod - (2k + 1) / 2^17,
+        // k + 1 = 2^(4 + lod) (2n - 1), where rounding M up rather than down moves the
+        // interior slide, (grid step M + 32768) >> 16, by one step.
+        const std::uint32_t n = 1 + std::uint32_t(rng() % (1u << (11 - lod)));
+        const std::uint32_t twice_k_plus_1 = (1u << (5 + lod)) * (2 * n - 1) - 1;
+        const float largest = float(lod) - float(twice_k_plus_1) / 131072.0f;
+        x.edge_lods = {largest, largest - 0.25f, std::max(0.0f, largest - 0.5f)};
+      }
+      x.vertices = make_triangle_grid(lod).num_verts;
+      x.indices = make_triangle_grid(lod).index_count;
+      tallies.push_back(x);
+    }
+  }
+  const std::uint32_t triangles = t;
+  const TessellationMesh mesh{positions.data(), positions.size(), indices.data(), triangles};
+  const PoolAllocation a = allocate_pools(tallies, {1u << 24, 1u << 26});
+  ASSERT_GT(a.morphing.size(), 400u);
+  std::size_t in_lanes = 0;
+  for (const std::uint32_t m : a.morphing) in_lanes += tallies[m].lod >= 1 && tallies[m].lod <= 5;
+  ASSERT_GT(in_lanes, 300u);
+  formats::SubdVertex filler;
+  std::memset(filler.bytes, 0xA5, sizeof filler.bytes);
+  std::vector<formats::SubdVertex> portable(a.vertices_used, filler), fastest(a.vertices_used, filler);
+  const std::uint64_t written_portable = morph(mesh, tallies, a, {}, portable, TessellatePath::portable);
+  const std::uint64_t written_fastest = morph(mesh, tallies, a, {}, fastest, TessellatePath::fastest);
+  EXPECT_EQ(written_fastest, written_portable);
+  EXPECT_GT(written_portable, 100000u);
+  for (std::uint32_t k = 0; k < triangles; ++k)
+    for (std::uint32_t i = 0; i < tallies[k].vertices; ++i) {
+      const std::size_t slot = a.first_vertex[k] + i;
+      ASSERT_EQ(std::memcmp(fastest[slot].bytes, portable[slot].bytes, sizeof filler.bytes), 0)
+          << "triangle " << k << " lod " << tallies[k].lod << " slot " << i << " edge lods " << tallies[k].edge_lods[0]
+          << " " << tallies[k].edge_lods[1] << " " << tallies[k].edge_lods[2];
+    }
+  // In ranges cut anywhere, each range's batches flushed at its end: the same bytes again.
+  std::vector<formats::SubdVertex> ranged(a.vertices_used, filler);
+  std::uint64_t written_ranged = 0;
+  for (std::uint32_t first = 0; first < triangles;) {
+    const std::uint32_t end = std::min(triangles, first + 1 + std::uint32_t(rng() % 60));
+    written_ranged += morph_triangles(mesh, tallies, a, {}, ranged, first, end, TessellatePath::fastest);
+    first = end;
+  }
+  EXPECT_EQ(written_ranged, written_portable);
+  EXPECT_EQ(std::memcmp(ranged.data(), portable.data(), portable.size() * sizeof(formats::SubdVertex)), 0);
 }

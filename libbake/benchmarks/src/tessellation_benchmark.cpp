@@ -162,7 +162,7 @@ PassTimes run_passes(const rt::TessellationMesh& mesh, const std::vector<rt::Tri
     tessellate_parts(mesh, tallies, a, work, parts, displace, vertices, indices, path, morphing);
     best.tessellate = std::min(best.tessellate, std::chrono::duration<double>(Clock::now() - t).count());
     t = Clock::now();
-    best.morph_vertices_written = morph_parts(mesh, tallies, a, parts, displace, vertices);
+    best.morph_vertices_written = morph_parts(mesh, tallies, a, parts, displace, vertices, path);
     best.morph = std::min(best.morph, std::chrono::duration<double>(Clock::now() - t).count());
     best.vertices = a.vertices_used;
     best.indices = a.indices_used;
@@ -371,18 +371,22 @@ nlohmann::json benchmark_tessellation(const TessellationBenchmarkOptions& option
     // And the same with tessellate writing every grid vertex and morph writing over those of
     // the triangles that morph (MorphingVertices::write, the passes as the talk lists them):
     // what leaving them to morph saves, in the same run.
+    // And the portable code (what a processor without AVX2 runs: the same bytes), whose
+    // morph takes a triangle at a time where the fastest takes eight in lanes.
     struct Run {
       bool displaced;
       std::uint32_t threads;
       rt::MorphingVertices morphing;
+      rt::TessellatePath path = rt::TessellatePath::fastest;
     };
     std::vector<Run> runs = {{false, 1, rt::MorphingVertices::leave_to_morph},
                              {false, 1, rt::MorphingVertices::write},
+                             {false, 1, rt::MorphingVertices::leave_to_morph, rt::TessellatePath::portable},
                              {true, 1, rt::MorphingVertices::leave_to_morph}};
     if (threads > 1) runs.push_back({false, threads, rt::MorphingVertices::leave_to_morph});
-    for (const auto& [displaced, row_threads, morphing] : runs) {
-      const PassTimes p = run_passes(mesh, tallies, displaced ? displace : rt::Displacement{}, reps,
-                                     rt::TessellatePath::fastest, row_threads, &yardstick, morphing);
+    for (const auto& [displaced, row_threads, morphing, path] : runs) {
+      const PassTimes p = run_passes(mesh, tallies, displaced ? displace : rt::Displacement{}, reps, path, row_threads,
+                                     &yardstick, morphing);
       const double tally_seconds = row_threads > 1 ? tally_all : tally_one;
       const double out = double(p.indices / 3);
       const double bytes = double(pool_bytes(p.vertices, p.indices));
@@ -391,6 +395,7 @@ nlohmann::json benchmark_tessellation(const TessellationBenchmarkOptions& option
                       {"variant", displaced                                 ? "probeforge_displaced"
                                   : row_threads > 1                         ? threaded
                                   : morphing == rt::MorphingVertices::write ? "probeforge_grid_then_morph"
+                                  : path == rt::TessellatePath::portable    ? "probeforge_portable"
                                                                             : "probeforge"},
                       {"base_triangles", base},
                       {"target_edge_pixels", lod.target_edge_pixels},

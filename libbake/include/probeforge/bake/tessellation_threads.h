@@ -36,6 +36,7 @@ void tessellate_parts(const runtime::TessellationMesh& mesh, const std::vector<r
 std::uint64_t morph_parts(const runtime::TessellationMesh& mesh, const std::vector<runtime::TriangleTally>& tallies,
                           const runtime::PoolAllocation& allocation,
                           const std::vector<runtime::TessellationPart>& parts, const runtime::Displacement& displace,
-                          std::vector<formats::SubdVertex>& vertex_pool);
+                          std::vector<formats::SubdVertex>& vertex_pool,
+                          runtime::TessellatePath path = runtime::TessellatePath::fastest);
 
 }  // namespace probeforge::bake

@@ -107,8 +107,9 @@ std::array<float, N> blend_values(const CornerBlend& blend, const std::array<flo
   return out;
 }
 
-// Which code writes the undisplaced pools: `fastest`, the AVX2 loop where the processor has
-// it (else portable); `portable`, the loop every build has (SSE2 vectors on x86-64). Both
+// Which code writes the undisplaced pools, in tessellate and in morph (tessellation_morph.h):
+// `fastest`, the AVX2 code where the processor has it (else portable); `portable`, the code
+// every build has (SSE2 vectors on x86-64 in tessellate, a triangle at a time in morph). Both
 // write the same bytes (tested); the choice is there to test and measure them.
 enum class TessellatePath : std::uint8_t { fastest, portable };
 

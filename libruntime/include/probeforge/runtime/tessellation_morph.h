@@ -116,9 +116,12 @@ inline EdgeMorph edge_morph(std::uint32_t lod, float edge_lod) {
 // A pool smaller than the allocation's vertices_used gets nothing (0 back); a listed triangle
 // whose tally no longer fits where it was placed (its LOD raised since, or a vertex count
 // that is not its LOD's) is left alone: nothing is written past the pool.
+// `path`: `fastest` morphs undisplaced triangles of LOD 1 to 5 eight at a time in AVX2
+// lanes where the processor has AVX2, `portable` one at a time as every build does; the same
+// bytes (test: LanesWriteWhatThePortableWalkWrites).
 std::uint64_t morph(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies,
                     const PoolAllocation& allocation, const Displacement& displace,
-                    std::vector<formats::SubdVertex>& vertex_pool);
+                    std::vector<formats::SubdVertex>& vertex_pool, TessellatePath path = TessellatePath::fastest);
 
 // morph() for base triangles [first_triangle, end_triangle) alone (end clamped to the
 // tallies): what one thread runs of the pass. Ranges that do not overlap write disjoint
@@ -127,6 +130,6 @@ std::uint64_t morph(const TessellationMesh& mesh, const std::vector<TriangleTall
 std::uint64_t morph_triangles(const TessellationMesh& mesh, const std::vector<TriangleTally>& tallies,
                               const PoolAllocation& allocation, const Displacement& displace,
                               std::vector<formats::SubdVertex>& vertex_pool, std::uint32_t first_triangle,
-                              std::uint32_t end_triangle);
+                              std::uint32_t end_triangle, TessellatePath path = TessellatePath::fastest);
 
 }  // namespace probeforge::runtime
