@@ -317,6 +317,27 @@ void setup_work(const std::vector<TriangleTally>& tallies, const PoolAllocation&
 
 namespace {
 
+// How many of items[0 .. limit) (items[0] a whole LOD 0 item) are whole LOD 0 items for
+// triangles items[0].triangle, + 1, ... placed back to back from its place (first_vertex and
+// first_index point at its triangle's). Apart from the item loop, whose live values left
+// this loop reloading five of them from the stack each item: a 600K view's tessellate 0.28 -
+// 0.31 -> 0.25 - 0.30 ms (six runs each, medians 0.305 -> 0.258). Checking four items at a
+// time in vectors gained nothing more: what is left is reading the work list and the places.
+__attribute__((noinline)) std::uint32_t lod0_run_length(const TessellationWork* items, std::uint32_t limit,
+                                                        const std::uint32_t* first_vertex,
+                                                        const std::uint32_t* first_index) {
+  const std::uint32_t triangle = items[0].triangle, vbase = first_vertex[0], ibase = first_index[0];
+  std::uint32_t run = 1;
+  while (run < limit) {
+    const TessellationWork& next = items[run];
+    if (next.part != WorkPart::whole || next.count != 3 || next.triangle != triangle + run ||
+        first_vertex[run] != vbase + 3 * run || first_index[run] != ibase + 3 * run)
+      break;
+    ++run;
+  }
+  return run;
+}
+
 // The undisplaced items: template copies only. Inline, so that each caller below compiles it
 // for its own instruction set.
 template <std::uint32_t W>
@@ -355,15 +376,9 @@ inline void run_undisplaced_items(const std::vector<TriangleTally>& tallies, con
     if (w.part == WorkPart::whole && w.count == 3) {
       // LOD 0: the run of whole LOD 0 items that follow for the next triangles, placed
       // right after this one (as allocate_pools places them).
-      std::uint32_t run = 1;
-      while (k + run < item_count) {
-        const TessellationWork& next = items[k + run];
-        if (next.part != WorkPart::whole || next.count != 3 ||
-            std::uint64_t(next.triangle) != std::uint64_t(w.triangle) + run || next.triangle >= placed ||
-            first_vertex[next.triangle] != vbase + 3 * run || first_index[next.triangle] != ibase + 3 * run)
-          break;
-        ++run;
-      }
+      const std::size_t limit = std::min<std::size_t>(item_count - k, placed - w.triangle);
+      const std::uint32_t run = lod0_run_length(items + k, std::uint32_t(std::min<std::size_t>(limit, 1u << 30)),
+                                                first_vertex + w.triangle, first_index + w.triangle);
       if (vbase + 3 * std::uint64_t(run) <= vertices_used && ibase + 3 * std::uint64_t(run) <= indices_used)
         write_lod0_run<W>(templates[0], tri, run, vbase, vout, iout);
       k += run - 1;
