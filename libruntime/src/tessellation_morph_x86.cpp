@@ -297,25 +297,11 @@ void morph_lanes_avx2(MorphLaneBatch& b, std::uint32_t lod) {
     }
     b.out[lane] = b.out[0];
   }
-  switch (lod) {
-    case 1:
-      morph_lanes<2>(b);
-      break;
-    case 2:
-      morph_lanes<4>(b);
-      break;
-    case 3:
-      morph_lanes<8>(b);
-      break;
-    case 4:
-      morph_lanes<16>(b);
-      break;
-    case 5:
-      morph_lanes<32>(b);
-      break;
-    default:
-      break;
-  }
+  // The walk for each LOD, its size known when compiling.
+  using Walk = void (*)(const MorphLaneBatch&);
+  static constexpr Walk kWalks[kMorphLanesMaxLod + 1] = {nullptr,        morph_lanes<2>,  morph_lanes<4>,
+                                                         morph_lanes<8>, morph_lanes<16>, morph_lanes<32>};
+  if (lod >= 1 && lod <= kMorphLanesMaxLod) kWalks[lod](b);
   b.count = 0;
 }
 
