@@ -323,9 +323,8 @@ namespace {
 // this loop reloading five of them from the stack each item: a 600K view's tessellate 0.28 -
 // 0.31 -> 0.25 - 0.30 ms (six runs each, medians 0.305 -> 0.258). Checking four items at a
 // time in vectors gained nothing more: what is left is reading the work list and the places.
-__attribute__((noinline)) std::uint32_t lod0_run_length(const TessellationWork* items, std::uint32_t limit,
-                                                        const std::uint32_t* first_vertex,
-                                                        const std::uint32_t* first_index) {
+[[gnu::noinline]] std::uint32_t lod0_run_length(const TessellationWork* items, std::uint32_t limit,
+                                                const std::uint32_t* first_vertex, const std::uint32_t* first_index) {
   const std::uint32_t triangle = items[0].triangle, vbase = first_vertex[0], ibase = first_index[0];
   std::uint32_t run = 1;
   while (run < limit) {

@@ -214,9 +214,9 @@ std::uint64_t morph_triangle(const TessellationMesh& mesh, const TriangleTally& 
 // Not inlined into morph_triangles: inlined, GCC compiled the LOD 4 walk beside the lanes'
 // dispatch about 1.5x slower (a driver's per-LOD timing).
 template <std::uint32_t kN>
-__attribute__((noinline)) std::uint64_t morph_triangle_of_size(const TessellationMesh& mesh, const TriangleTally& tally,
-                                                               std::uint32_t t, formats::SubdVertex* const out,
-                                                               const Displacement& displace) {
+[[gnu::noinline]] std::uint64_t morph_triangle_of_size(const TessellationMesh& mesh, const TriangleTally& tally,
+                                                       std::uint32_t t, formats::SubdVertex* const out,
+                                                       const Displacement& displace) {
   return displace ? morph_triangle<kN, true>(mesh, tally, t, out, displace)
                   : morph_triangle<kN, false>(mesh, tally, t, out, displace);
 }
