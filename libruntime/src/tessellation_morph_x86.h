@@ -34,7 +34,7 @@ bool morph_lanes_available();  // AVX2
 
 // Adds triangle t (its tally's vertices at `out`) to a batch with room, and fetches its
 // vertices' lines for writing: they are written when the batch is full, by which time they
-// are in the cache (measured 1.07x on the bench's 600K view, 1.05x at 1.3M).
+// are in the cache (tessellation_morph_x86.cpp gives what it gained).
 inline void morph_lane_add(const TessellationMesh& mesh, const TriangleTally& tally, std::uint32_t t,
                            formats::SubdVertex* out, MorphLaneBatch& batch) {
   const std::uint32_t lane = batch.count++;
